@@ -1,0 +1,145 @@
+"""Bicubic Bezier patches in float64: points, first and second derivatives, and unit normals
+with their limit where an edge of the patch collapses to a point.
+
+Convention: a patch is a (4, 4, 3) array of control points P[i, j]; its parametrisation is
+
+    p(u, v) = sum_i sum_j B_i(u) B_j(v) P[i, j],   (u, v) in [0, 1]^2,
+
+with the cubic Bernstein polynomials B_i.  Swapping u and v is ``P.transpose(1, 0, 2)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Cubic Bernstein basis in the power basis: [B0..B3](t) = [1, t, t^2, t^3] @ BERNSTEIN.
+BERNSTEIN = np.array(
+    [
+        [1.0, 0.0, 0.0, 0.0],
+        [-3.0, 3.0, 0.0, 0.0],
+        [3.0, -6.0, 3.0, 0.0],
+        [-1.0, 3.0, -3.0, 1.0],
+    ]
+)
+
+# Relative size under which |p_u x p_v| counts as zero (a collapsed edge): the data's coincident
+# control points give |m| ~ 1e-16 |P|^2 from rounding, a true interior point gives ~|P|^2 h.
+DEGENERATE_RTOL = 1e-10
+
+
+def basis(t, order: int = 0) -> np.ndarray:
+    """Bernstein basis (order 0) or its order-th derivative at t: shape t.shape + (4,)."""
+    t = np.asarray(t, dtype=np.float64)
+    one = np.ones_like(t)
+    zero = np.zeros_like(t)
+    if order == 0:
+        powers = [one, t, t * t, t * t * t]
+    elif order == 1:
+        powers = [zero, one, 2.0 * t, 3.0 * t * t]
+    elif order == 2:
+        powers = [zero, zero, 2.0 * one, 6.0 * t]
+    else:
+        raise ValueError("order must be 0, 1 or 2")
+    return np.stack(powers, axis=-1) @ BERNSTEIN
+
+
+def evaluate(P: np.ndarray, u, v) -> dict[str, np.ndarray]:
+    """p and its partial derivatives up to second order at scattered points.
+
+    P: (4, 4, 3) one patch, or (K, 4, 4, 3) with u, v broadcastable to (K, ...)... For the
+    scattered case pass P of shape (4, 4, 3) or per-point control points of shape (M, 4, 4, 3)
+    with u, v of shape (M,).  Returns arrays of shape u.shape + (3,) keyed
+    position, dp_du, dp_dv, d2p_du2, d2p_dudv, d2p_dv2.
+    """
+    P = np.asarray(P, dtype=np.float64)
+    u = np.asarray(u, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    bu = [basis(u, k) for k in range(3)]
+    bv = [basis(v, k) for k in range(3)]
+    sub = "...i,...j,...ijx->...x" if P.ndim == 4 else "...i,...j,ijx->...x"
+
+    def combo(a, b):
+        return np.einsum(sub, bu[a], bv[b], P)
+
+    return {
+        "position": combo(0, 0),
+        "dp_du": combo(1, 0),
+        "dp_dv": combo(0, 1),
+        "d2p_du2": combo(2, 0),
+        "d2p_dudv": combo(1, 1),
+        "d2p_dv2": combo(0, 2),
+    }
+
+
+def evaluate_grid(patches: np.ndarray, resolution: int, second: bool = False) -> dict[str, np.ndarray]:
+    """p, p_u, p_v (and with ``second`` p_uu, p_uv, p_vv) on the (N+1) x (N+1) grid of every patch.
+
+    patches: (K, 4, 4, 3).  Output arrays have shape (K, N+1 [v], N+1 [u], 3): row index v,
+    column index u, so a flattened grid runs u fastest.  Uses per-axis basis matrices and two
+    small matrix products per derivative pair (far cheaper than a 4-index einsum).
+    """
+    P = np.asarray(patches, dtype=np.float64)
+    t = np.linspace(0.0, 1.0, resolution + 1)
+    B = [basis(t, k) for k in range(3)]  # (N+1, 4) each
+    # C[k, i, j, x] -> for each v-basis b: T[k, i, vrow, x] = sum_j Bv[vrow, j] P[k, i, j, x]
+    pairs = {"position": (0, 0), "dp_du": (1, 0), "dp_dv": (0, 1)}
+    if second:
+        pairs.update({"d2p_du2": (2, 0), "d2p_dudv": (1, 1), "d2p_dv2": (0, 2)})
+    half = {}
+    out = {}
+    for name, (a, b) in pairs.items():
+        if b not in half:
+            # (K, 4[i], N+1[v], 3)
+            half[b] = np.einsum("vj,kijx->kivx", B[b], P, optimize=True)
+        out[name] = np.einsum("ui,kivx->kvux", B[a], half[b], optimize=True)
+    return out
+
+
+def unit_normal(dp_du: np.ndarray, dp_dv: np.ndarray, d2p_dudv: np.ndarray, d2p_du2: np.ndarray,
+                d2p_dv2: np.ndarray, u, v, scale: float) -> np.ndarray:
+    """n = p_u x p_v / |p_u x p_v|, with the limit value where the cross product vanishes.
+
+    Where an edge collapses to a point, p_u (along v = v0) or p_v (along u = u0) is zero.  Then
+    m(u, v) = p_u x p_v ~ (v - v0) dm/dv with dm/dv = p_uv x p_v + p_u x p_vv = p_uv x p_v, so the
+    limit normal, approached from inside the patch, is sign(v - v0) * normalize(p_uv x p_v)
+    (and likewise sign(u - u0) * normalize(p_u x p_uv) for a collapsed u = u0 edge).
+    ``scale`` is a length of the patch (its control-net diameter) for the zero test.
+    """
+    u = np.broadcast_to(np.asarray(u, dtype=np.float64), dp_du.shape[:-1])
+    v = np.broadcast_to(np.asarray(v, dtype=np.float64), dp_du.shape[:-1])
+    m = np.cross(dp_du, dp_dv)
+    length = np.linalg.norm(m, axis=-1)
+    tiny = DEGENERATE_RTOL * scale * scale
+    bad = length <= tiny
+    if np.any(bad):
+        du = np.linalg.norm(dp_du, axis=-1)
+        dv = np.linalg.norm(dp_dv, axis=-1)
+        # p_u vanishes: derivative of m across the collapsed edge is in v.
+        mv = np.cross(d2p_dudv, dp_dv) + np.cross(dp_du, d2p_dv2)
+        mu = np.cross(d2p_du2, dp_dv) + np.cross(dp_du, d2p_dudv)
+        use_v = du <= dv
+        lim = np.where(use_v[..., None], mv * np.where(v < 0.5, 1.0, -1.0)[..., None],
+                       mu * np.where(u < 0.5, 1.0, -1.0)[..., None])
+        m = np.where(bad[..., None], lim, m)
+        length = np.linalg.norm(m, axis=-1)
+        if np.any(length[bad] <= tiny):
+            raise FloatingPointError("normal undefined to second order at a collapsed patch edge")
+    return m / length[..., None]
+
+
+def patch_scale(P: np.ndarray) -> np.ndarray:
+    """Diameter of each control net's bounding box (a length for relative tolerances)."""
+    P = np.asarray(P, dtype=np.float64)
+    flat = P.reshape(P.shape[:-3] + (16, 3))
+    return np.linalg.norm(flat.max(axis=-2) - flat.min(axis=-2), axis=-1)
+
+
+def collapsed_edges(P: np.ndarray, rtol: float = 1e-12) -> list[str]:
+    """Edges of one patch whose four control points coincide: any of 'u0', 'u1', 'v0', 'v1'.
+
+    'v0' is the edge v = 0 (u varies along it): control points P[:, 0].  'u0' is u = 0: P[0, :].
+    """
+    P = np.asarray(P, dtype=np.float64)
+    tol = rtol * max(float(patch_scale(P)), 1.0)
+    edges = {"u0": P[0, :], "u1": P[3, :], "v0": P[:, 0], "v1": P[:, 3]}
+    return [name for name, pts in edges.items() if np.ptp(pts, axis=0).max() <= tol]

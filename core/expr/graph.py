@@ -1,0 +1,389 @@
+"""A small, hash-consed expression graph: the single definition of every height pattern.
+
+Nodes are immutable and unique by structure: building the same sub-expression twice returns
+the same object, so common subexpressions are shared automatically (one node in a Blender tree,
+one array in numpy).  Every node is created after its arguments, so sorting by ``Node.id`` is a
+topological order -- the emitters rely on that.
+
+The operator set is chosen to map one-to-one onto Blender's Math node (present in both
+ShaderNodeTree and GeometryNodeTree) with Blender's conventions for the edge cases, so that the
+three backends agree:
+
+* ``div`` by exactly zero gives 0 (Blender's ``safe_divide``);
+* ``sqrt`` of a negative number gives 0 (Blender's ``safe_sqrtf``);
+* ``pow`` is only built with a constant exponent (the parser and ``__pow__`` enforce it).
+
+No bpy here: this module is imported by tests and scripts that run without Blender.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+# op name -> arity.  'const' carries a float value, 'var' a name (an input: x, y, u, v, a
+# pattern parameter, L, t, ...).
+ARITY = {
+    "const": 0,
+    "var": 0,
+    "add": 2,
+    "sub": 2,
+    "mul": 2,
+    "div": 2,
+    "pow": 2,  # exponent must be a const node
+    "min": 2,
+    "max": 2,
+    "lt": 2,  # 1.0 if a < b else 0.0   (Math node LESS_THAN)
+    "neg": 1,
+    "sin": 1,
+    "cos": 1,
+    "exp": 1,
+    "sqrt": 1,
+    "abs": 1,
+    "floor": 1,
+    "fract": 1,  # x - floor(x)
+    "sign": 1,
+}
+
+# Graph stages, used to frame the emitted node trees (q, f, pattern, gradient, ...).
+STAGES = ("input", "q", "f", "pattern", "fade", "gradient", "output")
+
+_local = threading.local()
+
+
+def _current_stage() -> str:
+    return getattr(_local, "stage", "pattern")
+
+
+class stage:
+    """Context manager: nodes first created inside ``with stage("q"):`` are tagged "q"."""
+
+    def __init__(self, name: str):
+        if name not in STAGES:
+            raise ValueError(f"unknown stage {name!r}")
+        self.name = name
+
+    def __enter__(self):
+        self._saved = _current_stage()
+        _local.stage = self.name
+        return self
+
+    def __exit__(self, *exc):
+        _local.stage = self._saved
+        return False
+
+
+class Node:
+    """One operation in the graph.  Create nodes with the module functions, not directly."""
+
+    __slots__ = ("op", "args", "value", "name", "id", "stage", "__weakref__")
+
+    _table: dict = {}
+    _counter = 0
+    _lock = threading.Lock()
+
+    def __new__(cls, op: str, args: tuple = (), value: float | None = None, name: str | None = None):
+        if op not in ARITY:
+            raise ValueError(f"unknown op {op!r}")
+        if len(args) != ARITY[op]:
+            raise ValueError(f"{op} takes {ARITY[op]} arguments, got {len(args)}")
+        if op == "const":
+            value = float(value)
+            if not math.isfinite(value):
+                raise ValueError(f"non-finite constant {value!r}")
+            # -0.0 and 0.0 are one constant
+            key = (op, value + 0.0)
+        elif op == "var":
+            key = (op, name)
+        else:
+            key = (op, tuple(a.id for a in args))
+        with cls._lock:
+            node = cls._table.get(key)
+            if node is not None:
+                return node
+            node = object.__new__(cls)
+            node.op = op
+            node.args = tuple(args)
+            node.value = value
+            node.name = name
+            node.id = Node._counter
+            node.stage = _current_stage()
+            Node._counter += 1
+            cls._table[key] = node
+            return node
+
+    # Nodes are unique by structure, so identity is equality.
+    def __hash__(self):
+        return self.id
+
+    def __eq__(self, other):
+        return self is other
+
+    def __repr__(self):
+        if self.op == "const":
+            return f"{self.value!r}"
+        if self.op == "var":
+            return self.name
+        return f"{self.op}({', '.join(map(repr, self.args))})"
+
+    # -- operator sugar, so patterns read like formulas -------------------------------------
+    def __add__(self, o):
+        return add(self, o)
+
+    def __radd__(self, o):
+        return add(o, self)
+
+    def __sub__(self, o):
+        return sub(self, o)
+
+    def __rsub__(self, o):
+        return sub(o, self)
+
+    def __mul__(self, o):
+        return mul(self, o)
+
+    def __rmul__(self, o):
+        return mul(o, self)
+
+    def __truediv__(self, o):
+        return div(self, o)
+
+    def __rtruediv__(self, o):
+        return div(o, self)
+
+    def __neg__(self):
+        return neg(self)
+
+    def __pow__(self, o):
+        return power(self, o)
+
+
+def as_node(x) -> Node:
+    if isinstance(x, Node):
+        return x
+    if isinstance(x, bool):
+        raise TypeError("booleans are not expression values")
+    if isinstance(x, (int, float)):
+        return const(x)
+    raise TypeError(f"cannot make an expression node from {type(x).__name__}")
+
+
+def const(value: float) -> Node:
+    return Node("const", value=value)
+
+
+def var(name: str) -> Node:
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ValueError(f"bad input name {name!r}")
+    return Node("var", name=name)
+
+
+def is_const(n: Node, value: float | None = None) -> bool:
+    return n.op == "const" and (value is None or n.value == value)
+
+
+# -- constructors with light constant folding (keeps emitted trees small) -----------------
+
+def add(a, b) -> Node:
+    a, b = as_node(a), as_node(b)
+    if is_const(a) and is_const(b):
+        return const(a.value + b.value)
+    if is_const(a, 0.0):
+        return b
+    if is_const(b, 0.0):
+        return a
+    return Node("add", (a, b))
+
+
+def sub(a, b) -> Node:
+    a, b = as_node(a), as_node(b)
+    if is_const(a) and is_const(b):
+        return const(a.value - b.value)
+    if is_const(b, 0.0):
+        return a
+    if a is b:
+        return const(0.0)
+    return Node("sub", (a, b))
+
+
+def mul(a, b) -> Node:
+    a, b = as_node(a), as_node(b)
+    if is_const(a) and is_const(b):
+        return const(a.value * b.value)
+    if is_const(a, 0.0) or is_const(b, 0.0):
+        return const(0.0)
+    if is_const(a, 1.0):
+        return b
+    if is_const(b, 1.0):
+        return a
+    return Node("mul", (a, b))
+
+
+def div(a, b) -> Node:
+    a, b = as_node(a), as_node(b)
+    if is_const(b, 0.0):
+        return const(0.0)  # Blender's safe divide
+    if is_const(a) and is_const(b):
+        return const(a.value / b.value)
+    if is_const(a, 0.0):
+        return const(0.0)
+    if is_const(b, 1.0):
+        return a
+    return Node("div", (a, b))
+
+
+def neg(a) -> Node:
+    a = as_node(a)
+    if is_const(a):
+        return const(-a.value)
+    if a.op == "neg":
+        return a.args[0]
+    return Node("neg", (a,))
+
+
+def power(a, b) -> Node:
+    a, b = as_node(a), as_node(b)
+    if not is_const(b):
+        raise ValueError("the exponent of ** must be a constant")
+    if b.value == 0.0:
+        return const(1.0)
+    if b.value == 1.0:
+        return a
+    if is_const(a):
+        return const(a.value ** b.value)
+    return Node("pow", (a, b))
+
+
+def _unary(op, fold):
+    def f(a) -> Node:
+        a = as_node(a)
+        if is_const(a):
+            return const(fold(a.value))
+        return Node(op, (a,))
+
+    f.__name__ = op
+    return f
+
+
+sin = _unary("sin", math.sin)
+cos = _unary("cos", math.cos)
+exp = _unary("exp", math.exp)
+sqrt = _unary("sqrt", lambda x: math.sqrt(x) if x > 0 else 0.0)
+abs_ = _unary("abs", abs)
+floor = _unary("floor", math.floor)
+fract = _unary("fract", lambda x: x - math.floor(x))
+sign = _unary("sign", lambda x: (x > 0) - (x < 0))
+
+
+def minimum(a, b) -> Node:
+    a, b = as_node(a), as_node(b)
+    if is_const(a) and is_const(b):
+        return const(min(a.value, b.value))
+    if a is b:
+        return a
+    return Node("min", (a, b))
+
+
+def maximum(a, b) -> Node:
+    a, b = as_node(a), as_node(b)
+    if is_const(a) and is_const(b):
+        return const(max(a.value, b.value))
+    if a is b:
+        return a
+    return Node("max", (a, b))
+
+
+def less_than(a, b) -> Node:
+    a, b = as_node(a), as_node(b)
+    if is_const(a) and is_const(b):
+        return const(1.0 if a.value < b.value else 0.0)
+    return Node("lt", (a, b))
+
+
+# -- derived helpers (expanded into the core ops, so differentiation needs no new rules) ----
+
+def clamp(x, lo=0.0, hi=1.0) -> Node:
+    return minimum(maximum(x, lo), hi)
+
+
+def mix(a, b, t) -> Node:
+    """Linear interpolation a + (b - a) t (GLSL mix)."""
+    a, b = as_node(a), as_node(b)
+    return a + (b - a) * t
+
+
+def smoothstep(e0, e1, x) -> Node:
+    """GLSL smoothstep: 0 below e0, 1 above e1, C1 cubic between."""
+    t = clamp((as_node(x) - e0) / (as_node(e1) - e0))
+    return t * t * (3.0 - 2.0 * t)
+
+
+def wrap(x, lo, hi) -> Node:
+    """Floored modulo into [lo, hi): lo + (x - lo) - (hi - lo) * floor((x - lo) / (hi - lo))."""
+    x, lo, hi = as_node(x), as_node(lo), as_node(hi)
+    w = hi - lo
+    r = x - lo
+    return lo + (r - w * floor(r / w))
+
+
+pi = math.pi
+
+
+def topological(outputs) -> list[Node]:
+    """Every node reachable from ``outputs``, arguments before users (sorted by id)."""
+    seen: dict[int, Node] = {}
+    stack = list(outputs)
+    while stack:
+        n = stack.pop()
+        if n.id in seen:
+            continue
+        seen[n.id] = n
+        stack.extend(n.args)
+    return [seen[k] for k in sorted(seen)]
+
+
+def variables(outputs) -> set[str]:
+    """Names of the 'var' nodes the outputs depend on."""
+    return {n.name for n in topological(outputs) if n.op == "var"}
+
+
+def substitute(node: Node, mapping: dict[str, Node]) -> Node:
+    """Replace 'var' nodes by name (e.g. x -> f(q(u, v))), rebuilding only what changes."""
+    mapping = {k: as_node(v) for k, v in mapping.items()}
+    memo: dict[int, Node] = {}
+    for n in topological([node]):
+        if n.op == "var":
+            memo[n.id] = mapping.get(n.name, n)
+        elif n.op == "const":
+            memo[n.id] = n
+        else:
+            args = tuple(memo[a.id] for a in n.args)
+            memo[n.id] = n if args == n.args else _rebuild(n.op, args)
+    return memo[node.id]
+
+
+_BUILDERS = {
+    "add": add, "sub": sub, "mul": mul, "div": div, "pow": power, "min": minimum,
+    "max": maximum, "lt": less_than, "neg": neg, "sin": sin, "cos": cos, "exp": exp,
+    "sqrt": sqrt, "abs": abs_, "floor": floor, "fract": fract, "sign": sign,
+}
+
+
+def _rebuild(op: str, args: tuple) -> Node:
+    return _BUILDERS[op](*args)
+
+
+def structural_key(outputs) -> str:
+    """A text form of the graph independent of node ids: the basis of content hashes."""
+    order = topological(outputs)
+    index = {n.id: i for i, n in enumerate(order)}
+    lines = []
+    for n in order:
+        if n.op == "const":
+            lines.append(f"c {n.value!r}")
+        elif n.op == "var":
+            lines.append(f"v {n.name}")
+        else:
+            lines.append(n.op + " " + " ".join(str(index[a.id]) for a in n.args))
+    lines.append("out " + " ".join(str(index[o.id]) for o in outputs))
+    return "\n".join(lines)

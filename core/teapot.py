@@ -1,0 +1,145 @@
+"""The Utah teapot (Martin Newell, 1975): 32 bicubic Bezier patches, oriented outwards.
+
+The control points come from ``data/newell_teapot.txt`` (the project's copy of the canonical
+file).  Each patch is a (4, 4, 3) array indexed [i, j] with u along i and v along j (see
+``bezier``).  Orientation is decided once per patch and recorded in ``SWAP_UV``: where the data's
+order gives an inward normal p_u x p_v, the patch's u and v are swapped.
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import numpy as np
+
+from . import bezier
+
+DATA_FILE = Path(__file__).with_name("data") / "newell_teapot.txt"
+
+PARTS = ("RIM", "BODY", "LID", "HANDLE", "SPOUT", "BOTTOM")
+
+# Patch groups, from the data file's header (one-based there): rim 1-4, body 5-12, handle 13-16,
+# spout 17-20, lid 21-28, bottom 29-32.
+PATCH_PART = ("RIM",) * 4 + ("BODY",) * 8 + ("HANDLE",) * 4 + ("SPOUT",) * 4 + ("LID",) * 8 + ("BOTTOM",) * 4
+
+# Per patch: True where the data's (row, column) order makes p_u x p_v point into the teapot, so
+# u and v are swapped.  Decided by ray parity (tests/core/test_teapot.py re-checks it): with u
+# along the data's rows, all 32 of Newell's patches face inwards.
+SWAP_UV = (True,) * 32
+
+
+def parse(text: str) -> np.ndarray:
+    """Parse the data format (see the file's header) into raw control nets (K, 4, 4, 3)."""
+    lines = [ln.strip() for ln in text.splitlines()]
+    lines = [ln for ln in lines if ln and not ln.startswith("#")]
+    try:
+        count = int(lines[0])
+        index = np.array([[int(x) for x in ln.split(",")] for ln in lines[1 : 1 + count]])
+        npoints = int(lines[1 + count])
+        points = np.array([[float(x) for x in ln.split(",")] for ln in lines[2 + count : 2 + count + npoints]])
+    except (ValueError, IndexError) as exc:
+        raise ValueError(f"malformed teapot data: {exc}") from None
+    if index.shape != (count, 16) or points.shape != (npoints, 3):
+        raise ValueError("malformed teapot data: wrong number of indices or coordinates")
+    if index.min() < 1 or index.max() > npoints:
+        raise ValueError("malformed teapot data: control-point index out of range")
+    return points[index - 1].reshape(count, 4, 4, 3)
+
+
+@functools.lru_cache(maxsize=1)
+def raw_patches() -> np.ndarray:
+    """Control nets in the data's own order and orientation, (32, 4, 4, 3) float64."""
+    return parse(DATA_FILE.read_text())
+
+
+@functools.lru_cache(maxsize=1)
+def _oriented() -> np.ndarray:
+    raw = raw_patches()
+    out = np.array([p.transpose(1, 0, 2) if s else p for p, s in zip(raw, SWAP_UV)])
+    out.setflags(write=False)
+    return out
+
+
+def patches() -> np.ndarray:
+    """Outward-oriented control nets, (32, 4, 4, 3) float64 (read-only)."""
+    return _oriented()
+
+
+def patch_ids(parts=PARTS) -> np.ndarray:
+    """Indices (0..31, the data's order) of the patches belonging to ``parts``."""
+    parts = set(parts)
+    unknown = parts - set(PARTS)
+    if unknown:
+        raise ValueError(f"unknown teapot part(s): {', '.join(sorted(unknown))}")
+    return np.array([k for k, part in enumerate(PATCH_PART) if part in parts], dtype=np.int64)
+
+
+@functools.lru_cache(maxsize=1)
+def collapsed_edges() -> tuple[tuple[str, ...], ...]:
+    """Per oriented patch, its collapsed edges ('u0', 'u1', 'v0', 'v1'); most have none."""
+    return tuple(tuple(bezier.collapsed_edges(p)) for p in patches())
+
+
+# (a_u, a_v, b): e = a_u u + a_v v + b is the parameter distance to the collapsed edge.
+_POLE_AXIS = {"u0": (1.0, 0.0, 0.0), "u1": (-1.0, 0.0, 1.0), "v0": (0.0, 1.0, 0.0), "v1": (0.0, -1.0, 1.0)}
+NO_POLE = (0.0, 0.0, 1.0)
+
+
+def pole_axis(patch: int) -> tuple[float, float, float]:
+    """The collapsed-edge axis of a patch (NO_POLE where it has none), for the pole fade."""
+    edges = collapsed_edges()[patch]
+    if len(edges) > 1:
+        raise ValueError(f"patch {patch} has more than one collapsed edge")
+    return _POLE_AXIS[edges[0]] if edges else NO_POLE
+
+
+def size() -> float:
+    """Diameter of the teapot's bounding box in data units (the 'teapot size' of tolerances)."""
+    pts = raw_patches().reshape(-1, 3)
+    return float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+
+
+def evaluate_grid(resolution: int, ids=None, second: bool = False) -> dict[str, np.ndarray]:
+    """p, p_u, p_v, unit normal n (limit value at collapsed edges) on each patch's grid.
+
+    Arrays have shape (len(ids), N+1 [v], N+1 [u], 3); 'uv' is (N+1, N+1, 2).
+    """
+    ids = np.arange(32) if ids is None else np.asarray(ids)
+    P = patches()[ids]
+    out = bezier.evaluate_grid(P, resolution, second=True)
+    t = np.linspace(0.0, 1.0, resolution + 1)
+    uu, vv = np.meshgrid(t, t)  # (v rows, u columns)
+    scale = bezier.patch_scale(P)[:, None, None]
+    out["normal"] = _normal(out, uu, vv, scale)
+    out["uv"] = np.stack([uu, vv], axis=-1)
+    if not second:
+        for k in ("d2p_du2", "d2p_dudv", "d2p_dv2"):
+            del out[k]
+    return out
+
+
+def evaluate_points(patch: np.ndarray, u, v) -> dict[str, np.ndarray]:
+    """Everything at scattered (patch index, u, v) points: derivatives and the unit normal."""
+    patch = np.asarray(patch)
+    P = patches()[patch]
+    out = bezier.evaluate(P, u, v)
+    scale = bezier.patch_scale(P)
+    out["normal"] = _normal(out, u, v, scale)
+    return out
+
+
+def _normal(d: dict, u, v, scale) -> np.ndarray:
+    # Broadcast the per-patch scale against the per-point arrays; the zero test is per point.
+    scale = np.broadcast_to(scale, d["dp_du"].shape[:-1])
+    m = np.cross(d["dp_du"], d["dp_dv"])
+    good = np.linalg.norm(m, axis=-1) > bezier.DEGENERATE_RTOL * scale * scale
+    n = np.empty_like(m)
+    n[good] = m[good] / np.linalg.norm(m[good], axis=-1, keepdims=True)
+    if not np.all(good):
+        bad = ~good
+        ub = np.broadcast_to(u, bad.shape)[bad]
+        vb = np.broadcast_to(v, bad.shape)[bad]
+        n[bad] = bezier.unit_normal(d["dp_du"][bad], d["dp_dv"][bad], d["d2p_dudv"][bad],
+                                    d["d2p_du2"][bad], d["d2p_dv2"][bad], ub, vb, float(scale[bad].max()))
+    return n
