@@ -4,8 +4,10 @@
 import bpy
 
 from . import operators, ui
+from .bump import settings
 
 _classes = (
+    *settings.CLASSES,
     *operators.CLASSES,
     *ui.CLASSES,
 )
@@ -14,12 +16,12 @@ _classes = (
 def register():
     for cls in _classes:
         bpy.utils.register_class(cls)
+    settings.register_properties()
     operators.register_menus()
-    ui.register_properties()
 
 
 def unregister():
-    ui.unregister_properties()
     operators.unregister_menus()
+    settings.unregister_properties()
     for cls in reversed(_classes):
         bpy.utils.unregister_class(cls)

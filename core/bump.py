@@ -6,9 +6,13 @@ h = d(f(q(u, v))) the height and (g1, g2) = (h_u, h_v) its gradient in patch par
 * First-order bump normal (the seed's formula, the term h Dn dropped):
       n_b ~ (p_u + g1 n) x (p_v + g2 n) = |m| n + g1 (n x p_v) + g2 (p_u x n)
   written with |m| n in place of p_u x p_v so that g = 0 gives exactly n, also at a collapsed
-  edge where m = 0 and n is only a limit.  There the expression can vanish: it is guarded by
-  never letting the normal component fall below GUARD * (|p_u|^2 + |p_v|^2), which keeps
-  n_b . n > 0 (never flipped into the surface) and changes nothing elsewhere.
+  edge where m = 0 and n is only a limit.  There the expression can vanish or tip over, so the
+  normal component a (|m| in the formula) is guarded:
+      a = max(|m|, GUARD (|p_u|^2 + |p_v|^2), |t| cot(MAX_TILT)),  t = g1 (n x p_v) + g2 (p_u x n)
+  The first floor keeps the length away from 0; the second caps the tilt of n_b away from n at
+  MAX_TILT_DEG, so n_b . n >= cos(MAX_TILT) > 0 -- never flipped into the surface, in float32
+  too.  Neither acts where the first-order normal means anything (tilts of 85 degrees and more
+  only occur at collapsed edges or at amplitudes far outside bump mapping's range).
 * Exact normal of p^ = p + h n:  p^_u = p_u + h_u n + h n_u  (likewise v), n^ = p^_u x p^_v
   normalised, with n_u = (m_u - n (n . m_u)) / |m| and m_u = p_uu x p_v + p_u x p_uv.
 """
@@ -20,6 +24,9 @@ import numpy as np
 # Relative floor of the normal component, as a fraction of the squared tangent lengths: far
 # below any real |m| (|m| ~ |p_u||p_v|), it only matters where |m| -> 0 (collapsed edges).
 GUARD = 1e-6
+# Largest tilt of the bump normal away from n (degrees), and the cotangent the guard uses.
+MAX_TILT_DEG = 85.0
+COT_MAX_TILT = float(np.cos(np.radians(MAX_TILT_DEG)) / np.sin(np.radians(MAX_TILT_DEG)))
 
 
 def _unit(x: np.ndarray) -> np.ndarray:
@@ -43,8 +50,10 @@ def first_order_normal(dp_du, dp_dv, normal, g1, g2, distance: float = 1.0, stre
     g2 = scale * np.asarray(g2, dtype=np.float64)[..., None]
     m_len = np.linalg.norm(np.cross(dp_du, dp_dv), axis=-1)
     floor = GUARD * (dot(dp_du, dp_du) + dot(dp_dv, dp_dv))
-    base = np.maximum(m_len, floor)[..., None] * normal
-    bumped = _unit(base + g1 * np.cross(normal, dp_dv) + g2 * np.cross(dp_du, normal))
+    tangential = g1 * np.cross(normal, dp_dv) + g2 * np.cross(dp_du, normal)
+    tilt_floor = COT_MAX_TILT * np.linalg.norm(tangential, axis=-1)
+    a = np.maximum(np.maximum(m_len, floor), tilt_floor)
+    bumped = _unit(a[..., None] * normal + tangential)
     if strength != 1.0:
         s = max(float(strength), 0.0)
         bumped = _unit(s * bumped + (1.0 - s) * normal)

@@ -103,20 +103,103 @@ def size() -> float:
 def evaluate_grid(resolution: int, ids=None, second: bool = False) -> dict[str, np.ndarray]:
     """p, p_u, p_v, unit normal n (limit value at collapsed edges) on each patch's grid.
 
-    Arrays have shape (len(ids), N+1 [v], N+1 [u], 3); 'uv' is (N+1, N+1, 2).
+    Arrays have shape (len(ids), N+1 [v], N+1 [u], 3); 'uv' is (N+1, N+1, 2).  The vector
+    arrays are views with u the fastest-varying index in memory (not C-contiguous).
     """
     ids = np.arange(32) if ids is None else np.asarray(ids)
     P = patches()[ids]
-    out = bezier.evaluate_grid(P, resolution, second=True)
+    names = _FIRST + (_SECOND if second else ())
+    out = _grid(P, resolution, names)
     t = np.linspace(0.0, 1.0, resolution + 1)
     uu, vv = np.meshgrid(t, t)  # (v rows, u columns)
     scale = bezier.patch_scale(P)[:, None, None]
-    out["normal"] = _normal(out, uu, vv, scale)
+
+    def second_derivatives(k):
+        # Only for the patches k that need the normal's limit (those with a collapsed edge);
+        # each patch's values do not depend on which others are evaluated with it.
+        return {n: out[n][k] for n in _SECOND} if second else _grid(P[k], resolution, _SECOND)
+
+    out["normal"] = _grid_normal(out, uu, vv, scale, second_derivatives)
     out["uv"] = np.stack([uu, vv], axis=-1)
-    if not second:
-        for k in ("d2p_du2", "d2p_dudv", "d2p_dv2"):
-            del out[k]
     return out
+
+
+# Grid quantities and their (u, v) derivative orders.
+_ORDERS = {"position": (0, 0), "dp_du": (1, 0), "dp_dv": (0, 1),
+           "d2p_du2": (2, 0), "d2p_dudv": (1, 1), "d2p_dv2": (0, 2)}
+_FIRST = ("position", "dp_du", "dp_dv")
+_SECOND = ("d2p_du2", "d2p_dudv", "d2p_dv2")
+
+
+def _grid(P: np.ndarray, resolution: int, names) -> dict[str, np.ndarray]:
+    """``bezier.evaluate_grid``'s per-axis basis products, with numpy's own einsum loops: BLAS
+    (einsum's optimize path) runs these inner-dimension-4 products on all cores and stalls when
+    they are busy (5x slower on a loaded 2-core machine); its results differ only by rounding.
+    Output (K, N+1 [v], N+1 [u], 3) views of (K, v, 3, u) arrays."""
+    t = np.linspace(0.0, 1.0, resolution + 1)
+    B = {}
+    half = {}
+    out = {}
+    for name in names:
+        a, b = _ORDERS[name]
+        for k in (a, b):
+            if k not in B:
+                B[k] = bezier.basis(t, k)  # (N+1, 4)
+        if b not in half:
+            half[b] = np.einsum("vj,kijx->kivx", B[b], P)  # (K, 4 [i], N+1 [v], 3), small
+        out[name] = np.einsum("ui,kivx->kvxu", B[a], half[b]).swapaxes(-1, -2)
+    return out
+
+
+def _grid_normal(d: dict, u, v, scale, second_derivatives) -> np.ndarray:
+    """``_normal`` for whole grids: per component on u-contiguous rows (np.cross and boolean
+    gathers of (M, 3) arrays cost ten times more), with np.cross's and np.linalg.norm's formulas
+    and operation order.  ``second_derivatives(k)`` gives p_uu, p_uv, p_vv of the patches k,
+    needed only where p_u x p_v vanishes."""
+    du, dv = d["dp_du"], d["dp_dv"]
+    a0, a1, a2 = du[..., 0], du[..., 1], du[..., 2]
+    b0, b1, b2 = dv[..., 0], dv[..., 1], dv[..., 2]
+    # cp0 = a1 b2 - a2 b1, cp1 = a2 b0 - a0 b2, cp2 = a0 b1 - a1 b0
+    m = [a1 * b2, a2 * b0, a0 * b1]
+    m[0] -= a2 * b1
+    m[1] -= a0 * b2
+    m[2] -= a1 * b0
+    length = m[0] * m[0]  # (x0^2 + x1^2) + x2^2
+    length += m[1] * m[1]
+    length += m[2] * m[2]
+    np.sqrt(length, out=length)
+    bad = ~(length > bezier.DEGENERATE_RTOL * scale * scale)
+    any_bad = bool(bad.any())
+    if any_bad:
+        length[bad] = 1.0  # overwritten below; avoids 0/0
+    # Same memory order as the derivatives (u fastest), so the writes below are contiguous rows.
+    n = np.empty(du.shape[:-2] + (3, du.shape[-2])).swapaxes(-1, -2)
+    for c in range(3):
+        np.divide(m[c], length, out=n[..., c])
+    if any_bad:
+        patches_hit = np.flatnonzero(bad.any(axis=(1, 2)))
+        d2 = second_derivatives(patches_hit)
+        # Gather from the few grid rows holding bad points only (same points, same order).
+        sub = bad[patches_hit]
+        rows = sub.any(axis=-1)
+        pts = sub[rows]
+
+        def pick(a, whole=True):
+            a = a[patches_hit] if whole else a
+            return np.broadcast_to(a, sub.shape + a.shape[sub.ndim:])[rows][pts]
+
+        uk = np.broadcast_to(u, bad.shape)[patches_hit]
+        vk = np.broadcast_to(v, bad.shape)[patches_hit]
+        sk = np.broadcast_to(scale, bad.shape)[patches_hit]
+        limit = bezier.unit_normal(pick(du), pick(dv), pick(d2["d2p_dudv"], False), pick(d2["d2p_du2"], False),
+                                   pick(d2["d2p_dv2"], False), pick(uk, False), pick(vk, False),
+                                   float(pick(sk, False).max()))
+        nk = n[patches_hit]
+        nk_rows = nk[rows]
+        nk_rows[pts] = limit
+        nk[rows] = nk_rows
+        n[patches_hit] = nk
+    return n
 
 
 def evaluate_points(patch: np.ndarray, u, v) -> dict[str, np.ndarray]:
@@ -143,3 +226,39 @@ def _normal(d: dict, u, v, scale) -> np.ndarray:
         n[bad] = bezier.unit_normal(d["dp_du"][bad], d["dp_dv"][bad], d["d2p_dudv"][bad],
                                     d["d2p_du2"][bad], d["d2p_dv2"][bad], ub, vb, float(scale[bad].max()))
     return n
+
+
+def edge_uv(edge: str, t) -> np.ndarray:
+    """(u, v) along a patch edge ('u0': u = 0, v = t; 'v1': v = 1, u = t; ...)."""
+    t = np.asarray(t, dtype=np.float64)
+    fixed = 0.0 if edge.endswith("0") else 1.0
+    const = np.full_like(t, fixed)
+    return np.stack([const, t] if edge[0] == "u" else [t, const], axis=-1)
+
+
+EDGES = ("u0", "u1", "v0", "v1")
+
+
+@functools.lru_cache(maxsize=1)
+def shared_edges() -> tuple[tuple[int, str, int, str, bool], ...]:
+    """Patch edges that two patches share: (k1, edge1, k2, edge2, reversed), where ``reversed``
+    says the second runs the other way.  Collapsed edges are left out."""
+    t = np.linspace(0.0, 1.0, 9)
+    P = patches()
+    curves = []
+    for k in range(32):
+        for edge in EDGES:
+            if edge in collapsed_edges()[k]:
+                continue
+            uv = edge_uv(edge, t)
+            pts = bezier.evaluate(P[k], uv[:, 0], uv[:, 1])["position"]
+            curves.append((k, edge, pts))
+    tol = 1e-9 * size()
+    found = []
+    for i, (k1, e1, c1) in enumerate(curves):
+        for k2, e2, c2 in curves[i + 1:]:
+            for rev, c in ((False, c2), (True, c2[::-1])):
+                if np.abs(c1 - c).max() <= tol:
+                    found.append((k1, e1, k2, e2, rev))
+    return tuple(found)
+

@@ -2,8 +2,17 @@
 
 Each script runs both as ``blender -b --python-exit-code 1 -P scripts/X.py -- ARGS`` and as
 ``python scripts/X.py ARGS`` with the bpy module.  Either way the add-on is used the way a user
-gets it: built into a zip by Blender's own extension builder, installed into a throw-away user
-folder, enabled.  (The source tree is never imported directly.)
+gets it: built into a zip by Blender's own extension builder, installed, enabled.  (The source
+tree is never imported directly.)  The user's Blender configuration is never touched: under
+plain Python HOME points at a throw-away folder before bpy first loads (Blender reads it once)
+and the zip goes into its "user_default" repository; under the Blender program, which has read
+the real HOME already, the zip goes into a temporary local repository that lives in memory only
+(background Blender does not save preferences).  Add ``--factory-startup`` there so that an
+installed copy of the add-on is not loaded beside the checkout's.
+
+API: ``enable_addon() -> module``, ``script_args() -> list[str]``, ``run(main)``,
+``ScriptError``, ``ArgumentParser`` and the argument types ``int_in``, ``finite_float``,
+``positive_float``; ``output_file``, ``output_dir``.
 
 Errors the user can fix are one line on stderr and a non-zero exit status, never a traceback:
 argument errors exit 2, ``ScriptError`` exits 1.
@@ -14,6 +23,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import pkgutil
 import subprocess
 import sys
 import tempfile
@@ -75,6 +85,10 @@ def script_args() -> list[str]:
 
 
 def _running_inside_blender() -> bool:
+    """True in the Blender program (``blender -P``), False under plain Python with bpy."""
+    bpy = sys.modules.get("bpy")
+    if bpy is not None:  # always imported already inside Blender; the module has no binary
+        return bool(bpy.app.binary_path)
     # Blender's own executable puts its options (-b, -P script) in sys.argv.
     return any(a in ("-b", "--background", "-P", "--python") for a in sys.argv[1:])
 
@@ -106,17 +120,21 @@ def output_dir(path: str) -> str:
 
 
 _addon = None
+_own_home = False
 
 
 def enable_addon():
-    """Build the extension zip, install it into a throw-away user folder, enable it; return the
-    module (``bl_ext.user_default.analytic_bump``).  HOME must be redirected before bpy first
-    loads, so plain-python runs import bpy only here."""
-    global _addon
+    """Build the extension zip from this checkout, install and enable it; return its top-level
+    module (``bl_ext.<repository>.analytic_bump``) with its sub-packages imported.  Under plain Python, bpy is imported here
+    (after HOME is redirected) unless the caller imported it first.  Idempotent."""
+    global _addon, _own_home
     if _addon is not None:
         return _addon
     if "bpy" not in sys.modules:
         os.environ["HOME"] = tempfile.mkdtemp(prefix="analytic_bump_home_")
+        if sys.platform == "win32":
+            os.environ["APPDATA"] = os.environ["HOME"]
+        _own_home = True
     try:
         import bpy
     except ImportError:
@@ -129,14 +147,34 @@ def enable_addon():
     zips = [f for f in os.listdir(out) if f.endswith(".zip")]
     if r.returncode != 0 or len(zips) != 1:
         raise ScriptError("building the extension failed: " + (r.stdout + r.stderr).strip().replace("\n", " "))
-    name = f"bl_ext.user_default.{ADDON_ID}"
+    repo = "user_default" if _own_home else _temporary_repository(bpy)
+    name = f"bl_ext.{repo}.{ADDON_ID}"
     if name not in sys.modules:
         result = bpy.ops.extensions.package_install_files(
-            repo="user_default", filepath=os.path.join(out, zips[0]), enable_on_install=True)
+            repo=repo, filepath=os.path.join(out, zips[0]), enable_on_install=True)
         if result != {"FINISHED"}:
             raise ScriptError("installing the extension failed")
     _addon = importlib.import_module(name)
+    # Scripts reach the add-on's parts as attributes (addon.mesh.build, addon.studio, ...):
+    # import every sub-package, not only those that registration happened to import.
+    for info in pkgutil.iter_modules(_addon.__path__):
+        if info.ispkg:
+            importlib.import_module(f"{name}.{info.name}")
     return _addon
+
+
+def _temporary_repository(bpy) -> str:
+    """A local extension repository in a temporary folder (not saved: background Blender
+    keeps its preferences in memory); its module name."""
+    folder = tempfile.mkdtemp(prefix="analytic_bump_repo_")
+    result = bpy.ops.preferences.extension_repo_add(
+        name="Analytic Bump scripts", type="LOCAL", custom_directory=folder, use_custom_directory=True)
+    if result != {"FINISHED"}:
+        raise ScriptError("could not add a temporary extension repository")
+    for repo in bpy.context.preferences.extensions.repos:
+        if os.path.realpath(repo.directory) == os.path.realpath(folder):
+            return repo.module
+    raise ScriptError("the temporary extension repository was not found after adding it")
 
 
 def _exit(status: int) -> None:

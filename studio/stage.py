@@ -27,27 +27,43 @@ def _tagged(datablock):
     return datablock
 
 
-def add_camera(scene, objects, azimuth_deg: float = -35.0, elevation_deg: float = 22.0,
-               lens: float = 50.0, margin: float = 1.08):
-    """A perspective camera looking at the objects' bounds from the given direction, at the
-    distance where their bounding sphere fills the narrower field of view (times margin)."""
+def refresh(scene) -> None:
+    """Bring matrix_world and bounds up to date after moving objects (no redraw needed)."""
+    for layer in scene.view_layers:
+        layer.update()
+
+
+def _corners(objects):
     lo, hi = world_bounds(objects)
-    centre = (lo + hi) / 2
-    radius = max((hi - lo).length / 2, 1e-12)
+    return [Vector((x, y, z)) for x in (lo.x, hi.x) for y in (lo.y, hi.y) for z in (lo.z, hi.z)], (lo + hi) / 2
+
+
+def add_camera(scene, objects, azimuth_deg: float = -35.0, elevation_deg: float = 22.0,
+               lens: float = 50.0, margin: float = 1.05):
+    """A perspective camera looking at the objects' bounds from the given direction, at the
+    nearest distance where every corner of the bounds is inside the frame (with ``margin``)."""
+    corners, centre = _corners(objects)
     data = _tagged(bpy.data.cameras.new("AB Camera"))
     data.lens = lens
     cam = _tagged(bpy.data.objects.new("AB Camera", data))
     scene.collection.objects.link(cam)
     aspect = scene.render.resolution_x / max(scene.render.resolution_y, 1)
-    # Sensor fit AUTO: data.angle spans the longer side; the narrower half-angle bounds the fit.
-    half_fov = math.atan(math.tan(data.angle / 2) * min(aspect, 1 / aspect))
-    distance = margin * radius / math.sin(half_fov)
+    # Sensor fit AUTO: data.angle spans the longer side of the frame.
+    tan_long = math.tan(data.angle / 2) / margin
+    tan_h, tan_v = (tan_long, tan_long / aspect) if aspect >= 1 else (tan_long * aspect, tan_long)
     az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
     direction = Vector((math.cos(el) * math.sin(az), -math.cos(el) * math.cos(az), math.sin(el)))
+    rotation = (-direction).to_track_quat("-Z", "Y")
+    right, up = rotation @ Vector((1, 0, 0)), rotation @ Vector((0, 1, 0))
+    # corner o is in frame when |o . right| <= tan_h (D - o . direction), likewise for up
+    distance = max(max(abs((c - centre).dot(right)) / tan_h, abs((c - centre).dot(up)) / tan_v)
+                   + (c - centre).dot(direction) for c in corners)
+    radius = max((c - centre).length for c in corners)
+    distance = max(distance, 1e-6 * max(radius, 1e-30))
     cam.location = centre + direction * distance
-    cam.rotation_euler = (-direction).to_track_quat("-Z", "Y").to_euler()
-    data.clip_start = distance * 1e-3
-    data.clip_end = distance * 10 + radius * 4
+    cam.rotation_euler = rotation.to_euler()
+    data.clip_start = max(distance - 2 * radius, distance * 1e-3)
+    data.clip_end = distance + 4 * radius
     scene.camera = cam
     return cam
 

@@ -1,11 +1,3 @@
-"""The 3D View sidebar panel and the add-on's property groups."""
+"""The 3D View sidebar panel."""
 
-CLASSES = ()
-
-
-def register_properties():
-    pass
-
-
-def unregister_properties():
-    pass
+from .panel import CLASSES  # noqa: F401

@@ -91,8 +91,10 @@ class Node:
             value = float(value)
             if not math.isfinite(value):
                 raise ValueError(f"non-finite constant {value!r}")
-            # -0.0 and 0.0 are one constant
-            key = (op, value + 0.0)
+            # -0.0 and 0.0 are one constant (stored as +0.0, so the structural key, and the
+            # content hashes built on it, do not depend on which one was made first)
+            value = value + 0.0
+            key = (op, value)
         elif op == "var":
             key = (op, name)
         else:
@@ -250,8 +252,16 @@ def power(a, b) -> Node:
     if b.value == 1.0:
         return a
     if is_const(a):
-        return const(a.value ** b.value)
+        return const(_fold_pow(a.value, b.value))
     return Node("pow", (a, b))
+
+
+def _fold_pow(a: float, b: float) -> float:
+    # Blender's safe_powf: a negative base with a non-integer exponent gives 0 (Python would
+    # return a complex number); overflow raises OverflowError like the other folds.
+    if a < 0.0 and b != math.floor(b):
+        return 0.0
+    return math.pow(a, b)
 
 
 def _unary(op, fold):

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from analytic_bump.core import bump, teapot
+from analytic_bump.core import bump, height, teapot
 
 RNG = np.random.default_rng(3)
 
@@ -84,7 +84,8 @@ def test_guard_at_the_pole_keeps_the_normal_out_of_the_surface():
     for g1 in (1e-3, 1.0, 1e3):
         nb = bump.first_order_normal(d["dp_du"], d["dp_dv"], d["normal"], g1, 0.5)
         assert np.isfinite(nb).all()
-        assert (bump.dot(nb, d["normal"]) > 0).all()
+        # never tilted more than MAX_TILT_DEG from n, so never into the surface
+        assert (bump.dot(nb, d["normal"]) >= np.cos(np.radians(bump.MAX_TILT_DEG)) - 1e-12).all()
 
 
 def test_transform_normal_is_the_inverse_transpose():
@@ -94,3 +95,29 @@ def test_transform_normal_is_the_inverse_transpose():
     out = bump.transform_normal(M, n)
     assert abs(bump.dot(out, tangent @ M.T)[0]) < 1e-14
     assert np.isclose(np.linalg.norm(out), 1.0)
+
+
+def test_bump_agrees_with_displacement_to_first_order_and_degrades_with_amplitude():
+    """Bump drops h Dn: against the displaced surface's exact normal its error is about
+    |h| kappa |grad h| -- tiny at small amplitude, growing (quadratically) with it."""
+    rng = np.random.default_rng(5)
+    k = rng.integers(0, 32, 4000)
+    u, v = rng.uniform(0.05, 0.95, (2, 4000))
+    d = teapot.evaluate_points(k, u, v)
+    pole = np.array([teapot.pole_axis(i) for i in range(32)])[k]
+    kappa = bump.curvature_bound(d)
+    medians, bounds = [], []
+    for amplitude in (0.001, 0.01, 0.05):
+        hs = height.HeightSettings(pattern="DIMPLES", amplitude=amplitude, matrix=(4.0, 0.0, 0.0, 4.0))
+        h, hu, hv = height.evaluate(hs, np.stack([u, v], -1), pole)
+        nb = bump.first_order_normal(d["dp_du"], d["dp_dv"], d["normal"], hu, hv)
+        exact = bump.displaced_normal(d, h, hu, hv)
+        angle = np.radians(bump.angle_deg(nb, exact))
+        # |grad_s h| ~ |(hu, hv)| / |p_u|: the surface gradient's size
+        grad_s = np.hypot(hu / np.linalg.norm(d["dp_du"], axis=-1), hv / np.linalg.norm(d["dp_dv"], axis=-1))
+        bound = np.abs(h) * kappa * grad_s
+        medians.append(np.median(angle))
+        bounds.append(np.median(bound))
+        assert np.median(angle) <= 3.0 * np.median(bound) + 1e-9
+    assert medians[0] < medians[1] < medians[2]
+    assert medians[2] / medians[0] > 100  # ~ (50)^2 = 2500 for a quadratic error

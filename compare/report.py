@@ -1,0 +1,25 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The metrics as a text table (for the script's output and the README)."""
+
+from .scene import LABELS, METHODS
+
+
+def _deg(x):
+    return "—" if x is None else f"{x:.3f}°"
+
+
+def table(metrics: dict, markdown: bool = False) -> str:
+    head = ["method", "median", "p95", "max", "render s", "triangles", "NaN px"]
+    rows = []
+    for m in METHODS:
+        e = metrics["methods"][m]
+        a = e["angle_deg"]
+        rows.append([LABELS[m], _deg(a["median"]), _deg(a["p95"]), _deg(a["max"]), f"{e['render_s']:.2f}",
+                     f"{e['triangles']:,}", str(e["nan_pixels"])])
+    if markdown:
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        lines += ["| " + " | ".join(r) + " |" for r in rows]
+        return "\n".join(lines)
+    widths = [max(len(str(r[i])) for r in [head] + rows) for i in range(len(head))]
+    fmt = "  ".join("{:<%d}" % w if i == 0 else "{:>%d}" % w for i, w in enumerate(widths))
+    return "\n".join([fmt.format(*head)] + [fmt.format(*r) for r in rows])

@@ -1,0 +1,194 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Run the side-by-side comparison: build the scene, render, measure, write the files.
+
+Writes into the output folder:
+* ``compare.png``  -- the three labelled teapots (analytic bump, true displacement, Bump node);
+* ``error.png``    -- per pixel, the angle between each method's shading normal and the exact
+                      normal of p + d n there, as a heat map with a legend;
+* ``metrics.json`` -- per method (``bump``, ``displacement``, ``bump_node``): ``angle_deg``
+                      {median, p95, max}, ``render_s``, ``triangles``, ``nan_pixels``; plus the
+                      settings, the seam report and the versions.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+
+import bpy
+import numpy as np
+
+from ..core import height, normal_error, seams
+from ..studio import engines, stage
+from . import poster, scene as compare_scene, views
+
+SCENE_NAME = "AB Comparison"
+FILES = ("compare.png", "error.png", "metrics.json")
+
+
+@dataclass
+class Options:
+    out_dir: str
+    settings: height.HeightSettings = field(default_factory=height.HeightSettings)
+    resolution: int = 32  # segments per patch edge of the two bump teapots
+    twin_resolution: int = 128  # ... and of the displaced twin
+    size: float = 1.0
+    width: int = 960
+    height: int = 360
+    samples: int = 32
+    error_max_deg: float = 10.0  # top of the heat map's scale
+
+
+def _progress_print(fraction: float, message: str) -> None:
+    print(f"[{fraction * 100:5.1f}%] {message}", flush=True)
+
+
+def new_scene():
+    """A fresh scene for the comparison (an older one of the same name is removed first)."""
+    old = bpy.data.scenes.get(SCENE_NAME)
+    if old is not None:
+        for ob in list(old.objects):
+            if ob.get(compare_scene.COMPARE_TAG) is not None or ob.get(stage.STUDIO_TAG):
+                bpy.data.objects.remove(ob)
+        bpy.data.scenes.remove(old)
+    scene = bpy.data.scenes.new(SCENE_NAME)
+    window = getattr(bpy.context, "window", None)
+    if window is not None:
+        window.scene = scene  # so the comparison is what the user sees, and its depsgraph is live
+    return scene
+
+
+def _depsgraph(scene):
+    if bpy.context.scene == scene:
+        return bpy.context.evaluated_depsgraph_get()
+    depsgraph = scene.view_layers[0].depsgraph
+    depsgraph.update()
+    return depsgraph
+
+
+def triangle_count(ob, depsgraph) -> int:
+    evaluated = ob.evaluated_get(depsgraph)
+    mesh = evaluated.to_mesh()
+    try:
+        mesh.calc_loop_triangles()
+        return len(mesh.loop_triangles)
+    finally:
+        evaluated.to_mesh_clear()
+
+
+def _timed_render(scene, path) -> float:
+    t0 = time.perf_counter()
+    stage.render_still(scene, path)
+    return time.perf_counter() - t0
+
+
+def measure(settings, objects: dict, id_view: np.ndarray, normal_view: np.ndarray, size: float) -> dict:
+    """Per-method angle statistics and NaN counts from the two data views."""
+    valid, patch, backfacing, method_index = normal_error.decode_id(id_view[..., 2])
+    valid &= id_view[..., 3] > 0.5  # alpha: a teapot, not the background
+    shading = normal_view[..., :3].astype(np.float64) * 2.0 - 1.0
+    angles = np.full(valid.shape, np.nan)
+    result = {}
+    for i, method in enumerate(compare_scene.METHODS):
+        sel = valid & (method_index == i)
+        ob = objects[method]
+        nan = int(np.count_nonzero(sel & ~np.isfinite(shading).all(axis=-1)))
+        ok = sel & np.isfinite(shading).all(axis=-1)
+        a = normal_error.angle_errors(settings, np.array(ob.matrix_world), shading[ok], patch[ok],
+                                      id_view[..., 0][ok].astype(np.float64), id_view[..., 1][ok].astype(np.float64),
+                                      backfacing[ok], size)
+        angles[ok] = a
+        result[method] = {"angle_deg": normal_error.summary(a), "nan_pixels": nan, "pixels": int(np.count_nonzero(sel))}
+    return {"methods": result, "angles": angles, "mask": valid}
+
+
+def run(options: Options, progress=_progress_print) -> dict:
+    """The whole comparison; returns the metrics written to metrics.json."""
+    hs = options.settings
+    hs.validate()
+    os.makedirs(options.out_dir, exist_ok=True)
+    progress(0.0, "building the scene")
+    scene = new_scene()
+    stage.set_output(scene, options.width, options.height)
+    engines.use_cycles_cpu(scene, samples=options.samples)
+    engines.use_standard_view(scene)
+    objects = compare_scene.build(scene, hs, options.resolution, options.twin_resolution, options.size)
+    camera, labels = compare_scene.frame(scene, objects)
+
+    metrics = {"methods": {}}
+    tmp = os.path.join(options.out_dir, ".timing.png")
+    for i, method in enumerate(compare_scene.METHODS):
+        progress(0.05 + 0.15 * i, f"timing the {compare_scene.LABELS[method].lower()} render")
+        others = [ob for m, ob in objects.items() if m != method] + labels
+        with views.hide_render(others):
+            seconds = _timed_render(scene, tmp)
+        metrics["methods"][method] = {"render_s": round(seconds, 4)}
+    if os.path.exists(tmp):
+        os.remove(tmp)
+
+    progress(0.5, "rendering compare.png")
+    compare_png = os.path.join(options.out_dir, "compare.png")
+    stage.render_still(scene, compare_png)
+
+    progress(0.65, "rendering the data views (ids, shading normals)")
+    id_view = views.render_view(scene, objects, "id", hidden=labels)
+    normal_view = views.render_view(scene, objects, "normal", hidden=labels)
+
+    progress(0.8, "measuring angles against the exact normal of p + d·n")
+    measured = measure(hs, objects, id_view, normal_view, options.size)
+    depsgraph = _depsgraph(scene)
+    for method, ob in objects.items():
+        entry = metrics["methods"][method]
+        entry.update(measured["methods"][method])
+        entry["triangles"] = triangle_count(ob, depsgraph)
+
+    progress(0.9, "writing error.png")
+    columns = _columns(scene, camera, objects)
+    poster.write(os.path.join(options.out_dir, "error.png"), measured["angles"], measured["mask"], columns,
+                 hi=options.error_max_deg, title=f"{hs.pattern.title()} · amplitude {hs.amplitude:g}")
+
+    report = seams.seam_report(hs)
+    metrics.update({
+        "settings": _settings_dict(hs),
+        "mesh": {"resolution": options.resolution, "twin_resolution": options.twin_resolution, "size": options.size},
+        "image": {"width": options.width, "height": options.height, "samples": options.samples},
+        "seams": {"max_patch_jump": report.max_seam_jump, "open_seams": report.open_seams(1e-6 * max(abs(hs.amplitude), 1e-30)),
+                  "period_jump_x": report.period_jump_x, "period_jump_y": report.period_jump_y,
+                  "summary": report.lines()},
+        "blender": bpy.app.version_string,
+        "engine": "CYCLES (CPU)",
+    })
+    with open(os.path.join(options.out_dir, "metrics.json"), "w") as fh:
+        json.dump(_finite(metrics), fh, indent=2)
+    progress(1.0, "done")
+    return metrics
+
+
+def _columns(scene, camera, objects):
+    from bpy_extras.object_utils import world_to_camera_view
+
+    out = []
+    for method, ob in objects.items():
+        lo, hi = stage.world_bounds([ob])
+        x = world_to_camera_view(scene, camera, (lo + hi) / 2).x
+        out.append((x, compare_scene.LABELS[method]))
+    return out
+
+
+def _settings_dict(hs) -> dict:
+    d = asdict(hs)
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
+
+
+def _finite(obj):
+    """JSON has no NaN/inf: write them as null."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj

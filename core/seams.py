@@ -1,0 +1,74 @@
+"""The seam report: how well d∘q joins across the teapot's patch edges and across B's edges.
+
+The seed asks the reader to choose L (and t) so that the pattern joins continuously where two
+patches meet; this measures it.  Two patches sharing an edge see the same surface points with
+different (u, v), so h = d(f(q(u, v))) agrees there only for suitable L, t.  A jump is in the
+units of h (object units, amplitude included).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import height, teapot
+
+
+@dataclass(frozen=True)
+class SeamJump:
+    patch_a: int
+    edge_a: str
+    patch_b: int
+    edge_b: str
+    max_jump: float  # max |h_a - h_b| along the edge
+
+
+@dataclass(frozen=True)
+class SeamReport:
+    seams: tuple[SeamJump, ...]  # every shared patch edge, worst first
+    period_jump_x: float  # max |d̃(a, y) - d̃(b, y)| * |amplitude|  (B's vertical edges)
+    period_jump_y: float  # max |d̃(x, c) - d̃(x, d)| * |amplitude|
+    amplitude: float
+
+    @property
+    def worst(self) -> SeamJump | None:
+        return self.seams[0] if self.seams else None
+
+    @property
+    def max_seam_jump(self) -> float:
+        return self.seams[0].max_jump if self.seams else 0.0
+
+    def open_seams(self, tol: float) -> int:
+        """Shared edges whose jump exceeds ``tol`` (object units)."""
+        return sum(1 for s in self.seams if s.max_jump > tol)
+
+    def lines(self, tol: float | None = None) -> list[str]:
+        """A short human-readable summary."""
+        tol = 1e-6 * max(abs(self.amplitude), 1e-30) if tol is None else tol
+        out = [f"patch seams: {len(self.seams)} shared edges, {self.open_seams(tol)} open "
+               f"(jump > {tol:.3g}); largest jump {self.max_seam_jump:.4g}"]
+        if self.worst is not None and self.worst.max_jump > tol:
+            w = self.worst
+            out.append(f"  worst: patch {w.patch_a} {w.edge_a} / patch {w.patch_b} {w.edge_b}")
+        out.append(f"period edges of B: jump {self.period_jump_x:.3g} across x, {self.period_jump_y:.3g} across y")
+        return out
+
+
+def seam_report(settings: height.HeightSettings, samples: int = 65) -> SeamReport:
+    """Largest jump of h across every shared patch edge and across B's edges."""
+    t = np.linspace(0.0, 1.0, samples)
+    edges = teapot.shared_edges()
+    # Both sides of every shared edge in one evaluation each: (edges, samples, ...) arrays.
+    uva = np.stack([teapot.edge_uv(ea, t) for _, ea, _, _, _ in edges])
+    uvb = np.stack([teapot.edge_uv(eb, t[::-1] if rev else t) for _, _, _, eb, rev in edges])
+    pa = np.stack([np.broadcast_to(teapot.pole_axis(ka), (samples, 3)) for ka, *_ in edges])
+    pb = np.stack([np.broadcast_to(teapot.pole_axis(kb), (samples, 3)) for _, _, kb, _, _ in edges])
+    ha = height.evaluate(settings, uva, pa)[0]
+    hb = height.evaluate(settings, uvb, pb)[0]
+    worst = np.abs(ha - hb).max(axis=1)
+    jumps = [SeamJump(ka, ea, kb, eb, float(j)) for (ka, ea, kb, eb, _), j in zip(edges, worst)]
+    jumps.sort(key=lambda s: -s.max_jump)
+    period = height.periodicity_jump(settings)
+    amp = abs(float(settings.amplitude))
+    return SeamReport(tuple(jumps), amp * float(period["x"]), amp * float(period["y"]), float(settings.amplitude))

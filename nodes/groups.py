@@ -1,0 +1,163 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Data-block hygiene for generated node groups.
+
+A generated group carries two custom properties:
+
+* ``analytic_bump_hash``        -- what it was generated from: the caller's content hash with
+                                   ``EMITTER_VERSION`` folded in;
+* ``analytic_bump_fingerprint`` -- a digest of what it contained when generated (nodes, their
+                                   settings and input values, links, interface).
+
+``get_or_create_group`` reuses a group only when both still match, i.e. it was made from the
+same content by the same emitter and nobody has edited it since.  An edited group is never
+touched: a fresh one is built next to it (Blender names it "... .001").  Asking twice for the
+same content therefore gives the same group, never a duplicate.
+
+Moving, resizing, relabelling, selecting, hiding or colouring nodes, and frames, are not edits:
+they do not change what the group computes, so they are left out of the fingerprint.  Renaming
+a node is (conservatively) an edit.  Checking costs one pass over the group (about 30 ms for
+1500 nodes), so callers should ask when the content may have changed, not on every redraw.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+import bpy
+
+# Bump when the emitted trees change for the same content (node set, layout, interface).
+EMITTER_VERSION = 1
+
+HASH_KEY = "analytic_bump_hash"
+FINGERPRINT_KEY = "analytic_bump_fingerprint"
+
+# Node properties that change how a node looks, not what it computes.
+_COSMETIC = frozenset({
+    "rna_type", "type", "name", "label", "location", "location_absolute", "width", "height",
+    "dimensions", "parent", "select", "hide", "show_options", "show_preview", "show_texture",
+    "use_custom_color", "color", "color_tag", "warning_propagation", "inputs", "outputs",
+    "internal_links", "panel_states",
+})
+_COSMETIC_NODES = frozenset({"NodeFrame"})
+
+
+def versioned_hash(content_hash: str) -> str:
+    """The value stored in ``analytic_bump_hash``: content and emitter version together."""
+    text = f"analytic-bump-emitter-{EMITTER_VERSION}\n{content_hash}"
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _plain(value):
+    """A JSON-able form of an RNA value (floats keep their exact repr)."""
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        return value
+    if isinstance(value, bpy.types.ID):
+        return ["ID", value.name, value.library.filepath if value.library else ""]
+    if isinstance(value, (set, frozenset)):
+        return sorted(value)
+    try:
+        return [_plain(v) for v in value]
+    except TypeError:
+        return type(value).__name__  # never a repr: it may carry a memory address
+
+
+def _node_settings(node) -> list:
+    out = []
+    for prop in node.bl_rna.properties:
+        ident = prop.identifier
+        if ident in _COSMETIC or ident.startswith("bl_") or prop.type == "COLLECTION":
+            continue
+        if prop.is_readonly and prop.type != "POINTER":
+            continue
+        try:
+            value = getattr(node, ident)
+        except AttributeError:
+            continue
+        if prop.type == "POINTER" and not isinstance(value, bpy.types.ID) and value is not None:
+            continue  # nested structs (e.g. image user): not part of the computation we emit
+        out.append([ident, _plain(value)])
+    return out
+
+
+def _socket_values(sockets) -> list:
+    return [[s.identifier, _plain(s.default_value)] for s in sockets if hasattr(s, "default_value")]
+
+
+def _interface(tree) -> list:
+    items = []
+    for item in tree.interface.items_tree:
+        entry = [item.item_type, item.name]
+        if item.item_type == "SOCKET":
+            entry += [item.in_out, item.socket_type, item.identifier]
+            for attr in ("default_value", "min_value", "max_value"):
+                if hasattr(item, attr):
+                    entry.append([attr, _plain(getattr(item, attr))])
+        items.append(entry)
+    return items
+
+
+def fingerprint(tree) -> str:
+    """A digest of what ``tree`` computes: interface, nodes with their settings and socket
+    values, and links.  Cosmetic state (positions, labels, frames, selection) is ignored."""
+    nodes = []
+    for node in sorted(tree.nodes, key=lambda n: n.name):
+        if node.bl_idname in _COSMETIC_NODES:
+            continue
+        nodes.append([
+            node.name,
+            node.bl_idname,
+            _node_settings(node),
+            _socket_values(node.inputs),
+            _socket_values(node.outputs),
+        ])
+    links = sorted(
+        [link.from_node.name, link.from_socket.identifier, link.to_node.name,
+         link.to_socket.identifier, bool(getattr(link, "is_muted", False))]
+        for link in tree.links
+        if link.from_node.bl_idname not in _COSMETIC_NODES
+    )
+    doc = {"type": tree.bl_idname, "interface": _interface(tree), "nodes": nodes, "links": links}
+    return hashlib.sha256(json.dumps(doc, separators=(",", ":")).encode()).hexdigest()
+
+
+def is_unedited(tree) -> bool:
+    """True if ``tree`` still holds exactly what was generated into it."""
+    stored = tree.get(FINGERPRINT_KEY)
+    return stored is not None and stored == fingerprint(tree)
+
+
+def find_group(tree_type: str, content_hash: str):
+    """An existing, unedited group generated from ``content_hash``, or None."""
+    key = versioned_hash(content_hash)
+    for tree in bpy.data.node_groups:
+        if tree.bl_idname == tree_type and tree.get(HASH_KEY) == key and is_unedited(tree):
+            return tree
+    return None
+
+
+def get_or_create_group(name: str, tree_type: str, content_hash: str, build_fn):
+    """The group generated from ``content_hash``: an unedited existing one, else a new one.
+
+    ``build_fn(tree)`` fills a new, empty tree of ``tree_type`` ('ShaderNodeTree',
+    'GeometryNodeTree').  The new group is called ``name`` unless that name is taken, in which
+    case Blender appends ".001".  Edited groups are never modified.
+    """
+    tree = find_group(tree_type, content_hash)
+    if tree is not None:
+        return tree
+    tree = bpy.data.node_groups.new(name, tree_type)
+    try:
+        build_fn(tree)
+    except BaseException:
+        bpy.data.node_groups.remove(tree)
+        raise
+    tree[HASH_KEY] = versioned_hash(content_hash)
+    tree[FINGERPRINT_KEY] = fingerprint(tree)
+    return tree
+
+
+__all__ = [
+    "EMITTER_VERSION", "HASH_KEY", "FINGERPRINT_KEY", "versioned_hash", "fingerprint",
+    "is_unedited", "find_group", "get_or_create_group",
+]

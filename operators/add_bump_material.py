@@ -1,0 +1,89 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""``analytic_bump.add_bump_material``: shade the active teapot with an analytic bump."""
+
+import bpy
+
+from ..bump import material as bump_material
+from ..bump import properties, sync
+
+MATERIAL_PREFIX = "AB Bump · "
+
+
+def _material_for(ob, method: str):
+    """The object's managed material of ``method``: its own if it has one, else a new one."""
+    s = ob.analytic_bump
+    current = s.material if method == bump_material.ANALYTIC else s.bump_node_material
+    if current is not None:
+        return current
+    suffix = "" if method == bump_material.ANALYTIC else " (Bump node)"
+    mat = bump_material.new_material(MATERIAL_PREFIX + ob.name + suffix, method)
+    if method == bump_material.ANALYTIC:
+        s.material = mat
+    else:
+        s.bump_node_material = mat
+    return mat
+
+
+def apply(ob, owner, method: str = bump_material.ANALYTIC):
+    """Copy the height properties of ``owner`` into ``ob``'s settings, make or reuse the
+    material, put it on the mesh and sync.  Returns (material, error message or '')."""
+    missing = bump_material.missing_attributes(ob.data)
+    if missing:
+        return None, (f"{ob.name!r} lacks {', '.join(missing)}: add a Bézier Teapot (Add › Mesh) — "
+                      "the analytic bump needs its exact tangents, normal and patch UVs")
+    try:
+        sync.validated(properties.to_height_settings(owner))  # before anything changes
+    except ValueError as exc:
+        return None, str(exc)
+    with sync.suspended():
+        properties.copy_height_properties(owner, ob.analytic_bump)
+    mat = _material_for(ob, method)
+    error = sync.sync(ob)
+    if error:
+        return None, error
+    mats = ob.data.materials
+    if mat.name not in mats:
+        if len(mats) == 0:
+            mats.append(mat)
+        else:
+            mats[0] = mat
+    return mat, ""
+
+
+class AB_OT_add_bump_material(bpy.types.Operator):
+    """Shade the active teapot with a material whose normal comes from the analytic gradient of
+    a height pattern (reuses the object's material if it has one)"""
+
+    bl_idname = "analytic_bump.add_bump_material"
+    bl_label = "Add Bump Material"
+    bl_options = {"REGISTER", "UNDO"}
+    __annotations__ = properties.annotations()
+
+    @classmethod
+    def poll(cls, context):
+        ob = context.active_object
+        return ob is not None and ob.type == "MESH"
+
+    def invoke(self, context, event):
+        # Start from the object's current settings, so the redo panel edits them.
+        properties.copy_height_properties(context.active_object.analytic_bump, self)
+        return self.execute(context)
+
+    def draw(self, context):
+        properties.draw_height_properties(self.layout, self)
+
+    def execute(self, context):
+        ob = context.active_object
+        if ob is None or ob.type != "MESH":
+            self.report({"ERROR"}, "Select a mesh (a Bézier Teapot) first")
+            return {"CANCELLED"}
+        mat, error = apply(ob, self)
+        if error:
+            self.report({"ERROR"}, error)
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"{mat.name}: {ob.analytic_bump.pattern.title()} pattern")
+        return {"FINISHED"}
+
+
+CLASSES = (AB_OT_add_bump_material,)
+MENUS = ()

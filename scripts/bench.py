@@ -1,0 +1,117 @@
+"""Benchmark: how fast the Bézier teapot mesh is built (not a test).
+
+    python scripts/bench.py [--resolutions 15 64 256] [--repeat 5]     # with the bpy module
+    blender -b --factory-startup --python-exit-code 1 -P scripts/bench.py -- [options]
+
+Prints a table per resolution: the median (or ``--stat min``) over ``--repeat`` runs, after one
+warm-up run, of the build's steps as ``mesh.build.teapot_mesh`` times them -- evaluation (Bézier
+grids and their float32 copies), topology (index arrays; positions, edges, corners, faces into
+the mesh), attributes (UV map, named attributes), normals (custom normals, smooth shading) --
+and their sum ("build"); then the whole ``mesh.primitive_bezier_teapot_add`` call as a script
+makes it ("operator": build, object, placement) with vertices per second through it, and as the
+Add menu makes it ("+undo": with the undo push, which writes the undo step).  Times in ms.
+"""
+
+import os
+import statistics
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import _bootstrap  # noqa: E402  (sibling module; works under blender -P and python)
+
+# The issue's targets on a 2-core machine, through the operator (ms).
+TARGETS_MS = {15: 15.0, 64: 120.0, 256: 2000.0}
+STEPS = ("evaluation", "topology", "attributes", "normals")
+
+
+def parser():
+    p = _bootstrap.ArgumentParser(prog="bench.py", description="Time the Bézier teapot mesh build.")
+    p.add_argument("--resolutions", type=_bootstrap.int_in(1, 512), nargs="+", default=[15, 64, 256],
+                   help="segments per patch edge (default 15 64 256)")
+    p.add_argument("--repeat", type=_bootstrap.int_in(1, 1000), default=5,
+                   help="timed runs per resolution (default 5)")
+    p.add_argument("--stat", choices=("median", "min"), default="median",
+                   help="statistic over the runs (default median; min is steadier on a busy machine)")
+    return p
+
+
+def time_build(build, resolution):
+    """Step timings (s) of one mesh build, and its total; the mesh is removed afterwards."""
+    import bpy
+
+    steps = {}
+    t0 = time.perf_counter()
+    mesh = build.teapot_mesh(resolution, timings=steps)
+    steps["build"] = time.perf_counter() - t0
+    steps["vertices"] = len(mesh.vertices)
+    bpy.data.meshes.remove(mesh)
+    return steps
+
+
+def time_operator(resolution, undo=False):
+    """Seconds for one operator call ('EXEC_DEFAULT'; ``undo`` pushes an undo step like the UI);
+    the object and mesh are removed afterwards."""
+    import bpy
+
+    if undo:  # a fresh file: an empty undo stack, started explicitly (headless has none)
+        bpy.ops.wm.read_homefile(use_empty=True)
+        bpy.ops.ed.undo_push(message="bench")
+    t0 = time.perf_counter()
+    result = bpy.ops.mesh.primitive_bezier_teapot_add("EXEC_DEFAULT", undo, resolution=resolution)
+    elapsed = time.perf_counter() - t0
+    if result != {"FINISHED"}:
+        raise _bootstrap.ScriptError(f"the operator failed at resolution {resolution}: {result}")
+    obj = bpy.context.active_object
+    mesh = obj.data
+    bpy.data.objects.remove(obj)
+    bpy.data.meshes.remove(mesh)
+    return elapsed
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(_bootstrap.script_args() if argv is None else argv)
+    addon = _bootstrap.enable_addon()
+    import importlib
+
+    import bpy
+    import numpy as np
+
+    build = importlib.import_module(addon.__name__ + ".mesh.build")
+    bpy.ops.wm.read_homefile(use_empty=True)
+
+    stat = statistics.median if args.stat == "median" else min
+    print(f"Blender {bpy.app.version_string}, Python {sys.version.split()[0]}, numpy {np.__version__}, "
+          f"{os.cpu_count()} CPUs, load {_load()}; {args.stat} of {args.repeat} runs after a warm-up, ms")
+    head = ("N", "vertices", *STEPS, "build", "operator", "Mvert/s", "+undo", "target")
+    print(" ".join(f"{h:>10}" for h in head))
+    for n in args.resolutions:
+        time_build(build, n)  # warm-up: caches, allocator, first-touch pages
+        time_operator(n)
+        runs = [time_build(build, n) for _ in range(args.repeat)]
+        ops = [time_operator(n) for _ in range(args.repeat)]
+        undos = [time_operator(n, undo=True) for _ in range(args.repeat)]
+        bpy.ops.wm.read_homefile(use_empty=True)  # drop the undo steps
+        med = {k: stat(r[k] for r in runs) for k in (*STEPS, "build")}
+        op, undo = stat(ops), stat(undos)
+        verts = runs[0]["vertices"]
+        target = TARGETS_MS.get(n)
+        verdict = "" if target is None else f"{'ok' if op * 1e3 <= target else 'SLOW'} <={target:g}"
+        cells = [f"{n:>10}", f"{verts:>10,}"] + [f"{1e3 * med[k]:>10.1f}" for k in (*STEPS, "build")]
+        cells += [f"{1e3 * op:>10.1f}", f"{verts / op / 1e6:>10.2f}", f"{1e3 * undo:>10.1f}", f"{verdict:>10}"]
+        print(" ".join(cells), flush=True)
+    print(f"load after: {_load()}")
+    return 0
+
+
+def _load() -> str:
+    """The 1-minute load average (other processes skew timings on a small machine)."""
+    try:
+        return f"{os.getloadavg()[0]:.2f}"
+    except (AttributeError, OSError):
+        return "n/a"
+
+
+if __name__ == "__main__":
+    _bootstrap.run(main)

@@ -1,0 +1,108 @@
+"""The side-by-side comparison: analytic bump, true displacement, Blender's Bump node.
+
+    blender -b --python-exit-code 1 -P scripts/compare.py -- --out out/
+    python scripts/compare.py --out out/          # with the bpy module
+
+Writes compare.png, error.png and metrics.json into --out, and prints the metrics table and
+the seam report.  Bad arguments: a one-line error and exit status 2.
+"""
+
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import _bootstrap  # noqa: E402  (sibling module; works under blender -P and python)
+
+PATTERNS = ("WAVES", "DIMPLES", "SCALES", "TILES", "SCRATCHES", "ROUGH", "EXPRESSION")
+
+
+def floats(count):
+    def parse(text):
+        parts = [p for p in text.replace(",", " ").split() if p]
+        if len(parts) != count:
+            raise _bootstrap.argparse.ArgumentTypeError(f"expected {count} numbers, got {text!r}")
+        return tuple(_bootstrap.finite_float(p) for p in parts)
+
+    return parse
+
+
+def parser():
+    p = _bootstrap.ArgumentParser(prog="compare.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", required=True, help="output folder (created)")
+    p.add_argument("--pattern", type=str.upper, choices=PATTERNS, default="SCALES", help="height pattern (default SCALES)")
+    p.add_argument("--expression", default="", help="d̃(x, y) for --pattern EXPRESSION")
+    p.add_argument("--expression-params", default="", help="its named parameters, e.g. 'k=3, a=0.5'")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="a pattern parameter (repeatable), e.g. --param rows=6")
+    p.add_argument("--amplitude", type=_bootstrap.finite_float, default=None, help="height amplitude in object units")
+    p.add_argument("--matrix", type=floats(4), default=None, metavar="'m0 m1 m2 m3'", help="pattern matrix L, row-major")
+    p.add_argument("--offset", type=floats(2), default=None, metavar="'t0 t1'", help="pattern offset t")
+    p.add_argument("--period-min", type=floats(2), default=None, metavar="'a c'")
+    p.add_argument("--period-max", type=floats(2), default=None, metavar="'b d'")
+    p.add_argument("--pole-fade", type=_bootstrap.finite_float, default=None, help="fade width at collapsed edges (0 = off)")
+    p.add_argument("--resolution", type=_bootstrap.int_in(1, 256), default=32, help="segments per patch edge of the bump teapots")
+    p.add_argument("--twin-resolution", type=_bootstrap.int_in(1, 256), default=128, help="... of the displaced twin")
+    p.add_argument("--size", type=_bootstrap.positive_float, default=1.0, help="teapot scale")
+    p.add_argument("--width", type=_bootstrap.int_in(64, 8192), default=960)
+    p.add_argument("--height", type=_bootstrap.int_in(32, 8192), default=360)
+    p.add_argument("--samples", type=_bootstrap.int_in(1, 4096), default=32)
+    return p
+
+
+def height_settings(args, core_height):
+    kw = {"pattern": args.pattern}
+    for name in ("amplitude", "matrix", "offset", "period_min", "period_max", "pole_fade"):
+        value = getattr(args, name)
+        if value is not None:
+            kw[name] = value
+    if args.pattern == "EXPRESSION":
+        if not args.expression.strip():
+            raise _bootstrap.ScriptError("--pattern EXPRESSION needs --expression")
+        kw["expression"] = args.expression
+    params = {}
+    for item in args.param:
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise _bootstrap.ScriptError(f"--param expects NAME=VALUE, got {item!r}")
+        try:
+            params[name.strip()] = _bootstrap.finite_float(value)
+        except _bootstrap.argparse.ArgumentTypeError as exc:
+            raise _bootstrap.ScriptError(f"--param {name.strip()}: {exc}") from None
+    kw["params"] = params
+    return kw
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(_bootstrap.script_args() if argv is None else argv)
+    out = _bootstrap.output_dir(args.out)
+    addon = _bootstrap.enable_addon()
+    import bpy
+
+    core_height = addon.core.height
+    kw = height_settings(args, core_height)
+    try:
+        if args.pattern == "EXPRESSION" and args.expression_params.strip():
+            kw["expression_params"] = addon.core.expr.parse.parse_parameters(args.expression_params)
+        settings = core_height.HeightSettings(**kw)
+        settings.validate()
+        settings.pattern_obj()
+    except ValueError as exc:
+        raise _bootstrap.ScriptError(str(exc)) from None
+    bpy.ops.wm.read_homefile(use_empty=True)
+    options = addon.compare.run.Options(out_dir=out, settings=settings, resolution=args.resolution,
+                                        twin_resolution=args.twin_resolution, size=args.size,
+                                        width=args.width, height=args.height, samples=args.samples)
+    try:
+        metrics = addon.compare.run.run(options)
+    except (ValueError, MemoryError) as exc:
+        raise _bootstrap.ScriptError(str(exc)) from None
+    print(addon.compare.report.table(metrics))
+    for line in metrics["seams"]["summary"]:
+        print(line)
+    print(f"wrote {', '.join(os.path.join(out, f) for f in addon.compare.run.FILES)}")
+    return 0
+
+
+if __name__ == "__main__":
+    _bootstrap.run(main)

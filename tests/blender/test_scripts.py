@@ -1,0 +1,66 @@
+"""The headless scripts as users run them: a separate process each (python + the bpy module)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from ..conftest import REPO
+
+pytest.importorskip("bpy")
+
+
+def run_script(name, *args, timeout=600):
+    return subprocess.run([sys.executable, str(REPO / "scripts" / name), *args], capture_output=True,
+                          text=True, timeout=timeout, cwd=str(REPO))
+
+
+def one_line_error(r):
+    lines = [ln for ln in r.stderr.strip().splitlines() if ln.strip()]
+    assert lines, r.stdout
+    assert "Traceback" not in r.stderr, r.stderr
+    return lines[-1]
+
+
+def test_render_writes_a_png(tmp_path):
+    out = tmp_path / "teapot.png"
+    r = run_script("render.py", "--out", str(out), "--resolution", "4", "--samples", "1", "--width", "64", "--height", "48")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert out.stat().st_size > 500
+
+
+@pytest.mark.parametrize("args", [["--out"], ["--out", "x.png", "--resolution", "0"],
+                                  ["--out", "x.png", "--samples", "many"], ["--bogus"]])
+def test_render_bad_arguments(args, tmp_path):
+    r = run_script("render.py", *args)
+    assert r.returncode == 2
+    assert "error" in one_line_error(r)
+
+
+def test_compare_writes_the_three_files(tmp_path):
+    r = run_script("compare.py", "--out", str(tmp_path), "--resolution", "4", "--twin-resolution", "8",
+                   "--width", "160", "--height", "64", "--samples", "2", "--pattern", "waves")
+    assert r.returncode == 0, r.stdout + r.stderr
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert set(metrics["methods"]) == {"bump", "displacement", "bump_node"}
+    assert (tmp_path / "compare.png").stat().st_size > 500
+    assert (tmp_path / "error.png").stat().st_size > 500
+    assert "median" in r.stdout
+
+
+@pytest.mark.parametrize("args,status", [
+    (["--out", "OUT", "--pattern", "nope"], 2),
+    (["--out", "OUT", "--matrix", "1 2 3"], 2),
+    (["--out", "OUT", "--amplitude", "nan"], 2),
+    (["--out", "OUT", "--pattern", "EXPRESSION", "--expression", "__import__('os')"], 1),
+    (["--out", "OUT", "--period-min", "1 1", "--period-max", "0 0"], 1),
+])
+def test_compare_bad_arguments(args, status, tmp_path):
+    args = [str(tmp_path / "o") if a == "OUT" else a for a in args]
+    r = run_script("compare.py", *args)
+    assert r.returncode == status, r.stdout + r.stderr
+    assert "error" in one_line_error(r)
