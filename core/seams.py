@@ -72,3 +72,15 @@ def seam_report(settings: height.HeightSettings, samples: int = 65) -> SeamRepor
     period = height.periodicity_jump(settings)
     amp = abs(float(settings.amplitude))
     return SeamReport(tuple(jumps), amp * float(period["x"]), amp * float(period["y"]), float(settings.amplitude))
+
+
+def period_warning(settings: height.HeightSettings, rtol: float = 1e-6) -> str:
+    """A warning when d̃ does not agree on opposite sides of B (so d∘q has a seam wherever f
+    wraps), with the size of the jump; '' when it is periodic.  Library patterns are periodic by
+    construction; a user expression may not be."""
+    jump = height.periodicity_jump(settings)
+    tol = rtol * max(jump["scale"], 1e-12)
+    if jump["x"] <= tol and jump["y"] <= tol:
+        return ""
+    return (f"d̃ does not agree on opposite sides of B: jumps of {jump['x']:.3g} across x and "
+            f"{jump['y']:.3g} across y (max |d̃| {jump['scale']:.3g}), so d∘q has seams where it wraps")

@@ -5,6 +5,7 @@ import bpy
 
 from ..bump import material as bump_material
 from ..bump import properties, sync
+from ..core import seams
 
 MATERIAL_PREFIX = "AB Bump · "
 
@@ -81,7 +82,11 @@ class AB_OT_add_bump_material(bpy.types.Operator):
         if error:
             self.report({"ERROR"}, error)
             return {"CANCELLED"}
-        self.report({"INFO"}, f"{mat.name}: {ob.analytic_bump.pattern.title()} pattern")
+        warning = seams.period_warning(sync.height_settings(ob))
+        if warning:
+            self.report({"WARNING"}, warning)
+        else:
+            self.report({"INFO"}, f"{mat.name}: {ob.analytic_bump.pattern.title()} pattern")
         return {"FINISHED"}
 
 

@@ -89,6 +89,9 @@ def main(argv=None) -> int:
         settings.pattern_obj()
     except ValueError as exc:
         raise _bootstrap.ScriptError(str(exc)) from None
+    warning = addon.core.seams.period_warning(settings)
+    if warning:
+        print(f"compare.py: warning: {warning}", file=sys.stderr)
     bpy.ops.wm.read_homefile(use_empty=True)
     options = addon.compare.run.Options(out_dir=out, settings=settings, resolution=args.resolution,
                                         twin_resolution=args.twin_resolution, size=args.size,

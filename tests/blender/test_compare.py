@@ -82,3 +82,34 @@ def test_renders_have_no_black_or_nan_pixels_on_the_teapots(comparison, ab):
     inner = outside & np.roll(on_teapot, 1, 0) & np.roll(on_teapot, -1, 0) & np.roll(on_teapot, 1, 1) & np.roll(on_teapot, -1, 1)
     assert lum[inner].min() > 0.02, "black pixels on a teapot"
     assert np.isfinite(picture).all()
+
+
+def test_compare_operator_uses_the_active_teapots_settings(clean_scene, ab, addon, tmp_path):
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=4) == {"FINISHED"}
+    ob = bpy.context.active_object
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="TILES", amplitude=0.015) == {"FINISHED"}
+    assert bpy.ops.analytic_bump.compare(out_dir=str(tmp_path), resolution=4, twin_resolution=8,
+                                         width=128, height=48, samples=1) == {"FINISHED"}
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert saved["settings"]["pattern"] == "TILES"
+    assert saved["settings"]["amplitude"] == pytest.approx(0.015)
+    assert bpy.context.window.scene.name == ab.run.SCENE_NAME
+    # running it again replaces the comparison scene instead of piling up copies
+    bpy.context.window.scene = bpy.data.scenes["Scene"]
+    bpy.context.view_layer.objects.active = ob
+    assert bpy.ops.analytic_bump.compare(out_dir=str(tmp_path), resolution=4, twin_resolution=8,
+                                         width=128, height=48, samples=1) == {"FINISHED"}
+    assert [s.name for s in bpy.data.scenes].count(ab.run.SCENE_NAME) == 1
+    assert not [s.name for s in bpy.data.scenes if s.name.startswith(ab.run.SCENE_NAME + ".")]
+
+
+def test_panel_seam_report_for_the_active_teapot(clean_scene, addon):
+    seam_cache = importlib.import_module(f"{addon.__name__}.ui.seam_cache")
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=4) == {"FINISHED"}
+    ob = bpy.context.active_object
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES") == {"FINISHED"}
+    report = seam_cache.report_for(ob)
+    assert report.open_seams(1e-6) == 4  # the bottom meets the body reversed (core test)
+    assert seam_cache.report_for(ob) is report  # cached
+    ob.analytic_bump.pattern = "DIMPLES"
+    assert seam_cache.report_for(ob).open_seams(1e-6) == 0

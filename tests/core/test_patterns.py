@@ -277,3 +277,15 @@ def test_get_pattern():
         patterns.get_pattern("EXPRESSION", "b*x")
     with pytest.raises(ExpressionError, match="finite"):
         patterns.expression_pattern("a*x", {"a": math.inf})
+
+
+def test_period_warning_names_the_jump():
+    from analytic_bump.core import height, seams
+
+    periodic = height.HeightSettings(pattern="EXPRESSION", expression="sin(2*pi*x)*cos(2*pi*y)")
+    assert seams.period_warning(periodic) == ""
+    broken = height.HeightSettings(pattern="EXPRESSION", expression="x*x")
+    message = seams.period_warning(broken)
+    assert "opposite sides of B" in message and "jumps of 1 across x" in message
+    for pid in ("WAVES", "DIMPLES", "SCALES", "TILES", "SCRATCHES", "ROUGH"):
+        assert seams.period_warning(height.HeightSettings(pattern=pid)) == "", pid
