@@ -3,6 +3,7 @@
 
 import bpy
 
+from ..selection import active_mesh
 from ..bump import material as bump_material
 from ..bump import properties, sync
 from ..core import seams
@@ -62,8 +63,7 @@ class AB_OT_add_bump_material(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        ob = context.active_object
-        return ob is not None and ob.type == "MESH"
+        return active_mesh(context) is not None
 
     def invoke(self, context, event):
         # Start from the object's current settings, so the redo panel edits them.
@@ -74,8 +74,8 @@ class AB_OT_add_bump_material(bpy.types.Operator):
         properties.draw_height_properties(self.layout, self)
 
     def execute(self, context):
-        ob = context.active_object
-        if ob is None or ob.type != "MESH":
+        ob = active_mesh(context)
+        if ob is None:
             self.report({"ERROR"}, "Select a mesh (a Bézier Teapot) first")
             return {"CANCELLED"}
         mat, error = apply(ob, self)

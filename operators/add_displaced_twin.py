@@ -3,6 +3,7 @@
 
 import bpy
 
+from ..selection import active_mesh
 from ..bump import twin as bump_twin
 from ..mesh import build as mesh_build
 
@@ -24,12 +25,11 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        ob = context.active_object
-        return ob is not None and ob.type == "MESH"
+        return active_mesh(context) is not None
 
     def execute(self, context):
-        source = context.active_object
-        if source is None or source.type != "MESH":
+        source = active_mesh(context)
+        if source is None:
             self.report({"ERROR"}, "Select a mesh (a Bézier Teapot) first")
             return {"CANCELLED"}
         if source.analytic_bump.source is not None:

@@ -4,21 +4,33 @@
 import bpy
 
 from ..bump import properties
+from ..selection import active_mesh
 from . import seam_cache
 
 
-class AB_PT_main(bpy.types.Panel):
-    bl_label = "Analytic Bump"
-    bl_idname = "AB_PT_main"
+class _SidebarPanel:
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
     bl_category = "Analytic Bump"
 
+
+class _MeshSubPanel(_SidebarPanel):
+    bl_parent_id = "AB_PT_main"
+
+    @classmethod
+    def poll(cls, context):
+        return active_mesh(context) is not None
+
+
+class AB_PT_main(_SidebarPanel, bpy.types.Panel):
+    bl_label = "Analytic Bump"
+    bl_idname = "AB_PT_main"
+
     def draw(self, context):
         layout = self.layout
         layout.operator("mesh.primitive_bezier_teapot_add", icon="MESH_DATA")
-        ob = context.active_object
-        if ob is None or ob.type != "MESH":
+        ob = active_mesh(context)
+        if ob is None:
             layout.label(text="Select a teapot to shade it", icon="INFO")
             return
         source = ob.analytic_bump.source or ob
@@ -35,18 +47,9 @@ class AB_PT_main(bpy.types.Panel):
         col.operator("analytic_bump.compare", icon="IMAGE_REFERENCE")
 
 
-class AB_PT_height(bpy.types.Panel):
+class AB_PT_height(_MeshSubPanel, bpy.types.Panel):
     bl_label = "Height Pattern"
     bl_idname = "AB_PT_height"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "Analytic Bump"
-    bl_parent_id = "AB_PT_main"
-
-    @classmethod
-    def poll(cls, context):
-        ob = context.active_object
-        return ob is not None and ob.type == "MESH"
 
     def draw(self, context):
         ob = context.active_object
@@ -56,21 +59,12 @@ class AB_PT_height(bpy.types.Panel):
         properties.draw_height_properties(layout, source.analytic_bump)
 
 
-class AB_PT_seams(bpy.types.Panel):
+class AB_PT_seams(_MeshSubPanel, bpy.types.Panel):
     """The seed's experiment made visible: does the pattern join across patch edges?"""
 
     bl_label = "Seams"
     bl_idname = "AB_PT_seams"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "Analytic Bump"
-    bl_parent_id = "AB_PT_main"
     bl_options = {"DEFAULT_CLOSED"}
-
-    @classmethod
-    def poll(cls, context):
-        ob = context.active_object
-        return ob is not None and ob.type == "MESH"
 
     def draw(self, context):
         ob = context.active_object

@@ -56,3 +56,12 @@ def clean_scene(addon):
     scene.render.engine = "CYCLES"
     scene.cycles.device = "CPU"
     return scene
+
+
+def addon_modules(addon, **aliases):
+    """A namespace of the installed add-on's modules: ``addon_modules(addon, sync="bump.sync")``
+    gives ``.sync`` = ``bl_ext.user_default.analytic_bump.bump.sync``."""
+    import types
+
+    return types.SimpleNamespace(**{alias: importlib.import_module(f"{addon.__name__}.{dotted}")
+                                    for alias, dotted in aliases.items()})

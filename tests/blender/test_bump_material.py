@@ -7,12 +7,13 @@ gives (patch, u, v) and the normal the shader computed there.
 
 from __future__ import annotations
 
-import importlib
 
 import numpy as np
 import pytest
 
 bpy = pytest.importorskip("bpy")
+
+from .conftest import addon_modules  # noqa: E402
 
 from . import bake  # noqa: E402
 
@@ -23,18 +24,7 @@ MARGIN = 0.02  # tile-relative gap so neighbouring tiles never share texels
 
 @pytest.fixture(scope="module")
 def ab(addon):
-    def mod(name):
-        return importlib.import_module(f"{addon.__name__}.{name}")
-
-    class NS:
-        height = mod("core.height")
-        bump = mod("core.bump")
-        teapot = mod("core.teapot")
-        material = mod("bump.material")
-        sync = mod("bump.sync")
-        properties = mod("bump.properties")
-
-    return NS
+    return addon_modules(addon, height="core.height", bump="core.bump", teapot="core.teapot", material="bump.material", sync="bump.sync", properties="bump.properties")
 
 
 def add_teapot(resolution=64, **kw):

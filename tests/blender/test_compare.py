@@ -11,19 +11,12 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
+from .conftest import addon_modules  # noqa: E402
+
 
 @pytest.fixture(scope="module")
 def ab(addon):
-    def mod(name):
-        return importlib.import_module(f"{addon.__name__}.{name}")
-
-    class NS:
-        height = mod("core.height")
-        run = mod("compare.run")
-        views = mod("compare.views")
-        scene = mod("compare.scene")
-
-    return NS
+    return addon_modules(addon, height="core.height", run="compare.run", views="compare.views", scene="compare.scene")
 
 
 @pytest.fixture(scope="module")

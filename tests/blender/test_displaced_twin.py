@@ -3,27 +3,18 @@ bump material's settings."""
 
 from __future__ import annotations
 
-import importlib
 
 import numpy as np
 import pytest
 
 bpy = pytest.importorskip("bpy")
 
+from .conftest import addon_modules  # noqa: E402
+
 
 @pytest.fixture(scope="module")
 def ab(addon):
-    def mod(name):
-        return importlib.import_module(f"{addon.__name__}.{name}")
-
-    class NS:
-        height = mod("core.height")
-        bump = mod("core.bump")
-        teapot = mod("core.teapot")
-        sync = mod("bump.sync")
-        material = mod("bump.material")
-
-    return NS
+    return addon_modules(addon, height="core.height", bump="core.bump", teapot="core.teapot", sync="bump.sync", material="bump.material")
 
 
 def teapot_with_twin(resolution=16, twin_resolution=24, size=1.0, **settings):

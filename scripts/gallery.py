@@ -1,0 +1,65 @@
+"""Render every library pattern on the teapot with the analytic bump (the README's pictures).
+
+    python scripts/gallery.py --out docs/images [--size 320x240] [--samples 16]
+    blender -b --python-exit-code 1 -P scripts/gallery.py -- --out docs/images
+"""
+
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import _bootstrap  # noqa: E402
+
+# Per pattern: settings that show it well on the teapot (amplitude in object units).
+SHOWCASE = {
+    "WAVES": {"amplitude": 0.02},
+    "DIMPLES": {"amplitude": 0.03},
+    "SCALES": {"amplitude": 0.015},
+    "TILES": {"amplitude": 0.02},
+    "SCRATCHES": {"amplitude": -0.01},
+    "ROUGH": {"amplitude": 0.02},
+}
+
+
+def size(text):
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise _bootstrap.argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT, got {text!r}") from None
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise _bootstrap.argparse.ArgumentTypeError(f"{text} is outside 16..4096")
+    return w, h
+
+
+def main(argv=None) -> int:
+    p = _bootstrap.ArgumentParser(prog="gallery.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--size", type=size, default=(320, 240))
+    p.add_argument("--samples", type=_bootstrap.int_in(1, 4096), default=16)
+    p.add_argument("--resolution", type=_bootstrap.int_in(1, 256), default=48)
+    args = p.parse_args(_bootstrap.script_args() if argv is None else argv)
+    out = _bootstrap.output_dir(args.out)
+    addon = _bootstrap.enable_addon()
+    import bpy
+
+    studio = addon.studio
+    for pattern, settings in SHOWCASE.items():
+        bpy.ops.wm.read_homefile(use_empty=True)
+        scene = bpy.context.scene
+        studio.stage.set_output(scene, *args.size)
+        studio.engines.use_cycles_cpu(scene, samples=args.samples)
+        studio.engines.use_standard_view(scene)
+        bpy.ops.mesh.primitive_bezier_teapot_add(resolution=args.resolution)
+        ob = bpy.context.active_object
+        bpy.ops.analytic_bump.add_bump_material(pattern=pattern, **settings)
+        studio.stage.add_camera(scene, [ob])
+        studio.stage.add_lights(scene)
+        path = os.path.join(out, f"pattern_{pattern.lower()}.png")
+        studio.stage.render_still(scene, path)
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    _bootstrap.run(main)
