@@ -238,3 +238,28 @@ def test_expression_pattern_in_the_material(clean_scene, ab):
     hs = ab.sync.height_settings(ob)
     angles, _, _ = measured_angles(ab, ob, hs)
     assert np.median(angles) <= 0.05
+
+
+def test_strength_distance_invert_follow_the_bump_node_conventions(clean_scene, ab):
+    """AB Bump's Strength/Distance/Invert act as the Bump node's: invert = negated height,
+    distance scales it, strength 0 gives the surface normal -- checked against core.bump."""
+    ob = add_teapot(64)
+    add_atlas(ob)
+    hs = shade(ob, ab, pattern="DIMPLES", amplitude=0.02)
+    node = ob.data.materials[0].node_tree.nodes["AB Bump"]
+    patch, u, v = atlas_texels()
+    for strength, distance, invert in ((1.0, 1.0, 1.0), (1.0, 2.5, 0.0), (0.0, 1.0, 0.0), (0.4, 1.0, 0.0)):
+        node.inputs["Strength"].default_value = strength
+        node.inputs["Distance"].default_value = distance
+        node.inputs["Invert"].default_value = invert
+        rgb, covered = bake_bump_normal(ob)
+        inside = covered & (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)
+        got = rgb[inside] / np.linalg.norm(rgb[inside], axis=-1, keepdims=True)
+        P, U, V = patch[inside], u[inside], v[inside]
+        d = ab.teapot.evaluate_points(P, U, V)
+        pole = np.array([ab.teapot.pole_axis(k) for k in range(32)])[P]
+        _, gu, gv = ab.height.evaluate(hs, np.stack([U, V], -1), pole)
+        ref = ab.bump.first_order_normal(d["dp_du"], d["dp_dv"], d["normal"], gu, gv,
+                                         distance=distance, strength=strength, invert=bool(invert))
+        away = ~(np.isin(P, POLES) & (V < 1.0 / 64))  # the pole row: see the test above
+        assert np.median(ab.bump.angle_deg(got, ref)[away]) <= 0.05, (strength, distance, invert)

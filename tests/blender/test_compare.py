@@ -23,9 +23,9 @@ def ab(addon):
 def comparison(addon, ab, tmp_path_factory):
     bpy.ops.wm.read_homefile(use_empty=True)
     out = str(tmp_path_factory.mktemp("compare"))
-    hs = ab.height.HeightSettings(pattern="SCALES", amplitude=0.02)
-    metrics = ab.run.run(ab.run.Options(out_dir=out, settings=hs, resolution=12, twin_resolution=48,
-                                        width=320, height=120, samples=4), progress=lambda f, m: None)
+    hs = ab.height.HeightSettings(pattern="DIMPLES", amplitude=0.02)
+    metrics = ab.run.run(ab.run.Options(out_dir=out, settings=hs, resolution=16, twin_resolution=64,
+                                        width=480, height=180, samples=4), progress=lambda f, m: None)
     return out, metrics
 
 

@@ -111,3 +111,21 @@ def test_twin_again_reuses_the_twin(clean_scene, ab):
     assert twins == [twin]
     assert len(twin.data.vertices) == 32 * 13 * 13
     assert not [m for m in bpy.data.meshes if m.users == 0]
+
+
+def test_undo_of_material_and_twin(clean_scene, ab):
+    """Each step undoes on its own, as from the UI (operators called with an undo push)."""
+    bpy.ops.ed.undo_push(message="start")  # headless Blender starts without an undo stack
+    assert bpy.ops.mesh.primitive_bezier_teapot_add("EXEC_DEFAULT", True, resolution=4) == {"FINISHED"}
+    assert bpy.ops.analytic_bump.add_bump_material("EXEC_DEFAULT", True, pattern="SCALES") == {"FINISHED"}
+    assert bpy.ops.analytic_bump.add_displaced_twin("EXEC_DEFAULT", True, resolution=6) == {"FINISHED"}
+    assert len(bpy.data.objects) == 2
+    assert bpy.ops.ed.undo() == {"FINISHED"}  # the twin goes
+    assert [o.name for o in bpy.data.objects] == ["Teapot"]
+    ob = bpy.data.objects["Teapot"]
+    assert ob.analytic_bump.material is not None and ob.analytic_bump.pattern == "SCALES"
+    assert bpy.ops.ed.undo() == {"FINISHED"}  # the material goes
+    ob = bpy.data.objects["Teapot"]
+    assert ob.analytic_bump.material is None and len(ob.data.materials) == 0
+    assert bpy.ops.ed.redo() == {"FINISHED"}
+    assert bpy.data.objects["Teapot"].analytic_bump.material is not None
