@@ -12,7 +12,7 @@ drives the bump material and this modifier alike.
 from __future__ import annotations
 
 from .groups import get_or_create_group
-from .height_group import HEIGHT, height_group, _new_interface_socket
+from .height_group import HEIGHT, height_group, new_interface_socket
 
 NAME_PREFIX = "AB Displace · "
 FROM_MESH = {"UV": "patch_uv", "Pole Axis": "pole_axis"}  # height input -> point attribute
@@ -32,7 +32,7 @@ def parameter_sockets(hg):
 def build(tree, hg) -> None:
     tree.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
     for sock in parameter_sockets(hg):
-        _new_interface_socket(tree, sock)
+        new_interface_socket(tree, sock)
     tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
     nodes, links = tree.nodes, tree.links
 

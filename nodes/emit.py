@@ -119,14 +119,22 @@ def label(n) -> str:
     return text
 
 
+def socket_by_identifier(sockets, identifier: str):
+    """The socket of ``sockets`` with this identifier (names can repeat, identifiers cannot)."""
+    for sock in sockets:
+        if sock.identifier == identifier:
+            return sock
+    raise KeyError(f"no socket {identifier!r}")
+
+
 def input_socket(node, identifier: str):
     """``node``'s input with this identifier.  Needed where several inputs share a name (the
     Math node's three inputs are all called "Value": identifiers Value, Value_001, Value_002;
     Vector Math's Vector, Vector_001, ...), which name lookup cannot tell apart."""
-    for sock in node.inputs:
-        if sock.identifier == identifier:
-            return sock
-    raise KeyError(f"{node.bl_idname} has no input {identifier!r}")
+    try:
+        return socket_by_identifier(node.inputs, identifier)
+    except KeyError:
+        raise KeyError(f"{node.bl_idname} has no input {identifier!r}") from None
 
 
 def _math_node(tree, n, socket_of):

@@ -23,7 +23,7 @@ import hashlib
 import bpy
 
 from ..core.expr.graph import structural_key
-from .emit import emit
+from .emit import emit, socket_by_identifier
 from .groups import get_or_create_group
 from .layout import arrange
 
@@ -97,16 +97,6 @@ def new_interface_socket(tree, sock):
     return item
 
 
-_new_interface_socket = new_interface_socket  # the name nodes.displace_group imports
-
-
-def _by_identifier(sockets, identifier: str):
-    for s in sockets:
-        if s.identifier == identifier:
-            return s
-    raise KeyError(identifier)
-
-
 class _StageInputs:
     """The group's inputs as graph variables, with a Group Input node (and a Separate XYZ per
     vector socket) for each stage that reads them, made on first use: links stay inside their
@@ -133,7 +123,7 @@ class _StageInputs:
 
     def _output(self, node, identifier):
         self.used[node.name].add(identifier)
-        return _by_identifier(node.outputs, identifier)
+        return socket_by_identifier(node.outputs, identifier)
 
     def __call__(self, var: str, stage: str):
         item, sock, axis = self.by_var[var]  # KeyError: not an input of the group
@@ -182,7 +172,7 @@ def build(tree, hg, kind: str) -> None:
     group_out = tree.nodes.new("NodeGroupOutput")
 
     def output(name):
-        return _by_identifier(group_out.inputs, out_items[name].identifier)
+        return socket_by_identifier(group_out.inputs, out_items[name].identifier)
 
     tree.links.new(emission.sockets[HEIGHT], output(HEIGHT))
     if has_gradient(kind):
