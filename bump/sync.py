@@ -14,8 +14,7 @@ import contextlib
 import bpy
 
 from ..core import height as core_height
-from ..core.expr.parse import ExpressionError
-from ..nodes.displace_group import displace_group, parameter_sockets
+from ..nodes.displace_group import displace_group
 from ..nodes.height_group import set_inputs
 from . import material as bump_material
 from . import properties
@@ -40,22 +39,16 @@ def settings_of(ob):
 
 
 def validated(hs: core_height.HeightSettings) -> core_height.HeightSettings:
-    """``hs`` if it is usable (values and pattern/expression), else ValueError with a message."""
-    try:
-        hs.validate()
-        hs.pattern_obj()
-    except ExpressionError as exc:
-        raise ValueError(str(exc)) from None
+    """``hs`` if it is usable (values and pattern/expression), else ValueError with a message
+    (a bad expression's ExpressionError is one)."""
+    hs.validate()
+    hs.pattern_obj()
     return hs
 
 
 def height_settings(ob) -> core_height.HeightSettings:
     """The object's settings as a validated core HeightSettings (ValueError with a message)."""
-    try:
-        hs = properties.to_height_settings(settings_of(ob))
-    except ExpressionError as exc:
-        raise ValueError(str(exc)) from None
-    return validated(hs)
+    return validated(properties.to_height_settings(settings_of(ob)))
 
 
 def twins_of(ob):
@@ -74,12 +67,11 @@ def sync(ob) -> str:
         if s.error != message:
             s.error = message
         return message
-    values = hs.socket_values()
+    values = hs.socket_values()  # exactly the sockets a user sets: not UV / Pole Axis (the mesh's)
     for mat in {m for m in (s.material, s.bump_node_material) if m is not None}:
         bump_material.build(mat, hg, mat.get(bump_material.METHOD_KEY, bump_material.ANALYTIC))
         node = bump_material.height_node(mat)
-        set_inputs(node, {k: v for k, v in values.items() if k not in ("UV", "Pole Axis")})
-    wanted = {sock.name for sock in parameter_sockets(hg)}
+        set_inputs(node, values)
     for twin in twins_of(ob):
         mod = twin.modifiers.get(MODIFIER_NAME)
         if mod is None or mod.type != "NODES":
@@ -87,7 +79,7 @@ def sync(ob) -> str:
         group = displace_group(hg)
         if mod.node_group != group:
             mod.node_group = group
-        set_inputs(mod, {k: v for k, v in values.items() if k in wanted})
+        set_inputs(mod, values)
     if s.error:
         s.error = ""
     return ""

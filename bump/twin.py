@@ -10,21 +10,16 @@ from ..mesh import build as mesh_build
 from . import material as bump_material
 from . import sync
 
-TEAPOT_KEY = "analytic_bump_teapot"  # mesh custom property: how the teapot was built
 TWIN_SUFFIX = " · Displaced"
 
 
 def teapot_parameters(mesh) -> dict:
     """{'parts': [...], 'size': float} of a teapot mesh made by the add-on; ValueError if the
     mesh is not one (the twin is rebuilt from the patches, not copied)."""
-    stored = mesh.get(TEAPOT_KEY)
+    stored = mesh.get(mesh_build.PARAMETERS_KEY)  # written by mesh_build.teapot_mesh
     if stored is not None:
         return {"parts": list(stored["parts"]), "size": float(stored["size"])}
     raise ValueError(f"{mesh.name!r} is not a Bézier teapot made by Analytic Bump (Add › Mesh › Bézier Teapot)")
-
-
-def record_teapot_parameters(mesh, resolution: int, parts, size: float) -> None:
-    mesh[TEAPOT_KEY] = {"resolution": int(resolution), "parts": sorted(parts), "size": float(size)}
 
 
 def find_twin(source):
@@ -32,7 +27,7 @@ def find_twin(source):
     return twins[0] if twins else None
 
 
-def make_twin(source, resolution: int, context=None, spacing: float = 1.3):
+def make_twin(source, resolution: int, spacing: float = 1.3):
     """Create (or update) ``source``'s displaced twin at ``resolution``; returns the object.
 
     A new twin is placed beside the source (``spacing`` times its width along world X) in the
@@ -41,7 +36,6 @@ def make_twin(source, resolution: int, context=None, spacing: float = 1.3):
     params = teapot_parameters(source.data)
     mesh = mesh_build.teapot_mesh(resolution, params["parts"], params["size"],
                                   name=source.data.name + TWIN_SUFFIX)
-    record_teapot_parameters(mesh, resolution, params["parts"], params["size"])
     twin = find_twin(source)
     if twin is None:
         twin = bpy.data.objects.new(source.name + TWIN_SUFFIX, mesh)

@@ -91,12 +91,13 @@ def measure(settings, objects: dict, id_view: np.ndarray, normal_view: np.ndarra
     valid &= id_view[..., 3] > 0.5  # alpha: a teapot, not the background
     shading = normal_view[..., :3].astype(np.float64) * 2.0 - 1.0
     angles = np.full(valid.shape, np.nan)
+    finite = np.isfinite(shading).all(axis=-1)
     result = {}
     for i, method in enumerate(compare_scene.METHODS):
         sel = valid & (method_index == i)
         ob = objects[method]
-        nan = int(np.count_nonzero(sel & ~np.isfinite(shading).all(axis=-1)))
-        ok = sel & np.isfinite(shading).all(axis=-1)
+        nan = int(np.count_nonzero(sel & ~finite))
+        ok = sel & finite
         a = normal_error.angle_errors(settings, np.array(ob.matrix_world), shading[ok], patch[ok],
                                       id_view[..., 0][ok].astype(np.float64), id_view[..., 1][ok].astype(np.float64),
                                       backfacing[ok], size)

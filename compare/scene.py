@@ -33,7 +33,6 @@ def no_terminator_tricks(ob, mat=None) -> None:
 
 def _teapot(scene, name, resolution, size, method):
     mesh = mesh_build.teapot_mesh(resolution, size=size, name=name)
-    bump_twin.record_teapot_parameters(mesh, resolution, mesh_build.teapot.PARTS, size)
     ob = bpy.data.objects.new(name, mesh)
     scene.collection.objects.link(ob)
     ob[COMPARE_TAG] = method

@@ -20,7 +20,7 @@ import numpy as np
 from ..core import normal_error
 from ..bump import material as bump_material
 from ..nodes.emit import input_socket
-from .scene import COMPARE_TAG, METHODS
+from .scene import METHODS
 
 VIEW_NODE_PREFIX = "AB View"
 
@@ -167,7 +167,3 @@ def hide_render(objects):
         for ob, value in saved:
             ob.hide_render = value
 
-
-def tagged(scene, tag_value=None):
-    return [ob for ob in scene.objects if ob.get(COMPARE_TAG) is not None
-            and (tag_value is None or ob.get(COMPARE_TAG) == tag_value)]
