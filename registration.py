@@ -4,7 +4,8 @@
 import bpy
 
 from . import operators, ui
-from .bump import settings
+from .ui import group_builds, preferences
+from .bump import animation, settings
 
 _classes = (
     *settings.CLASSES,
@@ -18,9 +19,18 @@ def register():
         bpy.utils.register_class(cls)
     settings.register_properties()
     operators.register_menus()
+    animation.register_handlers()
+    group_builds.register()
+    preferences.apply_saved()
+    bpy.types.WindowManager.analytic_bump_compare = bpy.props.StringProperty(
+        name="Last Comparison", description="The last comparison's metrics, shown in the sidebar",
+        options={"SKIP_SAVE"})
 
 
 def unregister():
+    del bpy.types.WindowManager.analytic_bump_compare
+    group_builds.unregister()
+    animation.unregister_handlers()
     operators.unregister_menus()
     settings.unregister_properties()
     for cls in reversed(_classes):

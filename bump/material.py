@@ -4,7 +4,9 @@
 ``ANALYTIC``: Principled BSDF whose Normal is the AB Bump group fed by the mesh's exact
 tangents and normal and the AB Height group's analytic gradient.  ``BUMP_NODE``: the same
 height (the group's Height output) through Blender's own Bump node, Distance 1 -- what an
-artist would otherwise use; kept for the comparison.
+artist would otherwise use; kept for the comparison.  ``DISPLACEMENT``: the same height through
+a Displacement node into the output's Displacement (``displacement_method='DISPLACEMENT'``):
+Cycles' own displacement, diced by ``studio.adaptive``; kept for the trade measurement.
 
 Nodes the add-on manages are found again by name (``AB Height``, ``AB Bump`` ...), so a material
 is rebuilt in place rather than duplicated, and anything else the user added is left alone.
@@ -14,28 +16,55 @@ from __future__ import annotations
 
 import bpy
 
-from ..nodes.bump_group import bump_group
+from ..nodes.bump_group import EXACT, FIRST_ORDER, MODELS, bump_group
 from ..nodes.height_group import GRADIENT, HEIGHT, height_group
+from ..nodes.patch_frame_group import patch_frame_group
+from ..mesh.build import CONTROL_POINTS
 
 ANALYTIC = "ANALYTIC"
 BUMP_NODE = "BUMP_NODE"
-METHODS = (ANALYTIC, BUMP_NODE)
+DISPLACEMENT = "DISPLACEMENT"  # Cycles' own displacement of the same height (studio.adaptive dices it)
+METHODS = (ANALYTIC, BUMP_NODE, DISPLACEMENT)
 
 HEIGHT_NODE = "AB Height"
 BUMP_NODE_NAME = "AB Bump"
 BSDF_NODE = "AB BSDF"
+DISPLACEMENT_NODE = "AB Displacement"
 OUTPUT_NODE = "AB Output"
 MESH_ATTRIBUTES = ("UVMap", "dp_du", "dp_dv", "patch_normal", "pole_axis")  # what the material reads
 METHOD_KEY = "analytic_bump_method"
+# The bump model of an ANALYTIC material ('FIRST_ORDER' | 'EXACT', nodes.bump_group): the
+# source's setting for its own material, always 'EXACT' for an analytic twin's.
+MODEL_KEY = "analytic_bump_model"
+EXACT_ATTRIBUTES = ("dn_du", "dn_dv")  # what the exact model reads besides MESH_ATTRIBUTES
+
+# Where the bump's frame (p_u, p_v, n and, for the exact model, n_u, n_v) comes from: 'MESH' the
+# mesh's interpolated attributes (fast), 'PATCH' the AB Patch Frame group evaluating the patch
+# at the shading point's (u, v) from the control-point face attributes (exact).
+FRAME_MESH = "MESH"
+FRAME_PATCH = "PATCH"
+FRAMES = (FRAME_MESH, FRAME_PATCH)
+PATCH_FRAME_NODE = "AB Patch Frame"
+# Frame socket name -> the mesh attribute the MESH frame reads it from.
+MESH_FRAME_ATTRIBUTES = {"Tangent U": "dp_du", "Tangent V": "dp_dv", "Normal": "patch_normal",
+                         "Normal U": "dn_du", "Normal V": "dn_dv"}
 
 BASE_COLOR = (0.80, 0.78, 0.72, 1.0)  # glazed porcelain
 ROUGHNESS = 0.3
 
 
-def missing_attributes(mesh) -> list[str]:
-    """Names the bump material needs that ``mesh`` lacks (an empty list when all are there)."""
+def missing_attributes(mesh, frame: str = FRAME_MESH, bump_model: str = FIRST_ORDER) -> list[str]:
+    """Names the bump material needs that ``mesh`` lacks (an empty list when all are there);
+    with ``frame='PATCH'`` also the control points, with ``bump_model='EXACT'`` and the MESH
+    frame also dn_du, dn_dv (a teapot built before they existed)."""
     have = set(mesh.attributes.keys()) | set(mesh.uv_layers.keys())
-    return [name for name in MESH_ATTRIBUTES if name not in have]
+    needed = MESH_ATTRIBUTES + (CONTROL_POINTS if frame == FRAME_PATCH else ())
+    if bump_model == EXACT and frame != FRAME_PATCH:
+        needed += EXACT_ATTRIBUTES
+    missing = [name for name in needed if name not in have]
+    if len(missing) > 4:
+        missing = missing[:3] + [f"and {len(missing) - 3} more"]
+    return missing
 
 
 def new_material(name: str, method: str = ANALYTIC):
@@ -70,11 +99,39 @@ def _attribute(tree, attribute, location):
     return node
 
 
-def build(material, hg, method: str = ANALYTIC):
+def frame_sockets(tree, frame: str, second_order: bool) -> dict:
+    """Output sockets (object space) of the bump's frame in material ``tree``: "Tangent U",
+    "Tangent V", "Normal" and, if ``second_order``, "Normal U", "Normal V".  'MESH': Attribute
+    nodes of the mesh's interpolated dp_du, dp_dv, patch_normal (dn_du, dn_dv); 'PATCH': the AB
+    Patch Frame group (first-order variant unless ``second_order``), fed by the UV map, so the
+    frame is the patch's own at each shading point, at any mesh resolution."""
+    if frame not in FRAMES:
+        raise ValueError(f"frame must be one of {FRAMES}, not {frame!r}")
+    names = ("Tangent U", "Tangent V", "Normal") + (("Normal U", "Normal V") if second_order else ())
+    if frame == FRAME_MESH:
+        return {name: _attribute(tree, MESH_FRAME_ATTRIBUTES[name], (-600, 450 - 150 * k)).outputs["Vector"]
+                for k, name in enumerate(names)}
+    uv = _node(tree, "ShaderNodeUVMap", "AB UV", (-900, 0), "UVMap")
+    uv.uv_map = "UVMap"
+    node = _node(tree, "ShaderNodeGroup", PATCH_FRAME_NODE, (-600, 500), "AB Patch Frame")
+    group = patch_frame_group(exact=second_order)
+    if node.node_tree != group:
+        node.node_tree = group
+    tree.links.new(uv.outputs["UV"], node.inputs["UV"])
+    return {name: node.outputs[name] for name in names}
+
+
+def build(material, hg, method: str = ANALYTIC, frame: str = FRAME_MESH, bump_model: str | None = None):
     """(Re)build the managed nodes of ``material`` for the height graph ``hg``; returns the
-    AB Height group node (whose inputs the settings drive)."""
+    AB Height group node (whose inputs the settings drive).  ``bump_model`` (ANALYTIC only):
+    'FIRST_ORDER' or 'EXACT'; None keeps the material's own (``MODEL_KEY``, default
+    first order)."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}")
+    if bump_model is None:
+        bump_model = material.get(MODEL_KEY, FIRST_ORDER)
+    if bump_model not in MODELS:
+        raise ValueError(f"bump model must be one of {MODELS}, not {bump_model!r}")
     tree = material.node_tree
     links = tree.links
     uv = _node(tree, "ShaderNodeUVMap", "AB UV", (-900, 0), "UVMap")
@@ -95,14 +152,21 @@ def build(material, hg, method: str = ANALYTIC):
         bsdf.inputs["Base Color"].default_value = BASE_COLOR
         bsdf.inputs["Roughness"].default_value = ROUGHNESS
     if method == ANALYTIC:
+        exact = bump_model == EXACT
         bump = _node(tree, "ShaderNodeGroup", BUMP_NODE_NAME, (-250, 0), "AB Bump")
-        bump.node_tree = bump_group()
-        for socket, attribute, y in (("Tangent U", "dp_du", 300), ("Tangent V", "dp_dv", 150),
-                                     ("Normal", "patch_normal", 450)):
-            links.new(_attribute(tree, attribute, (-600, y)).outputs["Vector"], bump.inputs[socket])
+        group = bump_group(bump_model)
+        if bump.node_tree != group:
+            bump.node_tree = group
+        bump.label = group.name
+        for socket, source in frame_sockets(tree, frame, second_order=exact).items():
+            links.new(source, bump.inputs[socket])
         links.new(height.outputs[GRADIENT], bump.inputs["Gradient"])
+        if exact:
+            links.new(height.outputs[HEIGHT], bump.inputs["Height"])
+        _remove_unused_frame_nodes(tree, frame, exact)
         links.new(bump.outputs["Normal"], bsdf.inputs["Normal"])
-    else:
+        material[MODEL_KEY] = bump_model
+    elif method == BUMP_NODE:
         def setup(node):
             node.invert = False
             node.inputs["Strength"].default_value = 1.0
@@ -115,8 +179,42 @@ def build(material, hg, method: str = ANALYTIC):
     if output is None:
         output = _node(tree, "ShaderNodeOutputMaterial", OUTPUT_NODE, (550, 0), "Material Output")
     links.new(bsdf.outputs["BSDF"], output.inputs["Surface"])
+    if method == DISPLACEMENT:
+        _displacement(tree, height, bsdf, output)
+        material.displacement_method = "DISPLACEMENT"
     material[METHOD_KEY] = method
     return height
+
+
+def _remove_unused_frame_nodes(tree, frame: str, second_order: bool) -> None:
+    """Managed frame nodes the current frame and model do not read (after a switch of either):
+    the MESH frame's Attribute nodes, or the PATCH frame's group node."""
+    wanted = set()
+    if frame == FRAME_MESH:
+        names = ("Tangent U", "Tangent V", "Normal") + (("Normal U", "Normal V") if second_order else ())
+        wanted = {MESH_FRAME_ATTRIBUTES[name] for name in names}
+    for attribute in MESH_FRAME_ATTRIBUTES.values():
+        node = tree.nodes.get(f"AB Attribute {attribute}")
+        if node is not None and attribute not in wanted:
+            tree.nodes.remove(node)
+    node = tree.nodes.get(PATCH_FRAME_NODE)
+    if node is not None and frame != FRAME_PATCH:
+        tree.nodes.remove(node)
+
+
+def _displacement(tree, height, bsdf, output):
+    """Height -> Displacement node (object space, midlevel 0, scale 1: h in object units) ->
+    the output's Displacement; the BSDF shades with the displaced surface's own normal."""
+    def setup(node):
+        node.space = "OBJECT"
+        node.inputs["Midlevel"].default_value = 0.0
+        node.inputs["Scale"].default_value = 1.0
+
+    node = _node(tree, "ShaderNodeDisplacement", DISPLACEMENT_NODE, (300, -350), "Displacement", setup)
+    tree.links.new(height.outputs[HEIGHT], node.inputs["Height"])
+    tree.links.new(node.outputs["Displacement"], output.inputs["Displacement"])
+    for link in list(bsdf.inputs["Normal"].links):
+        tree.links.remove(link)
 
 
 def height_node(material):

@@ -30,9 +30,18 @@ def pattern_param_properties():
             yield param_property_name(p.id, param.name), p.id, param
 
 
-def annotations(update=None) -> dict:
-    """The height-setting properties as class annotations; ``update`` is called on change."""
+STRUCTURE_PROPERTY_NAMES = ("pattern", "expression", "expression_params")  # change the groups
+
+
+def annotations(update=None, value_update=None, offset_update=None) -> dict:
+    """The height-setting properties as class annotations.  ``update`` is called when a
+    property in ``STRUCTURE_PROPERTY_NAMES`` changes (the node groups may change),
+    ``value_update`` (default ``update``) when a value changes (only socket values move),
+    ``offset_update`` (default ``value_update``) when t changes.
+    Hard limits are those of ``core.height`` validation, so a value is clamped, never refused."""
     kw = {"update": update} if update else {}
+    vkw = {"update": value_update or update} if (value_update or update) else {}
+    okw = {"update": offset_update} if offset_update else vkw  # t alone: it is wrapped when edited
     ann = {
         "pattern": bpy.props.EnumProperty(name="Pattern", items=pattern_items(), default=_DEFAULTS.pattern,
                                           description="Height pattern d̃", **kw),
@@ -43,34 +52,73 @@ def annotations(update=None) -> dict:
             name="Parameters", default="", description="Named parameters of the expression, e.g. 'k=3, a=0.5'", **kw),
         "amplitude": bpy.props.FloatProperty(
             name="Amplitude", default=_DEFAULTS.amplitude, soft_min=-1.0, soft_max=1.0, precision=4,
-            step=0.1, description="d = amplitude · d̃(f(q(u, v))), in object units", **kw),
+            min=-height.AMPLITUDE_LIMIT, max=height.AMPLITUDE_LIMIT, step=0.1, subtype="DISTANCE",
+            description="d = amplitude · d̃(f(q(u, v))), in object units", **vkw),
         "matrix": bpy.props.FloatVectorProperty(
             name="Matrix L", size=4, default=_DEFAULTS.matrix, soft_min=-64, soft_max=64,
-            description="q(u, v) = L (u, v) + t; L row-major (m0 m1 / m2 m3). Larger entries: finer pattern", **kw),
+            min=-height.COORDINATE_LIMIT, max=height.COORDINATE_LIMIT,
+            description="q(u, v) = L (u, v) + t; L row-major (m0 m1 / m2 m3). Larger entries: finer pattern", **vkw),
         "offset": bpy.props.FloatVectorProperty(
-            name="Offset t", size=2, default=_DEFAULTS.offset, description="q(u, v) = L (u, v) + t", **kw),
+            name="Offset t", size=2, default=_DEFAULTS.offset, precision=4,
+            description="q(u, v) = L (u, v) + t. Stored in float32 (about 7 digits): the panel wraps it into "
+                        "one period when you edit it, so the fraction is kept", **okw),
         "period_min": bpy.props.FloatVectorProperty(
-            name="Period Min", size=2, default=_DEFAULTS.period_min, description="Corner (a, c) of the period rectangle B", **kw),
+            name="Period Min", size=2, default=_DEFAULTS.period_min, min=-height.COORDINATE_LIMIT,
+            max=height.COORDINATE_LIMIT, description="Corner (a, c) of the period rectangle B", **vkw),
         "period_max": bpy.props.FloatVectorProperty(
-            name="Period Max", size=2, default=_DEFAULTS.period_max, description="Corner (b, d) of the period rectangle B", **kw),
+            name="Period Max", size=2, default=_DEFAULTS.period_max, min=-height.COORDINATE_LIMIT,
+            max=height.COORDINATE_LIMIT, description="Corner (b, d) of the period rectangle B", **vkw),
         "pole_fade": bpy.props.FloatProperty(
-            name="Pole Fade", default=_DEFAULTS.pole_fade, min=0.0, max=1.0, precision=3,
+            name="Pole Fade", default=_DEFAULTS.pole_fade, min=0.0, max=1.0, precision=3, subtype="FACTOR",
             description="Fade d to 0 within this parameter distance of a collapsed patch edge (knob top, bottom "
-                        "centre), identically for bump and displacement; 0 = off", **kw),
+                        "centre), identically for bump and displacement; 0 = off", **vkw),
     }
     for prop_name, _pid, param in pattern_param_properties():
         if param.integer:
             ann[prop_name] = bpy.props.IntProperty(
                 name=param.label, default=int(round(param.default)), min=int(param.min), max=int(param.max),
-                description=param.description, **kw)
+                description=param.description, **vkw)
         else:
+            unit = {"subtype": "FACTOR"} if (param.min, param.max) == (0.0, 1.0) else {}
             ann[prop_name] = bpy.props.FloatProperty(
                 name=param.label, default=param.default, min=param.min, max=param.max,
-                description=param.description, **kw)
+                description=param.description, **unit, **vkw)
     return ann
 
 
 HEIGHT_PROPERTY_NAMES = tuple(annotations().keys())
+
+# How the bump shades (nodes.bump_group models; bump.material frames), on the settings and on
+# add_bump_material.
+SHADING_PROPERTY_NAMES = ("bump_model", "frame")
+BUMP_MODEL_ITEMS = (
+    ("FIRST_ORDER", "First Order", "The seed's bump formula: drops the term h·Dn (fastest)"),
+    ("EXACT", "Exact", "The exact normal of p + h·n: keeps h·Dn, from the mesh's dn_du, dn_dv"),
+)
+FRAME_ITEMS = (
+    ("MESH", "Mesh (fast)", "The mesh's interpolated tangents and normal"),
+    ("PATCH", "Patch (exact)", "The patch's own frame at each shading point, from its control points"),
+)
+
+
+def shading_annotations(update=None) -> dict:
+    """``bump_model`` and ``frame`` as class annotations; ``update`` is called on change."""
+    kw = {"update": update} if update else {}
+    return {
+        "bump_model": bpy.props.EnumProperty(
+            name="Bump Model", items=BUMP_MODEL_ITEMS, default="FIRST_ORDER",
+            description="How the bump normal is computed from the height", **kw),
+        "frame": bpy.props.EnumProperty(
+            name="Frame", items=FRAME_ITEMS, default="MESH",
+            description="Where the bump's tangent frame (p_u, p_v, n, and n_u, n_v) comes from", **kw),
+    }
+
+
+def copy_shading_properties(source, target) -> None:
+    for name in SHADING_PROPERTY_NAMES:
+        if hasattr(source, name) and getattr(target, name) != getattr(source, name):
+            setattr(target, name, getattr(source, name))
+VALUE_PROPERTY_NAMES = tuple(n for n in HEIGHT_PROPERTY_NAMES if n not in STRUCTURE_PROPERTY_NAMES)
 
 
 def to_height_settings(owner) -> height.HeightSettings:
@@ -100,8 +148,8 @@ def copy_height_properties(source, target) -> None:
             setattr(target, name, value)
 
 
-def draw_height_properties(layout, owner) -> None:
-    """The height settings, drawn for the operator redo panel and the sidebar."""
+def draw_pattern_properties(layout, owner) -> None:
+    """Pattern, its parameters and the amplitude (the Height Pattern panel's top)."""
     layout.prop(owner, "pattern")
     if owner.pattern == EXPRESSION:
         layout.prop(owner, "expression", text="d̃")
@@ -111,19 +159,31 @@ def draw_height_properties(layout, owner) -> None:
             if pid == owner.pattern:
                 layout.prop(owner, prop)
     layout.prop(owner, "amplitude")
+
+
+def draw_matrix(layout, owner) -> None:
     col = layout.column(align=True)
     col.label(text="q(u, v) = L (u, v) + t")
-    row = col.row(align=True)
-    row.prop(owner, "matrix", index=0, text="m0")
-    row.prop(owner, "matrix", index=1, text="m1")
-    row = col.row(align=True)
-    row.prop(owner, "matrix", index=2, text="m2")
-    row.prop(owner, "matrix", index=3, text="m3")
-    col.prop(owner, "offset")
+    for first in (0, 2):
+        row = col.row(align=True)
+        row.prop(owner, "matrix", index=first, text=f"m{first}")
+        row.prop(owner, "matrix", index=first + 1, text=f"m{first + 1}")
+
+
+def draw_period_properties(layout, owner) -> None:
+    """t, B and the pole fade (the Mapping sub-panel)."""
+    layout.prop(owner, "offset")
     col = layout.column(align=True)
     col.prop(owner, "period_min")
     col.prop(owner, "period_max")
     layout.prop(owner, "pole_fade")
+
+
+def draw_height_properties(layout, owner) -> None:
+    """The height settings, drawn for the operator redo panel (raw L, as scripts pass it)."""
+    draw_pattern_properties(layout, owner)
+    draw_matrix(layout, owner)
+    draw_period_properties(layout, owner)
 
 
 def set_from_height_settings(owner, hs: height.HeightSettings) -> None:

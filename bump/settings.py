@@ -4,11 +4,15 @@ material and its displaced twins (see ``sync``)."""
 
 import bpy
 
+from . import mapping as bump_mapping
 from . import properties, sync
 
 
 def _settings_annotations():
-    ann = properties.annotations(update=sync.on_setting_changed)
+    ann = properties.annotations(update=sync.on_setting_changed, value_update=sync.on_value_changed,
+                                 offset_update=sync.on_offset_changed)
+    ann.update(bump_mapping.annotations(sync.on_value_changed, sync.on_setting_changed))
+    ann.update(properties.shading_annotations(update=sync.on_setting_changed))
     ann.update({
         "material": bpy.props.PointerProperty(
             name="Bump Material", type=bpy.types.Material,

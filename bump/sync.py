@@ -16,11 +16,19 @@ import bpy
 from ..core import height as core_height
 from ..nodes.displace_group import displace_group
 from ..nodes.height_group import set_inputs
+from . import animation
+from . import mapping as bump_mapping
 from . import material as bump_material
 from . import properties
 
 MODIFIER_NAME = "AB Displace"
 _suspended = 0
+# {object name: the structural settings of its last successful sync}: what a cancelled group
+# build goes back to
+last_structure: dict = {}
+# Set by the UI (ui.group_builds): long_work(ob) -> True when it took the sync over as a modal
+# job (groups to build first, a window to keep drawing); None or False: sync here and now.
+long_work = None
 
 
 @contextlib.contextmanager
@@ -55,13 +63,33 @@ def twins_of(ob):
     return [t for t in bpy.data.objects if t.analytic_bump.source == ob and t != ob]
 
 
+_fade_variant: dict = {}  # {object name: whether its groups have the pole-fade stage}
+
+
+def _fade_in_graph(ob, hs) -> bool:
+    """Whether ``ob``'s height groups need the pole-fade stage: the fade is on, or animated or
+    driven (then its value changes without a sync, so the stage must already be there)."""
+    if core_height.uses_fade(hs.pole_fade):
+        return True
+    if "pole_fade" in animation.animated_settings(ob):
+        return True
+    anim = ob.animation_data
+    return anim is not None and any(d.data_path.endswith("pole_fade") for d in anim.drivers)
+
+
+def height_graph_of(ob, hs: core_height.HeightSettings) -> core_height.HeightGraph:
+    """The height graph ``ob``'s groups are built from: its pattern, with the pole-fade stage
+    only where ``_fade_in_graph`` (a fade of 0 needs no fade nodes: a smaller, faster group)."""
+    return core_height.height_graph(hs.pattern_obj(), fade=_fade_in_graph(ob, hs))
+
+
 def sync(ob) -> str:
     """Push ``ob``'s settings into its material and twins.  Returns '' or the error message
     (also stored in the settings' ``error``); on error nothing is changed."""
     s = settings_of(ob)
     try:
         hs = height_settings(ob)
-        hg = core_height.height_graph(hs.pattern_obj())
+        hg = height_graph_of(ob, hs)
     except ValueError as exc:
         message = str(exc)
         if s.error != message:
@@ -69,7 +97,9 @@ def sync(ob) -> str:
         return message
     values = hs.socket_values()  # exactly the sockets a user sets: not UV / Pole Axis (the mesh's)
     for mat in {m for m in (s.material, s.bump_node_material) if m is not None}:
-        bump_material.build(mat, hg, mat.get(bump_material.METHOD_KEY, bump_material.ANALYTIC))
+        bump_material.build(mat, hg, mat.get(bump_material.METHOD_KEY, bump_material.ANALYTIC),
+                            frame=getattr(s, "frame", bump_material.FRAME_MESH),
+                            bump_model=s.bump_model if mat == s.material else None)
         node = bump_material.height_node(mat)
         set_inputs(node, values)
     for twin in twins_of(ob):
@@ -80,15 +110,85 @@ def sync(ob) -> str:
         if mod.node_group != group:
             mod.node_group = group
         set_inputs(mod, values)
+        shading = twin.analytic_bump.material  # the analytic twin's material (bump.twin), or None
+        if shading is not None:
+            # the exact model on the patch's own frame: independent of the twin's resolution
+            bump_material.build(shading, hg, bump_material.ANALYTIC, frame=bump_material.FRAME_PATCH,
+                                bump_model=bump_material.EXACT)
+            set_inputs(bump_material.height_node(shading), values)
+    animation.ensure_drivers(ob, twins_of(ob))
+    _fade_variant[ob.name_full] = hg.fade
+    last_structure[ob.name_full] = {n: getattr(s, n) for n in properties.STRUCTURE_PROPERTY_NAMES}
+    if s.error:
+        s.error = ""
+    return ""
+
+
+def _value_targets(ob):
+    """Every AB Height node and AB Displace modifier that shows ``ob``'s settings."""
+    twins = twins_of(ob)
+    for mat in animation.managed_materials(ob, twins):
+        node = bump_material.height_node(mat)
+        if node is not None:
+            yield node
+    for twin in twins:
+        mod = twin.modifiers.get(MODIFIER_NAME)
+        if mod is not None and mod.type == "NODES" and mod.node_group is not None:
+            yield mod
+
+
+def push_values(ob) -> str:
+    """The cheap edit path: push ``ob``'s socket values into the inputs that already show its
+    pattern -- no group lookup, no fingerprint, no relinking (``sync`` does those when the
+    pattern or the groups change).  Falls back to ``sync`` if an input is missing."""
+    s = settings_of(ob)
+    try:
+        hs = height_settings(ob)
+        values = hs.socket_values()
+    except ValueError as exc:
+        message = str(exc)
+        if s.error != message:
+            s.error = message
+        return message
+    if _fade_variant.get(ob.name_full) != _fade_in_graph(ob, hs):
+        return sync(ob)  # the pole fade crossed 0: the other group variant
+    try:
+        for target in _value_targets(ob):
+            set_inputs(target, values)
+    except KeyError:  # the inputs are not this pattern's (e.g. after an undo): rebuild
+        return sync(ob)
     if s.error:
         s.error = ""
     return ""
 
 
 def on_setting_changed(self, context):
-    """RNA update callback of every height setting."""
+    """RNA update callback of the structural settings (pattern, expression ...): full sync."""
     if _suspended:
         return
     ob = self.id_data
     if isinstance(ob, bpy.types.Object):
+        if long_work is not None and long_work(ob):
+            return
         sync(ob)
+
+
+def on_value_changed(self, context):
+    """RNA update callback of the value settings (amplitude, L, t, B, fade, parameters): keeps
+    Scale/Rotation/Shear and L in step, pushes values only."""
+    ob = self.id_data
+    if not isinstance(ob, bpy.types.Object):
+        return
+    bump_mapping.follow_matrix(self)
+    if _suspended:
+        return
+    push_values(ob)
+
+
+def on_offset_changed(self, context):
+    """RNA update callback of the offset t: wrapped into one period, then pushed (the wrap
+    re-enters here once with t already inside; under ``suspended`` nothing is wrapped, so that
+    t set before B is not wrapped against the old B)."""
+    if not _suspended:
+        bump_mapping.wrap_offset(self)
+    on_value_changed(self, context)

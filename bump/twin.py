@@ -6,11 +6,19 @@ from __future__ import annotations
 
 import bpy
 
+from ..mesh import adaptive as mesh_adaptive
 from ..mesh import build as mesh_build
 from . import material as bump_material
-from . import sync
+from . import sync, twin_plan
 
 TWIN_SUFFIX = " · Displaced"
+# How the twin is shaded: 'MESH' with the displaced mesh's own normals, 'ANALYTIC' with the exact
+# normal of p + h n computed per shading point (bump model EXACT) from the twin's own attributes,
+# which the AB Displace modifier keeps (evaluated at the undisplaced parameters; only P moves):
+# the UV map and the control points, through the PATCH frame (bump.sync), so that the normal
+# depends on neither the twin's resolution nor its interpolation (tests/blender/test_exact_bump.py).
+SHADINGS = ("MESH", "ANALYTIC")
+ANALYTIC_PREFIX = "AB Twin · "
 
 
 def teapot_parameters(mesh) -> dict:
@@ -27,22 +35,40 @@ def find_twin(source):
     return twins[0] if twins else None
 
 
-def make_twin(source, resolution: int, spacing: float = 1.3):
+def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str = "MESH", new: bool = False,
+              resolution_mode: str = "UNIFORM", pixel_size: float = 1.0, scene=None, frames=None):
     """Create (or update) ``source``'s displaced twin at ``resolution``; returns the object.
 
     A new twin is placed beside the source (``spacing`` times its width along world X) in the
-    source's collections; an existing twin keeps its place and gets a new mesh.
+    source's collections; an existing twin keeps its place and gets a new mesh (``new``: always
+    add another twin, as the comparison does for its two).  ``shading``: see ``SHADINGS``.
+    ``resolution_mode`` 'ADAPTIVE' plans the mesh for the camera of ``scene`` (default: the
+    context's) at its render size, within ``pixel_size`` pixels of p + h n (``twin_plan``; with
+    ``frames``, the union of one plan per frame), instead of using ``resolution``.
     """
+    if shading not in SHADINGS:
+        raise ValueError(f"shading must be one of {SHADINGS}, not {shading!r}")
+    if resolution_mode not in twin_plan.RESOLUTION_MODES:
+        raise ValueError(f"resolution_mode must be one of {twin_plan.RESOLUTION_MODES}, not {resolution_mode!r}")
     params = teapot_parameters(source.data)
-    mesh = mesh_build.teapot_mesh(resolution, params["parts"], params["size"],
-                                  name=source.data.name + TWIN_SUFFIX)
-    twin = find_twin(source)
+    twin = None if new else find_twin(source)
+    if twin is None:
+        placed = source.matrix_world.copy()
+        placed.translation.x += spacing * max(source.dimensions.x, 1e-9)
+    else:
+        placed = twin.matrix_world.copy()
+    if resolution_mode == "ADAPTIVE":  # planned where the twin is (or will be)
+        plan = twin_plan.plan_for(source, placed if twin is None else (lambda: twin.matrix_world),
+                                  scene or bpy.context.scene, pixel_size, frames)
+        mesh = mesh_adaptive.adaptive_mesh(plan, params["parts"], params["size"],
+                                           name=source.data.name + TWIN_SUFFIX)
+    else:
+        mesh = mesh_build.teapot_mesh(resolution, params["parts"], params["size"],
+                                      name=source.data.name + TWIN_SUFFIX)
     if twin is None:
         twin = bpy.data.objects.new(source.name + TWIN_SUFFIX, mesh)
         for coll in source.users_collection or (bpy.context.scene.collection,):
             coll.objects.link(twin)
-        placed = source.matrix_world.copy()
-        placed.translation.x += spacing * max(source.dimensions.x, 1e-9)
         twin.matrix_world = placed
         twin.analytic_bump.source = source
     else:
@@ -50,14 +76,22 @@ def make_twin(source, resolution: int, spacing: float = 1.3):
         twin.data = mesh
         if old.users == 0:
             bpy.data.meshes.remove(old)
-    mesh.materials.append(plain_material())
+    mesh.materials.append(plain_material() if shading == "MESH" else analytic_material(twin))
+    if shading == "MESH":
+        twin.analytic_bump.material = None  # sync then leaves the twin's own material alone
     mod = twin.modifiers.get(sync.MODIFIER_NAME)
     if mod is None:
         mod = twin.modifiers.new(sync.MODIFIER_NAME, "NODES")
     error = sync.sync(source)
     if error:
         raise ValueError(error)
+    twin_plan.record(twin, pixel_size if resolution_mode == "ADAPTIVE" else None)
     return twin
+
+
+def replan(twin, scene, frames=None):
+    """Re-plan an adaptive twin for the scene camera now (``twin_plan.replan``)."""
+    return twin_plan.replan(twin, scene, frames)
 
 
 def plain_material():
@@ -71,3 +105,22 @@ def plain_material():
         bsdf.inputs["Base Color"].default_value = bump_material.BASE_COLOR
         bsdf.inputs["Roughness"].default_value = bump_material.ROUGHNESS
     return mat
+
+
+def analytic_material(twin):
+    """The analytic twin's material: the exact bump model on the twin's own attributes (made
+    once per twin and reused; ``sync`` keeps it in step with the source's settings)."""
+    mat = twin.analytic_bump.material
+    if mat is None:
+        name = ANALYTIC_PREFIX + twin.name
+        mat = bpy.data.materials.get(name)
+        if mat is None or mat.get(bump_material.METHOD_KEY) != bump_material.ANALYTIC:
+            mat = bump_material.new_material(name, bump_material.ANALYTIC)
+        mat[bump_material.MODEL_KEY] = bump_material.EXACT
+        twin.analytic_bump.material = mat
+    return mat
+
+
+def shading_of(twin) -> str:
+    """'ANALYTIC' if the twin is shaded with the exact normal, else 'MESH'."""
+    return "ANALYTIC" if twin.analytic_bump.material is not None else "MESH"

@@ -2,12 +2,15 @@
 """Run the side-by-side comparison: build the scene, render, measure, write the files.
 
 Writes into the output folder:
-* ``compare.png``  -- the three labelled teapots (analytic bump, true displacement, Bump node);
+* ``compare.png``  -- the labelled teapots of the chosen methods (``Options.methods``, default
+                      all of ``compare.scene.METHODS``: analytic bump first-order and exact, true
+                      displacement shaded by its mesh and analytically, Bump node);
 * ``error.png``    -- per pixel, the angle between each method's shading normal and the exact
                       normal of p + d n there, as a heat map with a legend;
-* ``metrics.json`` -- per method (``bump``, ``displacement``, ``bump_node``): ``angle_deg``
-                      {median, p95, max}, ``render_s``, ``triangles``, ``nan_pixels``; plus the
-                      settings, the seam report and the versions.
+* ``metrics.json`` -- per method (``bump``, ``bump_exact``, ``displacement``,
+                      ``displacement_analytic``, ``bump_node``): ``angle_deg`` {median, p95, max},
+                      ``render_s``, ``triangles``, ``nan_pixels``; ``fold`` (where p + d n folds or
+                      turns grazing, core.fold); plus the settings, the seam report and the versions.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from dataclasses import asdict, dataclass, field
 import bpy
 import numpy as np
 
-from ..core import height, normal_error, seams
+from ..core import fold, height, normal_error, seams
 from ..studio import engines, stage
 from . import poster, scene as compare_scene, views
 
@@ -36,10 +39,11 @@ class Options:
     resolution: int = 32  # segments per patch edge of the two bump teapots
     twin_resolution: int = 128  # ... and of the displaced twin
     size: float = 1.0
-    width: int = 960
-    height: int = 360
+    width: int = 1536  # six teapots side by side, 256 px each
+    height: int = 320
     samples: int = 32
     error_max_deg: float = 10.0  # top of the heat map's scale
+    methods: tuple = compare_scene.METHODS  # which teapots (compare.scene.METHODS ids)
 
 
 def _progress_print(fraction: float, message: str) -> None:
@@ -85,15 +89,17 @@ def _timed_render(scene, path) -> float:
     return time.perf_counter() - t0
 
 
-def measure(settings, objects: dict, id_view: np.ndarray, normal_view: np.ndarray, size: float) -> dict:
-    """Per-method angle statistics and NaN counts from the two data views."""
+def measure(settings, objects: dict, id_view: np.ndarray, normal_view: np.ndarray, size: float,
+            methods=compare_scene.METHODS) -> dict:
+    """Per-method angle statistics and NaN counts from the two data views; ``methods``: the
+    method ids in the id's order (as given to ``views.render_view``)."""
     valid, patch, backfacing, method_index = normal_error.decode_id(id_view[..., 2])
     valid &= id_view[..., 3] > 0.5  # alpha: a teapot, not the background
     shading = normal_view[..., :3].astype(np.float64) * 2.0 - 1.0
     angles = np.full(valid.shape, np.nan)
     finite = np.isfinite(shading).all(axis=-1)
     result = {}
-    for i, method in enumerate(compare_scene.METHODS):
+    for i, method in enumerate(methods):
         sel = valid & (method_index == i)
         ob = objects[method]
         nan = int(np.count_nonzero(sel & ~finite))
@@ -106,23 +112,28 @@ def measure(settings, objects: dict, id_view: np.ndarray, normal_view: np.ndarra
     return {"methods": result, "angles": angles, "mask": valid}
 
 
-def run(options: Options, progress=_progress_print) -> dict:
-    """The whole comparison; returns the metrics written to metrics.json."""
+def stages(options: Options):
+    """The comparison as a generator: yields (fraction, stage) before each stage and returns
+    the metrics (``StopIteration.value``), so a modal operator can run it one stage per tick
+    and stop between stages (then ``cleanup``)."""
     hs = options.settings
     hs.validate()
     os.makedirs(options.out_dir, exist_ok=True)
-    progress(0.0, "building the scene")
+    yield (0.0, "building the scene")
     scene = new_scene()
     stage.set_output(scene, options.width, options.height)
     engines.use_cycles_cpu(scene, samples=options.samples)
     engines.use_standard_view(scene)
-    objects = compare_scene.build(scene, hs, options.resolution, options.twin_resolution, options.size)
+    objects = compare_scene.build(scene, hs, options.resolution, options.twin_resolution, options.size,
+                                  methods=options.methods)
+    methods = tuple(objects)
     camera, labels = compare_scene.frame(scene, objects)
+    compare_scene.plan_adaptive(scene, objects)
 
     metrics = {"methods": {}}
     tmp = os.path.join(options.out_dir, ".timing.png")
-    for i, method in enumerate(compare_scene.METHODS):
-        progress(0.05 + 0.15 * i, f"timing the {compare_scene.LABELS[method].lower()} render")
+    for i, method in enumerate(methods):
+        yield (0.05 + 0.45 * i / len(methods), f"timing the {compare_scene.LABELS[method].lower()} render")
         others = [ob for m, ob in objects.items() if m != method] + labels
         with views.hide_render(others):
             seconds = _timed_render(scene, tmp)
@@ -130,23 +141,23 @@ def run(options: Options, progress=_progress_print) -> dict:
     if os.path.exists(tmp):
         os.remove(tmp)
 
-    progress(0.5, "rendering compare.png")
+    yield (0.5, "rendering compare.png")
     compare_png = os.path.join(options.out_dir, "compare.png")
     stage.render_still(scene, compare_png)
 
-    progress(0.65, "rendering the data views (ids, shading normals)")
-    id_view = views.render_view(scene, objects, "id", hidden=labels)
-    normal_view = views.render_view(scene, objects, "normal", hidden=labels)
+    yield (0.65, "rendering the data views (ids, shading normals)")
+    id_view = views.render_view(scene, objects, "id", hidden=labels, methods=methods)
+    normal_view = views.render_view(scene, objects, "normal", hidden=labels, methods=methods)
 
-    progress(0.8, "measuring angles against the exact normal of p + d·n")
-    measured = measure(hs, objects, id_view, normal_view, options.size)
+    yield (0.8, "measuring angles against the exact normal of p + d·n")
+    measured = measure(hs, objects, id_view, normal_view, options.size, methods=methods)
     depsgraph = _depsgraph(scene)
     for method, ob in objects.items():
         entry = metrics["methods"][method]
         entry.update(measured["methods"][method])
         entry["triangles"] = triangle_count(ob, depsgraph)
 
-    progress(0.9, "writing error.png")
+    yield (0.9, "writing error.png")
     columns = _columns(scene, camera, objects)
     poster.write(os.path.join(options.out_dir, "error.png"), measured["angles"], measured["mask"], columns,
                  hi=options.error_max_deg, title=f"{hs.pattern.title()} · amplitude {hs.amplitude:g}")
@@ -156,6 +167,8 @@ def run(options: Options, progress=_progress_print) -> dict:
         "settings": _settings_dict(hs),
         "mesh": {"resolution": options.resolution, "twin_resolution": options.twin_resolution, "size": options.size},
         "image": {"width": options.width, "height": options.height, "samples": options.samples},
+        # where the exact surface p + d n folds or turns grazing (core.fold): no normal is right there
+        "fold": fold.fold_report(hs, size=options.size).as_dict(),
         "seams": {"max_patch_jump": report.max_seam_jump, "open_seams": report.open_seams(1e-6 * max(abs(hs.amplitude), 1e-30)),
                   "period_jump_x": report.period_jump_x, "period_jump_y": report.period_jump_y,
                   "summary": report.lines()},
@@ -164,8 +177,47 @@ def run(options: Options, progress=_progress_print) -> dict:
     })
     with open(os.path.join(options.out_dir, "metrics.json"), "w") as fh:
         json.dump(_finite(metrics), fh, indent=2)
-    progress(1.0, "done")
+    yield (1.0, "done")
     return metrics
+
+
+def run(options: Options, progress=_progress_print) -> dict:
+    """The whole comparison; returns the metrics written to metrics.json."""
+    steps = stages(options)
+    while True:
+        try:
+            fraction, message = next(steps)
+        except StopIteration as stop:
+            return stop.value
+        progress(fraction, message)
+
+
+def _data_collection(block):
+    for kind, collection in ((bpy.types.Mesh, bpy.data.meshes), (bpy.types.Curve, bpy.data.curves),
+                             (bpy.types.Camera, bpy.data.cameras), (bpy.types.Light, bpy.data.lights)):
+        if isinstance(block, kind):
+            return collection
+    return None
+
+
+def cleanup(out_dir: str) -> None:
+    """Undo a comparison stopped between stages: its scene and objects, its temporary file."""
+    old = bpy.data.scenes.get(SCENE_NAME)
+    if old is not None:
+        data = []
+        for ob in list(old.objects):
+            if ob.get(compare_scene.COMPARE_TAG) is not None or ob.get(stage.STUDIO_TAG):
+                if ob.data is not None:
+                    data.append(ob.data)
+                bpy.data.objects.remove(ob)
+        bpy.data.scenes.remove(old)
+        for block in data:  # the meshes, curves, cameras and lights the comparison made
+            collection = _data_collection(block)
+            if block.users == 0 and collection is not None:
+                collection.remove(block)
+    tmp = os.path.join(out_dir, ".timing.png")
+    if os.path.exists(tmp):
+        os.remove(tmp)
 
 
 def _columns(scene, camera, objects):

@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The comparison scene: three teapots side by side, labelled, under one camera and light --
-analytic bump, true displacement (the twin), and Blender's Bump node fed by the same height."""
+"""The comparison scene: teapots side by side, labelled, under one camera and light -- the
+analytic bump (first-order and exact models), true displacement (the twin, shaded by its mesh
+and analytically), and Blender's Bump node fed by the same height."""
 
 from __future__ import annotations
 
@@ -10,11 +11,18 @@ from mathutils import Vector
 from ..bump import material as bump_material
 from ..bump import properties, sync
 from ..bump import twin as bump_twin
+from ..bump import twin_plan
 from ..mesh import build as mesh_build
-from ..studio import stage
+from ..studio import engines, stage
 
-METHODS = ("bump", "displacement", "bump_node")
-LABELS = {"bump": "Analytic bump", "displacement": "True displacement", "bump_node": "Bump node"}
+# Every method the comparison knows, in the pictures' left-to-right order; ``build`` makes the
+# teapot of each through BUILDERS (a new method -- e.g. an adaptive twin -- adds its entry to
+# METHODS, LABELS and BUILDERS).
+# The last, the camera-adaptive twin, is planned for the comparison's own camera (plan_adaptive).
+METHODS = ("bump", "bump_exact", "displacement", "displacement_analytic", "bump_node", "twin_adaptive")
+ALL_METHODS = METHODS
+LABELS = {"bump": "Analytic bump", "bump_exact": "Exact bump", "displacement": "True displacement",
+          "displacement_analytic": "Analytic twin", "bump_node": "Bump node", "twin_adaptive": "Adaptive twin"}
 COMPARE_TAG = "analytic_bump_compare"  # custom property: method name, on what the comparison adds
 SPACING = 1.15  # teapot widths between neighbours' centres
 
@@ -22,13 +30,9 @@ SPACING = 1.15  # teapot widths between neighbours' centres
 def no_terminator_tricks(ob, mat=None) -> None:
     """Switch off Cycles' shadow-terminator corrections (see README): the bump-map correction
     darkens diffuse light where the shading normal leaves the smooth normal -- only for
-    bumped normals, never for the displaced mesh -- and the offsets move shadow rays."""
-    for attr in ("shadow_terminator_geometry_offset", "shadow_terminator_shading_offset",
-                 "shadow_terminator_normal_offset"):
-        if hasattr(ob, attr):
-            setattr(ob, attr, 0.0)
-    if mat is not None and hasattr(mat, "cycles") and hasattr(mat.cycles, "use_bump_map_correction"):
-        mat.cycles.use_bump_map_correction = False
+    bumped normals, never for the displaced mesh -- and the offsets move shadow rays.  Where
+    the properties live differs by version: studio.engines."""
+    engines.disable_terminator_corrections(ob, mat)
 
 
 def _teapot(scene, name, resolution, size, method):
@@ -61,27 +65,111 @@ def _label(scene, text, location, size, facing):
     return ob
 
 
-def build(scene, hs, resolution: int = 32, twin_resolution: int = 128, size: float = 1.0) -> dict:
-    """Add the three teapots for the height settings ``hs`` to ``scene``; {method: object}."""
-    bump_ob = _teapot(scene, "AB Compare · Analytic Bump", resolution, size, "bump")
+def check_methods(methods) -> tuple:
+    """``methods`` (names or one comma-separated string) as a tuple in METHODS order; ValueError
+    naming the unknown ones or when empty."""
+    if isinstance(methods, str):
+        methods = [m.strip() for m in methods.split(",") if m.strip()]
+    methods = list(methods)
+    unknown = [m for m in methods if m not in ALL_METHODS]
+    if unknown:
+        raise ValueError(f"unknown comparison method(s) {', '.join(unknown)}; choose from {', '.join(ALL_METHODS)}")
+    if not methods:
+        raise ValueError(f"no comparison methods chosen; choose from {', '.join(ALL_METHODS)}")
+    return tuple(m for m in ALL_METHODS if m in methods)
+
+
+def _bump_teapot(scene, hs, name, method, resolution, size, bump_model):
+    """A teapot with its own settings ``hs`` and an analytic material of ``bump_model``."""
+    ob = _teapot(scene, name, resolution, size, method)
     with sync.suspended():
-        properties.set_from_height_settings(bump_ob.analytic_bump, hs)
-    mat = bump_material.new_material("AB Compare · Analytic Bump", bump_material.ANALYTIC)
-    bump_ob.analytic_bump.material = mat
-    bump_ob.data.materials.append(mat)
-    node_ob = _teapot(scene, "AB Compare · Bump Node", resolution, size, "bump_node")
-    node_mat = bump_material.new_material("AB Compare · Bump Node", bump_material.BUMP_NODE)
-    bump_ob.analytic_bump.bump_node_material = node_mat
-    node_ob.data.materials.append(node_mat)
-    error = sync.sync(bump_ob)
-    if error:
-        raise ValueError(error)
-    twin = bump_twin.make_twin(bump_ob, twin_resolution, spacing=SPACING)
-    twin[COMPARE_TAG] = "displacement"
-    width = bump_ob.dimensions.x
-    objects = {"bump": bump_ob, "displacement": twin, "bump_node": node_ob}
-    for i, method in enumerate(METHODS):
-        objects[method].location = Vector(((i - 1) * SPACING * width, 0.0, 0.0))
+        properties.set_from_height_settings(ob.analytic_bump, hs)
+        ob.analytic_bump.bump_model = bump_model
+    mat = bump_material.new_material(name, bump_material.ANALYTIC)
+    ob.analytic_bump.material = mat
+    ob.data.materials.append(mat)
+    return ob
+
+
+def _bump(scene, hs, source, opts):
+    return source
+
+
+def _bump_exact(scene, hs, source, opts):
+    return _bump_teapot(scene, hs, "AB Compare · Exact Bump", "bump_exact", opts["resolution"], opts["size"],
+                        bump_material.EXACT)
+
+
+def _bump_node(scene, hs, source, opts):
+    ob = _teapot(scene, "AB Compare · Bump Node", opts["resolution"], opts["size"], "bump_node")
+    mat = bump_material.new_material("AB Compare · Bump Node", bump_material.BUMP_NODE)
+    source.analytic_bump.bump_node_material = mat
+    ob.data.materials.append(mat)
+    return ob
+
+
+def _twin(shading, method):
+    def make(scene, hs, source, opts):
+        twin = bump_twin.make_twin(source, opts["twin_resolution"], spacing=SPACING, shading=shading, new=True)
+        twin[COMPARE_TAG] = method
+        return twin
+    return make
+
+
+# The adaptive twin is planned for the comparison's camera, which is placed after every teapot
+# (``frame``): it starts as a coarse uniform twin and ``plan_adaptive`` re-plans it.
+ADAPTIVE_PIXEL_SIZE = 1.0
+_PLACEHOLDER_RESOLUTION = 4
+
+
+def _adaptive_twin(scene, hs, source, opts):
+    # Shaded analytically: the planner leaves detail smaller than its tolerance on screen to the
+    # shading, which the exact normal does exactly (its material is the twin's own).
+    twin = bump_twin.make_twin(source, _PLACEHOLDER_RESOLUTION, spacing=SPACING, shading="ANALYTIC", new=True)
+    twin[COMPARE_TAG] = "twin_adaptive"
+    return twin
+
+
+def plan_adaptive(scene, objects: dict, pixel_size: float = ADAPTIVE_PIXEL_SIZE) -> None:
+    """Plan the adaptive twin (if shown) for the scene's camera at its render size."""
+    twin = objects.get("twin_adaptive")
+    if twin is not None:
+        twin_plan.replan(twin, scene, pixel_size=pixel_size)
+        no_terminator_tricks(twin, twin.data.materials[0] if twin.data.materials else None)
+
+
+BUILDERS = {"bump": _bump, "bump_exact": _bump_exact, "displacement": _twin("MESH", "displacement"),
+            "displacement_analytic": _twin("ANALYTIC", "displacement_analytic"), "bump_node": _bump_node,
+            "twin_adaptive": _adaptive_twin}
+
+
+def build(scene, hs, resolution: int = 32, twin_resolution: int = 128, size: float = 1.0,
+          methods=METHODS) -> dict:
+    """Add a teapot per method (``METHODS`` order) for the height settings ``hs`` to ``scene``;
+    {method: object}.  The first-order bump teapot carries the settings the twins and the
+    Bump-node material follow; without "bump" among ``methods`` it stays hidden."""
+    methods = check_methods(methods)
+    source = _bump_teapot(scene, hs, "AB Compare · Analytic Bump", "bump", resolution, size,
+                          bump_material.FIRST_ORDER)
+    opts = {"resolution": resolution, "twin_resolution": twin_resolution, "size": size}
+    objects = {}
+    for method in methods:
+        if method in ("displacement", "displacement_analytic", "twin_adaptive"):
+            continue  # after the source's materials exist (make_twin syncs)
+        objects[method] = BUILDERS[method](scene, hs, source, opts)
+    for ob in {source, *objects.values()}:
+        error = sync.sync(ob)
+        if error:
+            raise ValueError(error)
+    for method in methods:
+        if method not in objects:
+            objects[method] = BUILDERS[method](scene, hs, source, opts)
+    objects = {m: objects[m] for m in methods}
+    if "bump" not in objects:
+        source.hide_render = source.hide_viewport = True
+    width = source.dimensions.x
+    for i, method in enumerate(methods):
+        objects[method].location = Vector(((i - (len(methods) - 1) / 2) * SPACING * width, 0.0, 0.0))
     stage.refresh(scene)
     for method, ob in objects.items():
         no_terminator_tricks(ob, ob.data.materials[0] if ob.data.materials else None)

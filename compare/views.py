@@ -88,8 +88,9 @@ def _add_view_nodes(tree, kind: str, method_index: int):
 
 
 @contextlib.contextmanager
-def data_view(objects: dict, kind: str):
-    """Within the block, every comparison material emits the ``kind`` quantity."""
+def data_view(objects: dict, kind: str, methods=METHODS):
+    """Within the block, every comparison material emits the ``kind`` quantity; a method's
+    index in the id is its position in ``methods`` (the comparison's METHODS by default)."""
     restore = []
     try:
         for method, ob in objects.items():
@@ -97,16 +98,21 @@ def data_view(objects: dict, kind: str):
                 tree = mat.node_tree
                 out = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputMaterial" and n.is_active_output)
                 old = out.inputs["Surface"].links[0].from_socket if out.inputs["Surface"].is_linked else None
-                emit, added = _add_view_nodes(tree, kind, METHODS.index(method))
+                emit, added = _add_view_nodes(tree, kind, tuple(methods).index(method))
                 tree.links.new(emit.outputs["Emission"], out.inputs["Surface"])
-                restore.append((tree, out, old, added))
+                # The emitter is a value, not a light: without this Cycles builds a light tree
+                # over every triangle (measured: a 1 M-triangle twin's view took 21 s, not 2 s).
+                sampling = mat.cycles.emission_sampling
+                mat.cycles.emission_sampling = "NONE"
+                restore.append((mat, sampling, tree, out, old, added))
         yield
     finally:
-        for tree, out, old, added in restore:
+        for mat, sampling, tree, out, old, added in restore:
             if old is not None:
                 tree.links.new(old, out.inputs["Surface"])
             for node in added:
                 tree.nodes.remove(node)
+            mat.cycles.emission_sampling = sampling
 
 
 @contextlib.contextmanager
@@ -146,11 +152,12 @@ def read_image(path: str) -> np.ndarray:
     return buf.reshape(h, w, 4)[::-1]
 
 
-def render_view(scene, objects: dict, kind: str, hidden=()) -> np.ndarray:
-    """Render the ``kind`` data view ('normal' or 'id'); (H, W, 4) float32."""
+def render_view(scene, objects: dict, kind: str, hidden=(), methods=METHODS) -> np.ndarray:
+    """Render the ``kind`` data view ('normal' or 'id'); (H, W, 4) float32.  ``methods``: the
+    method ids in id order (see ``data_view``)."""
     with tempfile.TemporaryDirectory(prefix="analytic_bump_view_") as tmp:
         path = os.path.join(tmp, f"{kind}.exr")
-        with data_render_settings(scene), data_view(objects, kind), hide_render(hidden):
+        with data_render_settings(scene), data_view(objects, kind, methods), hide_render(hidden):
             scene.render.filepath = path
             bpy.ops.render.render(write_still=True, scene=scene.name)
         return read_image(path)

@@ -143,3 +143,36 @@ def collapsed_edges(P: np.ndarray, rtol: float = 1e-12) -> list[str]:
     tol = rtol * max(float(patch_scale(P)), 1.0)
     edges = {"u0": P[0, :], "u1": P[3, :], "v0": P[:, 0], "v1": P[:, 3]}
     return [name for name, pts in edges.items() if np.ptp(pts, axis=0).max() <= tol]
+
+
+def _cubic_basis(t: np.ndarray, order: int) -> np.ndarray:
+    """``basis`` in closed form, written column by column (no (M, 4) @ (4, 4) product)."""
+    s = 1.0 - t
+    out = np.empty(t.shape + (4,))
+    if order == 0:
+        out[..., 0], out[..., 1], out[..., 2], out[..., 3] = s * s * s, 3.0 * t * s * s, 3.0 * t * t * s, t * t * t
+    elif order == 1:
+        out[..., 0], out[..., 1], out[..., 2], out[..., 3] = -3.0 * s * s, 3.0 * s * (s - 2.0 * t), \
+            3.0 * t * (2.0 * s - t), 3.0 * t * t
+    else:
+        out[..., 0], out[..., 1], out[..., 2], out[..., 3] = 6.0 * s, 6.0 * (3.0 * t - 2.0), \
+            6.0 * (1.0 - 3.0 * t), 6.0 * t
+    return out
+
+
+def evaluate_patch(P: np.ndarray, u, v) -> dict[str, np.ndarray]:
+    """``evaluate`` for one patch P (4, 4, 3) at scattered points u, v (M,): the same keys, from
+    two small matrix products per derivative pair instead of a per-point control-net einsum
+    (the fast path for meshes whose vertices are not a grid: the adaptive twin)."""
+    P = np.asarray(P, dtype=np.float64).reshape(4, 12)
+    u = np.asarray(u, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    bu = [_cubic_basis(u, k) for k in range(3)]
+    bv = [_cubic_basis(v, k) for k in range(3)]
+    half = [(b @ P).reshape(u.shape + (4, 3)) for b in bu]  # sum over i first: (M, 4 [j], 3)
+
+    def combo(a, b):
+        return np.einsum("...j,...jx->...x", bv[b], half[a])
+
+    return {"position": combo(0, 0), "dp_du": combo(1, 0), "dp_dv": combo(0, 1),
+            "d2p_du2": combo(2, 0), "d2p_dudv": combo(1, 1), "d2p_dv2": combo(0, 2)}

@@ -15,6 +15,12 @@ h = d(f(q(u, v))) the height and (g1, g2) = (h_u, h_v) its gradient in patch par
   only occur at collapsed edges or at amplitudes far outside bump mapping's range).
 * Exact normal of p^ = p + h n:  p^_u = p_u + h_u n + h n_u  (likewise v), n^ = p^_u x p^_v
   normalised, with n_u = (m_u - n (n . m_u)) / |m| and m_u = p_uu x p_v + p_u x p_uv.
+  With the tangents of the parallel surface p + h n, P_u = p_u + h n_u and P_v = p_v + h n_v
+  (both tangent to p, since n_u, n_v are), the cross product splits like the first-order one:
+      p^_u x p^_v = a n + g1 (n x P_v) + g2 (P_u x n),   a = n . (P_u x P_v)
+  so ``exact_normal`` is ``first_order_normal`` with P_u, P_v for p_u, p_v and the signed a for
+  |m| -- the same guards: h = 0 and g = 0 give exactly n (poles included), and the tilt is
+  capped at MAX_TILT_DEG where the exact surface folds (a <= 0) or turns grazing.
 """
 
 from __future__ import annotations
@@ -46,16 +52,38 @@ def first_order_normal(dp_du, dp_dv, normal, g1, g2, distance: float = 1.0, stre
     distance (negated by invert), and the result is mixed with n by strength, then normalised.
     """
     scale = -distance if invert else distance
-    g1 = scale * np.asarray(g1, dtype=np.float64)[..., None]
-    g2 = scale * np.asarray(g2, dtype=np.float64)[..., None]
-    m_len = np.linalg.norm(np.cross(dp_du, dp_dv), axis=-1)
-    floor = GUARD * (dot(dp_du, dp_du) + dot(dp_dv, dp_dv))
-    tangential = g1 * np.cross(normal, dp_dv) + g2 * np.cross(dp_du, normal)
+    a = np.linalg.norm(np.cross(dp_du, dp_dv), axis=-1)
+    return _guarded(dp_du, dp_dv, normal, a, scale * np.asarray(g1, dtype=np.float64),
+                    scale * np.asarray(g2, dtype=np.float64), strength)
+
+
+def exact_normal(dp_du, dp_dv, normal, dn_du, dn_dv, h, g1, g2, distance: float = 1.0,
+                 strength: float = 1.0, invert: bool = False) -> np.ndarray:
+    """The exact unit normal of p + h n (no term dropped), guarded like the first-order one.
+
+    Distance scales h as well as its gradient (and Invert negates both): the surface shaded is
+    p + scale h n.  Strength mixes with n, as for the first-order normal.
+    """
+    scale = -distance if invert else distance
+    h = scale * np.asarray(h, dtype=np.float64)[..., None]
+    pu = dp_du + h * dn_du
+    pv = dp_dv + h * dn_dv
+    a = dot(normal, np.cross(pu, pv))
+    return _guarded(pu, pv, normal, a, scale * np.asarray(g1, dtype=np.float64),
+                    scale * np.asarray(g2, dtype=np.float64), strength)
+
+
+def _guarded(pu, pv, normal, a, g1, g2, strength):
+    """normalize(a n + g1 (n x p_v) + g2 (p_u x n)) with a floored (module docstring), mixed
+    with n by strength."""
+    floor = GUARD * (dot(pu, pu) + dot(pv, pv))
+    # n x (g1 p_v - g2 p_u) = g1 (n x p_v) + g2 (p_u x n): one cross product
+    tangential = np.cross(normal, g1[..., None] * pv - g2[..., None] * pu)
     tilt_floor = COT_MAX_TILT * np.linalg.norm(tangential, axis=-1)
-    a = np.maximum(np.maximum(m_len, floor), tilt_floor)
+    a = np.maximum(np.maximum(a, floor), tilt_floor)
     bumped = _unit(a[..., None] * normal + tangential)
     if strength != 1.0:
-        s = max(float(strength), 0.0)
+        s = min(max(float(strength), 0.0), 1.0)
         bumped = _unit(s * bumped + (1.0 - s) * normal)
     return bumped
 
@@ -73,11 +101,14 @@ def normal_derivatives(d: dict) -> tuple[np.ndarray, np.ndarray]:
     return n_u, n_v
 
 
-def displaced_normal(d: dict, h, h_u, h_v) -> np.ndarray:
+def displaced_normal(d: dict, h, h_u, h_v, n_u=None, n_v=None) -> np.ndarray:
     """Exact unit normal of p + h n (``d`` from teapot.evaluate_points / evaluate_grid with
-    second derivatives), including the term h Dn that bump mapping drops.  Oriented like n."""
+    second derivatives), including the term h Dn that bump mapping drops.  Oriented like n.
+    n_u, n_v default to ``normal_derivatives(d)``, which is 0 at collapsed edges: pass
+    ``core.shape``'s limits there."""
     n = d["normal"]
-    n_u, n_v = normal_derivatives(d)
+    if n_u is None or n_v is None:
+        n_u, n_v = normal_derivatives(d)
     h = np.asarray(h, dtype=np.float64)[..., None]
     pu = d["dp_du"] + np.asarray(h_u)[..., None] * n + h * n_u
     pv = d["dp_dv"] + np.asarray(h_v)[..., None] * n + h * n_v

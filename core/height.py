@@ -4,9 +4,12 @@ for every backend (shader nodes, geometry nodes, numpy).
     s  = q(u, v) = L (u, v) + t                              stage "q"
     s' = f(s) = wrap(s, a, b) per coordinate (floored mod)   stage "f"
     d  = d̃(s')                                               stage "pattern"
+         (a library pattern reads X = (s - a)/(b - a) directly, through fract unless it is
+         1-periodic by construction: ``Pattern.unit_build`` / ``wraps_itself``)
     w  = 1 - [pole_fade > 0] (1 - smoothstep(0, max(pole_fade, 1e-6), e)),
          e = pole_au u + pole_av v + pole_b                  stage "fade"
     h  = amplitude · w · d                                   stage "output"
+         (``height_graph(fade=False)``: h = amplitude · d, no fade stage, for pole_fade = 0)
     (dh/du, dh/dv) by ``expr.diff.gradient``                 stage "gradient"
 
 floor' = 0 makes f's Jacobian the identity, so the gradient is (∇d̃ · L) w A + d A ∇w.  The
@@ -108,6 +111,7 @@ class HeightGraph:
     gradient: tuple[g.Node, g.Node]  # (dh/du, dh/dv)
     sockets: tuple[Socket, ...]
     key: str  # sha1 of the graph's structural key and the sockets: a content hash
+    fade: bool = True  # whether the pole-fade stage is in the graph (see height_graph)
 
     def node_count(self) -> int:
         """Graph nodes (consts and vars included) of height and gradient together."""
@@ -122,11 +126,17 @@ def _param_socket(p) -> Socket:
 _CACHE: dict = {}
 
 
-def height_graph(pattern: Pattern | str) -> HeightGraph:
-    """The HeightGraph of ``pattern`` (a Pattern or a LIBRARY id), cached per pattern."""
+def height_graph(pattern: Pattern | str, fade: bool = True) -> HeightGraph:
+    """The HeightGraph of ``pattern`` (a Pattern or a LIBRARY id), cached per pattern.
+
+    ``fade=False`` is the variant without the pole-fade stage: the same sockets (Pole Fade and
+    Pole Axis stay, unused), fewer nodes; right wherever the pole fade is 0 (``uses_fade``),
+    where both variants compute the same h.  Its content hash differs, so it is its own group.
+    """
     if isinstance(pattern, str):
         pattern = get_pattern(pattern)
-    hg = _CACHE.get(pattern)
+    fade = bool(fade)
+    hg = _CACHE.get((pattern, fade))
     if hg is not None:
         return hg
     _check_param_names(pattern)
@@ -141,22 +151,50 @@ def height_graph(pattern: Pattern | str) -> HeightGraph:
     with g.stage("q"):
         s0 = L00 * u + L01 * v + t0
         s1 = L10 * u + L11 * v + t1
-    with g.stage("f"):
-        x, y = g.wrap(s0, a0, b0), g.wrap(s1, a1, b1)
-    with g.stage("pattern"):
-        d = pattern.build(x, y, params)
-    with g.stage("fade"):
-        e = au * u + av * v + ab
-        ramp = g.smoothstep(0.0, g.maximum(pole_fade, 1e-6), e)
-        w = 1.0 - g.less_than(0.0, pole_fade) * (1.0 - ramp)
-    with g.stage("output"):
-        h = amplitude * (w * d)
+    if pattern.unit_build is not None:
+        # the pattern reads unit coordinates X = (x - a0)/(b0 - a0): computed from s directly,
+        # X = fract((s - a0)/(b0 - a0)) (the same floored modulo as wrap, in units of the
+        # period), or with no wrap at all when the pattern is 1-periodic by construction
+        with g.stage("f"):
+            X, Y = (s0 - a0) / (b0 - a0), (s1 - a1) / (b1 - a1)
+            if not pattern.wraps_itself:
+                X, Y = g.fract(X), g.fract(Y)
+        with g.stage("pattern"):
+            d = pattern.unit_build(X, Y, params)
+    else:
+        with g.stage("f"):
+            x, y = g.wrap(s0, a0, b0), g.wrap(s1, a1, b1)
+        with g.stage("pattern"):
+            d = pattern.build(x, y, params)
+    if fade:
+        with g.stage("fade"):
+            e = au * u + av * v + ab
+            ramp = g.smoothstep(0.0, g.maximum(pole_fade, 1e-6), e)
+            w = 1.0 - g.less_than(0.0, pole_fade) * (1.0 - ramp)
+        with g.stage("output"):
+            h = amplitude * (w * d)
+    else:  # the variant for pole_fade = 0, where w = 1: no fade nodes at all
+        with g.stage("output"):
+            h = amplitude * d
     gu, gv = _gradient(h, ("u", "v"))
     sockets = COMMON_SOCKETS + tuple(_param_socket(p) for p in pattern.params)
     text = g.structural_key([h, gu, gv]) + "\n" + repr(sockets)
-    hg = HeightGraph(pattern, h, (gu, gv), sockets, hashlib.sha1(text.encode()).hexdigest())
-    _CACHE[pattern] = hg
+    hg = HeightGraph(pattern, h, (gu, gv), sockets, hashlib.sha1(text.encode()).hexdigest(),
+                     fade)
+    _CACHE[(pattern, fade)] = hg
     return hg
+
+
+def uses_fade(pole_fade: float) -> bool:
+    """Whether settings with this pole fade need the fade stage (``height_graph(fade=...)``):
+    the fade is off exactly at 0 (w = 1 - [pole_fade > 0] (...))."""
+    return float(pole_fade) > 0.0
+
+
+def settings_graph(settings: "HeightSettings") -> HeightGraph:
+    """The HeightGraph variant for ``settings``: its pattern, with the fade stage only when the
+    pole fade is on.  Callers that switch variants when the fade crosses 0 use this."""
+    return height_graph(settings.pattern_obj(), fade=uses_fade(settings.pole_fade))
 
 
 _PATTERN_NODES: dict = {}
@@ -346,7 +384,7 @@ def evaluate(settings: HeightSettings, uv, pole_axis=None):
     same graph the node trees are built from, with the same socket values (so the offset is
     reduced modulo the period exactly as for the nodes: a huge t gives the periodic result)."""
     settings.validate()
-    hg = height_graph(settings.pattern_obj())
+    hg = settings_graph(settings)
     env = environment(hg, settings.socket_values(), uv, pole_axis)
     h, gu, gv = _evaluate([hg.height, *hg.gradient], env)
     return h, gu, gv
@@ -402,6 +440,7 @@ def periodicity_jump(pattern_or_settings, samples: int = 257) -> dict:
 
 __all__ = [
     "Socket", "COMMON_SOCKETS", "PER_POINT_SOCKETS", "INPUT_NAMES", "HeightGraph", "height_graph",
+    "uses_fade", "settings_graph",
     "pattern_node", "HeightSettings", "reduce_offset", "evaluate", "environment",
     "periodicity_jump",
 ]

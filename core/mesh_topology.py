@@ -31,6 +31,23 @@ _DROP = {"v0": ("row", 0, 1), "v1": ("row", -1, 3), "u0": ("col", 0, 0), "u1": (
 COLLAPSED_EDGES = tuple(_DROP)
 
 
+class ElementCounts:
+    """Face, corner and edge counts of a topology's arrays (shared by ``MeshTopology`` and
+    ``adaptive_topology.AdaptiveTopology``)."""
+
+    @property
+    def face_count(self) -> int:
+        return len(self.loop_starts)
+
+    @property
+    def corner_count(self) -> int:
+        return len(self.corner_verts)
+
+    @property
+    def edge_count(self) -> int:
+        return len(self.edge_verts)
+
+
 @dataclass(frozen=True)
 class PatchTopology:
     """One patch's faces with local vertex and edge indices (read-only arrays)."""
@@ -49,7 +66,7 @@ class PatchTopology:
 
 
 @dataclass(frozen=True)
-class MeshTopology:
+class MeshTopology(ElementCounts):
     """All patches: global indices, faces in patch order (row j, then column i, within a patch)."""
 
     resolution: int
@@ -64,18 +81,6 @@ class MeshTopology:
     @property
     def vertex_count(self) -> int:
         return len(self.collapsed) * (self.resolution + 1) ** 2
-
-    @property
-    def face_count(self) -> int:
-        return len(self.loop_starts)
-
-    @property
-    def corner_count(self) -> int:
-        return len(self.corner_verts)
-
-    @property
-    def edge_count(self) -> int:
-        return len(self.edge_verts)
 
     def corner_values(self, grid_values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Per-corner copy of a per-grid-point array shared by all patches (e.g. the (u, v) grid).

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import bump, height, teapot
+from . import bump, height, shape, teapot
 
 # The id channel of the comparison's data view: 1 + patch + 32 backfacing + 64 method.
 ID_PATCH = 32
@@ -33,12 +33,13 @@ def exact_normals(settings: height.HeightSettings, patch, u, v, size: float = 1.
     """Exact unit normals of p + h n in object space at (patch, u, v) for a teapot of ``size``
     (the mesh scale: positions and h are in the same object units)."""
     d = teapot.evaluate_points(patch, u, v)
-    if size != 1.0:
+    n_u, n_v = shape.teapot_point_derivatives(patch, u, v, d)  # with their limits at the poles
+    if size != 1.0:  # (n, n_u, n_v do not change with the size)
         for key in ("position", "dp_du", "dp_dv", "d2p_du2", "d2p_dudv", "d2p_dv2"):
             d[key] = d[key] * size
     pole = np.array([teapot.pole_axis(k) for k in range(32)])[patch]
     h, hu, hv = height.evaluate(settings, np.stack([u, v], axis=-1), pole)
-    return bump.displaced_normal(d, h, hu, hv)
+    return bump.displaced_normal(d, h, hu, hv, n_u, n_v)
 
 
 def angle_errors(settings, matrix_world, shading_normal, patch, u, v, backfacing, size: float = 1.0):

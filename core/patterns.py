@@ -8,7 +8,9 @@ roughly in [-1, 1] (some in [-1, 0] or [0, 1]) so that the amplitude is the heig
 
 Everything is built from the ops of ``expr.graph`` and stays in float32-friendly ranges: the
 node-tree backends evaluate in float32 (arguments of sin/cos are kept below ~10 rad by fract,
-the noise hash uses exact small-integer float arithmetic).
+the noise hashes exact small-integer lattice coordinates with Blender's White Noise hash,
+the graph op ``hash3``).  Structures a pattern repeats (a noise octave, a scale row, a groove)
+are graph Functions (``expr.graph.call``): emitted once as a node group and instanced.
 
 A ``Pattern`` is data for the other modules: ``height`` composes it with q, f, the pole fade and
 the gradient; the node emitters name groups after ``label``; the UI shows ``params``.
@@ -54,6 +56,14 @@ class Pattern:
     creases: str  # where d̃ is not C1 (edges the shading shows as sharp lines)
     build: Callable  # build(x: Node, y: Node, p: dict[str, Node]) -> Node
     expression: str | None = None
+    # unit_build(X, Y, p): d̃ in the unit coordinates X = (x - a0)/(b0 - a0), Y likewise, for a
+    # pattern defined that way (build is then unit_build after _unit), so height.py can hand it
+    # X, Y straight from q without going through x, y
+    unit_build: Callable | None = None
+    # True when unit_build is exactly 1-periodic in X and in Y for any input (integer counts
+    # rounded in the graph, phases through fract, lattices wrapped), so wrapping the point into
+    # B first (f) is the identity on d̃ and is left out of the emitted groups
+    wraps_itself: bool = False
 
     def param(self, name: str) -> Param:
         for p in self.params:
@@ -71,6 +81,15 @@ def _unit(x: Node, y: Node) -> tuple[Node, Node]:
     """(X, Y): the point of B as a fraction of the period (unit-periodic coordinates)."""
     a0, a1, b0, b1 = g.var("a0"), g.var("a1"), g.var("b0"), g.var("b1")
     return (x - a0) / (b0 - a0), (y - a1) / (b1 - a1)
+
+
+def _on_B(unit_build):
+    """build(x, y, p) for a pattern defined in unit coordinates."""
+    def build(x, y, p):
+        return unit_build(*_unit(x, y), p)
+
+    build.__name__ = unit_build.__name__
+    return build
 
 
 def _round(k: Node) -> Node:
@@ -104,8 +123,7 @@ def _mod_int(t: Node, n) -> Node:
 
 # -- WAVES ---------------------------------------------------------------------------------
 
-def _waves(x, y, p):
-    X, Y = _unit(x, y)
+def _waves(X, Y, p):
     kx, ky = _round(p["waves_x"]), _round(p["waves_y"])
     c = 1.0 + 9.0 * g.clamp(p["sharpness"])  # crest narrowing factor (1 = plain sine)
 
@@ -139,14 +157,15 @@ WAVES = Pattern(
               "Weight of the perpendicular wave train (-Waves Y, Waves X)"),
     ),
     creases="None: C-infinity everywhere (fract only wraps the phase, where sin is periodic).",
-    build=_waves,
+    build=_on_B(_waves),
+    unit_build=_waves,
+    wraps_itself=True,
 )
 
 
 # -- DIMPLES -------------------------------------------------------------------------------
 
-def _dimples(x, y, p):
-    X, Y = _unit(x, y)
+def _dimples(X, Y, p):
     n = _count(p["cells"])
     du, dv = _centred(n * X), _centred(n * Y)
     r = g.clamp(p["radius"], 0.01, 0.5)
@@ -172,7 +191,9 @@ DIMPLES = Pattern(
     ),
     creases="None (C1 everywhere): the round dimple's rim is C1 but not C2 (curvature jumps "
     "there); cell edges are smooth because the dimple and its slope vanish before them.",
-    build=_dimples,
+    build=_on_B(_dimples),
+    unit_build=_dimples,
+    wraps_itself=True,
 )
 
 
@@ -181,7 +202,41 @@ DIMPLES = Pattern(
 _SCALE_ROW = 0.5  # row spacing in scale widths: scales look round when rows = 2 x per row
 
 
-def _scales(x, y, p):
+def _scale_row_body(U, V, j, R, R2, edge):
+    """The cushion of the nearest scale of row j at (U, V) (0 outside it): see _scales."""
+    s = g.fract(j * 0.5)  # stagger: 0 on even rows, 0.5 on odd rows (exact)
+    du = _centred(U - s)  # to the nearest scale of row j (Voronoi within the row)
+    dw = (V - j) * _SCALE_ROW
+    up = _square(dw - _SCALE_ROW)
+    t_own = edge * (R2 - _square(du) - _square(dw))  # inside the own disc (free rim)
+    t_left = _square(du + 0.5) + up - R2  # outside the next row's left disc
+    t_right = _square(du - 0.5) + up - R2  # ... and its right disc
+    t_seam = (0.5 - g.abs_(du)) * (2.0 * R)  # the seam to the row neighbour
+    t1, t2, t3, t4 = (g.maximum(t, 0.0) for t in (t_own, t_left, t_right, t_seam))
+    p12, p34 = t1 * t2, t3 * t4
+    return (p12 * p34) / (p12 * (t3 + t4) + p34 * (t1 + t2))  # 1/(1/t1+1/t2+1/t3+1/t4)
+
+
+_FUNCTIONS_MADE: dict = {}
+
+
+def _made(label, params, body, differentiable, names):
+    """A graph Function made once (lazily: diff imports graph, patterns imports both)."""
+    fn = _FUNCTIONS_MADE.get(label)
+    if fn is None:
+        from .expr.diff import function
+
+        fn = _FUNCTIONS_MADE[label] = function(label, params, body, differentiable, names)
+    return fn
+
+
+def _scale_row():
+    # one candidate row as a function: built once as a node group, called for rows j0, j0 + 1
+    return _made("Scale Row", ("U", "V", "j", "R", "R2", "edge"), _scale_row_body,
+                 ("U", "V"), ("Cushion",))
+
+
+def _scales(X, Y, p):
     # Discs of radius R (in scale widths) centred at (i + s_j, j) in (U, V) = (n X, m Y), with
     # s_j = 0 / 0.5 on even / odd rows and isotropic metric (dU, 0.5 dV).  Row j + 1 lies on
     # row j.  The visible part of scale S is bounded by its own rim (free edge), the rims of
@@ -189,7 +244,6 @@ def _scales(x, y, p):
     # "harmonic" combination 1 / sum(1 / t_k) of the four boundary functions t_k (all > 0
     # inside, one of them 0 on each boundary): smooth inside, 0 on every edge, so d̃ is
     # continuous with crease valleys along the scale outlines.
-    X, Y = _unit(x, y)
     n, m = _count(p["per_row"]), _even(p["rows"])
     R = g.clamp(p["radius"], 0.55, 0.75)  # >= 0.5 covers the plane, <= 0.75: 2 rows suffice
     R2 = _square(R)
@@ -198,20 +252,10 @@ def _scales(x, y, p):
     # candidate rows: row j is visible only for V in [j - R/dr, j + 1 - sqrt(R^2 - 1/4)/dr]
     # (its rim bottom .. where the next row's rims cross), a window shorter than 2 rows
     j0 = g.floor(V + g.sqrt(R2 - 0.25) / _SCALE_ROW)
+    row = _scale_row()
     best = None
     for k in (0.0, 1.0):
-        j = j0 + k
-        s = g.fract(j * 0.5)  # stagger: 0 on even rows, 0.5 on odd rows (exact)
-        du = _centred(U - s)  # to the nearest scale of row j (Voronoi within the row)
-        dw = (V - j) * _SCALE_ROW
-        up = _square(dw - _SCALE_ROW)
-        t_own = edge * (R2 - _square(du) - _square(dw))  # inside the own disc (free rim)
-        t_left = _square(du + 0.5) + up - R2  # outside the next row's left disc
-        t_right = _square(du - 0.5) + up - R2  # ... and its right disc
-        t_seam = (0.5 - g.abs_(du)) * (2.0 * R)  # the seam to the row neighbour
-        t1, t2, t3, t4 = (g.maximum(t, 0.0) for t in (t_own, t_left, t_right, t_seam))
-        p12, p34 = t1 * t2, t3 * t4
-        h = (p12 * p34) / (p12 * (t3 + t4) + p34 * (t1 + t2))  # 1/(1/t1+1/t2+1/t3+1/t4)
+        h = g.call(row, 0, (U, V, j0 + k, R, R2, edge))
         best = h if best is None else g.maximum(best, h)
     return best * 6.0  # peak about 1 for the default radius (measured)
 
@@ -235,14 +279,15 @@ SCALES = Pattern(
     creases="Along every scale outline (C0 valleys, height 0): the free rim arc of each scale, "
     "the rims of the two scales of the next row that cover it, and the short seam between "
     "neighbours in a row (where rows' discs overlap); d̃ is continuous everywhere.",
-    build=_scales,
+    build=_on_B(_scales),
+    unit_build=_scales,
+    wraps_itself=True,
 )
 
 
 # -- TILES ---------------------------------------------------------------------------------
 
-def _tiles(x, y, p):
-    X, Y = _unit(x, y)
+def _tiles(X, Y, p):
     n, m = _count(p["per_row"]), _even(p["rows"])
     V = m * Y
     row = g.floor(V)
@@ -275,7 +320,9 @@ TILES = Pattern(
     creases="Row lines (y = row boundaries): C0 kink where the lip meets the next tile's start; "
     "tile sides (x = tile boundaries, staggered per row): V-shaped valley where two barrels "
     "meet (absent when Curvature = 0).  Continuous everywhere.",
-    build=_tiles,
+    build=_on_B(_tiles),
+    unit_build=_tiles,
+    wraps_itself=True,
 )
 
 
@@ -315,10 +362,33 @@ def _scratch_table(seed: int, count: int) -> list[dict]:
     return out
 
 
+def _scratch_body(X, Y, rho_scale, inv_len, p, q, pn, qn, beta, offset, start, len_scale,
+                  depth):
+    """One groove (see _make_scratches_build): its depth profile at (X, Y)."""
+    phi = q * X - p * Y - offset
+    k = _round(phi)
+    d = phi - k
+    rho2 = _square(d) * rho_scale
+    profile = _square(g.maximum(1.0 - rho2, 0.0))
+    tau = g.fract(pn * X + qn * Y - beta * k + start)
+    # scratch length: length x factor in B units, as a fraction of the line's sqrt(N), at
+    # most the whole closed line (so the taper is 0 again where tau wraps)
+    t = g.minimum(tau * g.maximum(inv_len * len_scale, 1.0), 1.0)
+    taper = _square(4.0 * (t * (1.0 - t)))
+    return depth * (taper * profile)
+
+
+def _scratch():
+    # one groove as a function: built once as a node group, called once per scratch
+    return _made("Scratch", ("X", "Y", "rho_scale", "inv_len", "p", "q", "pn", "qn", "beta",
+                             "offset", "start", "len_scale", "depth"),
+                 _scratch_body, ("X", "Y"), ("Groove",))
+
+
 def _make_scratches_build(seed: int, count: int):
     table = _scratch_table(seed, count)
 
-    def build(x, y, p):
+    def build(X, Y, p):
         # Scratch i lies on the closed line q X - p Y = c (mod 1) of the unit torus (direction
         # (p, q) integer, so it wraps at B's edges).  phi = qX - pY - c; the nearest lift of the
         # line is k = round(phi), at distance |phi - k| / sqrt(N), N = p^2 + q^2.  The position
@@ -326,27 +396,20 @@ def _make_scratches_build(seed: int, count: int):
         # with q a - p b = 1 (Bezout): translating by -k (a, b) moves the point to the k = 0
         # lift, so tau is the same for every lift, i.e. periodic.  The scratch covers
         # tau in [0, len) with a C1 taper; its cross profile is -(1 - (dist/width)^2)^2.
-        X, Y = _unit(x, y)
         width = g.clamp(p["width"], 1e-4, 0.02)  # <= 0.5/(1.4 sqrt(32)): profile ends < 1/2
         inv_w2 = 1.0 / _square(width)
         inv_len = 1.0 / g.maximum(p["length"], 1e-3)
+        scratch = _scratch()
         total = None
         for s in table:
             p_, q = s["p"], s["q"]
             N = p_ * p_ + q * q
             a, b = _bezout(p_, q)
             beta = (p_ * a + q * b) / N
-            phi = q * X - p_ * Y - s["offset"]
-            k = _round(phi)
-            d = phi - k
-            rho2 = _square(d) * (inv_w2 * (1.0 / (N * s["width"] ** 2)))
-            profile = _square(g.maximum(1.0 - rho2, 0.0))
-            tau = g.fract((p_ / N) * X + (q / N) * Y - beta * k + s["start"])
-            # scratch length: length x factor in B units, as a fraction of the line's sqrt(N),
-            # at most the whole closed line (so the taper is 0 again where tau wraps)
-            t = g.minimum(tau * g.maximum(inv_len * (math.sqrt(N) / s["length"]), 1.0), 1.0)
-            taper = _square(4.0 * (t * (1.0 - t)))
-            h = (-s["depth"]) * (taper * profile)
+            args = (X, Y, inv_w2 * (1.0 / (N * s["width"] ** 2)), inv_len, float(p_), float(q),
+                    p_ / N, q / N, beta, s["offset"], s["start"], math.sqrt(N) / s["length"],
+                    -s["depth"])
+            h = g.call(scratch, 0, args)
             total = h if total is None else total + h
         return total
 
@@ -360,6 +423,7 @@ def make_scratches(seed: int = 7, count: int = 8) -> Pattern:
     if not 1 <= count <= 64:
         raise ValueError(f"scratch count must be 1..64, got {count}")
     default = seed == 7 and count == 8
+    unit_build = _make_scratches_build(seed, count)
     return Pattern(
         id="SCRATCHES",
         label="Scratches" if default else f"Scratches {seed}-{count}",
@@ -374,7 +438,12 @@ def make_scratches(seed: int = 7, count: int = 8) -> Pattern:
         ),
         creases="None (C1): each groove's cross profile and end taper are C1 (curvature jumps "
         "at the groove's edges and ends).",
-        build=_make_scratches_build(seed, count),
+        build=_on_B(unit_build),
+        unit_build=unit_build,
+        # periodic by construction, but the grooves are thin: a point wrapped into one period
+        # first keeps phi = qX - pY - c small, so float32 keeps the bits the steep profile needs
+        # (unwrapped, the baked gradient missed the tests' 1e-4 by 1.2x at L = (3, 1; -1, 2))
+        wraps_itself=False,
     )
 
 
@@ -384,57 +453,90 @@ SCRATCHES = make_scratches()
 # -- ROUGH ---------------------------------------------------------------------------------
 
 MAX_OCTAVES = 6
+_SALT_STRIDE = 289.0  # hash z of octave i is seed + 289 i: distinct for seeds 0..288
 
 
-def _mod289(t: Node) -> Node:
-    return _mod_int(t, 289.0)
+def _perlin(X: Node, Y: Node, n: Node, salt: Node, gradient: bool = False):
+    """Periodic 2D gradient noise with period n cells (quintic fade: C2), values ~[-1, 1];
+    with ``gradient``, (value, d/dX, d/dY).
 
+    Corner gradients are unit vectors at angle 2π·hash3(i, j, salt) of the wrapped integer
+    lattice corner (i, j): Blender's White Noise hash, so one node per corner instead of a
+    hash built from math nodes.  Lattice indices stay exact small integers in float32.
 
-def _permute(t: Node) -> Node:
-    """Permutation polynomial (34 t + 1) t mod 289 (Gustavson & McEwan's webgl-noise) of an
-    integer 0 <= t < 2600, reduced in two steps so every intermediate stays below 2^20: exact
-    in float32 (the quotient (v + 0.5)/289 stays > 7 float32 ulps from an integer)."""
-    return _mod289(_mod289(34.0 * t + 1.0) * t)
-
-
-def _perlin(X: Node, Y: Node, n: Node, salt: Node) -> Node:
-    """Periodic 2D gradient noise with period n cells (quintic fade: C2), values ~[-1, 1]."""
+    The derivatives are written out (the product rule through the two lerps and the fade):
+    about 33 nodes, against 52 from the mechanical reverse sweep, which does not see that
+    d n_ij / d fx is the corner's gradient component.  tests/core/test_patterns.py checks them
+    against finite differences like every pattern's."""
     P, Q = X * n, Y * n
     ci, cj = g.floor(P), g.floor(Q)
     fx, fy = P - ci, Q - cj
     i0, j0 = _mod_int(ci, n), _mod_int(cj, n)  # lattice indices wrapped by the period
-    i1, j1 = _mod_int(ci + 1.0, n), _mod_int(cj + 1.0, n)
-    rows = [_permute(i + salt) for i in (i0, i1)]  # i + salt < 2048 + 289 + 185
 
-    def corner(hi, j, ox, oy):
-        h = _permute(hi + j)  # integer in [0, 289); hi + j < 289 + 2048
-        ang = h * (TAU / 289.0)
-        return g.cos(ang) * (fx - ox) + g.sin(ang) * (fy - oy)
+    def next_index(k):  # (k + 1) mod n for an integer 0 <= k < n: 0 after the last cell
+        return (k + 1.0) * g.less_than(k + 1.5, n)
 
-    n00 = corner(rows[0], j0, 0.0, 0.0)
-    n10 = corner(rows[1], j0, 1.0, 0.0)
-    n01 = corner(rows[0], j1, 0.0, 1.0)
-    n11 = corner(rows[1], j1, 1.0, 1.0)
+    i1, j1 = next_index(i0), next_index(j0)
+
+    def corner(i, j, ox, oy):
+        ang = g.hash3(i, j, salt) * TAU
+        gx, gy = g.cos(ang), g.sin(ang)
+        return gx * (fx - ox) + gy * (fy - oy), gx, gy
+
+    n00, g00x, g00y = corner(i0, j0, 0.0, 0.0)
+    n10, g10x, g10y = corner(i1, j0, 1.0, 0.0)
+    n01, g01x, g01y = corner(i0, j1, 0.0, 1.0)
+    n11, g11x, g11y = corner(i1, j1, 1.0, 1.0)
 
     def fade(t):  # Perlin's quintic 6t^5 - 15t^4 + 10t^3 (C2)
         return t * t * t * (t * (t * 6.0 - 15.0) + 10.0)
 
+    def fade_slope(t):  # its derivative 30 t^2 (t - 1)^2
+        return 30.0 * _square(t * (t - 1.0))
+
+    def lerp(a, b, t):
+        return a + t * (b - a)
+
     sx, sy = fade(fx), fade(fy)
-    a = n00 + sx * (n10 - n00)
-    b = n01 + sx * (n11 - n01)
-    return 1.4 * (a + sy * (b - a))  # 2D gradient noise peaks near +-0.7
+    a = lerp(n00, n10, sx)
+    b = lerp(n01, n11, sx)
+    value = 1.4 * lerp(a, b, sy)  # 2D gradient noise peaks near +-0.7
+    if not gradient:
+        return value
+    with g.stage("gradient"):
+        dsx, dsy = fade_slope(fx), fade_slope(fy)
+        ax = lerp(g00x, g10x, sx) + dsx * (n10 - n00)
+        bx = lerp(g01x, g11x, sx) + dsx * (n11 - n01)
+        ay = lerp(g00y, g10y, sx)
+        by = lerp(g01y, g11y, sx)
+        scale = 1.4 * n  # d fx / d X = n (floor is piecewise constant)
+        return value, scale * lerp(ax, bx, sy), scale * (lerp(ay, by, sy) + dsy * (b - a))
 
 
-def _rough(x, y, p):
-    X, Y = _unit(x, y)
+def _octave():
+    # one octave as a function: emitted once as its own node group (value and exact gradient
+    # in X, Y) and instanced per octave, instead of six inlined copies
+    fn = _FUNCTIONS_MADE.get("Rough Octave")
+    if fn is None:
+        params = ("X", "Y", "n", "salt")
+        outputs = _perlin(*(g.var(p) for p in params), gradient=True)
+        fn = _FUNCTIONS_MADE["Rough Octave"] = g.define_function(
+            "Rough Octave", params, outputs, ("Noise", "dNoise/dX", "dNoise/dY"),
+            {(0, 0): 1, (0, 1): 2})
+    return fn
+
+
+def _rough(X, Y, p):
+    octave = _octave()
     n0 = g.minimum(_count(p["cells"]), 64.0)  # octave 5 then has 2048 cells: fine in float32
-    seed = _mod289(g.maximum(_round(p["seed"]), 0.0))
+    seed = g.clamp(_round(p["seed"]), 0.0, 288.0)
     octaves = p["octaves"]
     rough = g.clamp(p["roughness"])
     total, norm = None, None
     for i in range(MAX_OCTAVES):
         w = g.clamp(octaves - float(i), 0.0, 1.0) * g.power(rough, float(i))
-        term = w * _perlin(X, Y, n0 * float(2 ** i), seed + float(37 * i))
+        noise = g.call(octave, 0, (X, Y, n0 * float(2 ** i), seed + _SALT_STRIDE * i))
+        term = w * noise
         total = term if total is None else total + term
         norm = w if norm is None else norm + w
     return 1.5 * (total / norm)  # averaging octaves narrows the range: back to about [-1, 1]
@@ -444,8 +546,8 @@ ROUGH = Pattern(
     id="ROUGH",
     label="Rough",
     description="Fractal periodic gradient noise (Perlin-style, quintic fade) with up to "
-    f"{MAX_OCTAVES} octaves, each twice as fine; the lattice hash is computed in the graph "
-    "from the wrapped integer lattice coordinates.  Values roughly in [-1, 1].",
+    f"{MAX_OCTAVES} octaves, each twice as fine; the lattice gradients come from Blender's "
+    "White Noise hash of the wrapped integer lattice corners.  Values roughly in [-1, 1].",
     params=(
         Param("cells", "Cells", 6.0, 1.0, 64.0,
               "Noise cells per side of B for the first octave (rounded)", integer=True),
@@ -458,7 +560,8 @@ ROUGH = Pattern(
     ),
     creases="None: C2 everywhere (quintic fade); lattice lines are where floor switches, "
     "but value and first two derivatives agree there.",
-    build=_rough,
+    build=_on_B(_rough),
+    unit_build=_rough,
 )
 
 

@@ -100,24 +100,27 @@ def size() -> float:
     return float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
 
 
-def evaluate_grid(resolution: int, ids=None, second: bool = False) -> dict[str, np.ndarray]:
+def evaluate_grid(resolution: int, ids=None, second: bool = False, rows: slice = slice(None)) -> dict[str, np.ndarray]:
     """p, p_u, p_v, unit normal n (limit value at collapsed edges) on each patch's grid.
 
-    Arrays have shape (len(ids), N+1 [v], N+1 [u], 3); 'uv' is (N+1, N+1, 2).  The vector
-    arrays are views with u the fastest-varying index in memory (not C-contiguous).
+    Arrays have shape (len(ids), R [v], N+1 [u], 3) for the R grid rows ``rows`` (a slice of
+    0..N, all by default; each row's values do not depend on which others are evaluated, so a
+    large grid can be evaluated a cache-sized block of rows at a time); 'uv' is (R, N+1, 2).
+    The vector arrays are views with u the fastest-varying index in memory and each component
+    contiguous (not C-contiguous).
     """
     ids = np.arange(32) if ids is None else np.asarray(ids)
     P = patches()[ids]
     names = _FIRST + (_SECOND if second else ())
-    out = _grid(P, resolution, names)
+    out = _grid(P, resolution, names, rows)
     t = np.linspace(0.0, 1.0, resolution + 1)
-    uu, vv = np.meshgrid(t, t)  # (v rows, u columns)
+    uu, vv = np.meshgrid(t, t[rows])  # (v rows, u columns)
     scale = bezier.patch_scale(P)[:, None, None]
 
     def second_derivatives(k):
         # Only for the patches k that need the normal's limit (those with a collapsed edge);
         # each patch's values do not depend on which others are evaluated with it.
-        return {n: out[n][k] for n in _SECOND} if second else _grid(P[k], resolution, _SECOND)
+        return {n: out[n][k] for n in _SECOND} if second else _grid(P[k], resolution, _SECOND, rows)
 
     out["normal"] = _grid_normal(out, uu, vv, scale, second_derivatives)
     out["uv"] = np.stack([uu, vv], axis=-1)
@@ -131,11 +134,15 @@ _FIRST = ("position", "dp_du", "dp_dv")
 _SECOND = ("d2p_du2", "d2p_dudv", "d2p_dv2")
 
 
-def _grid(P: np.ndarray, resolution: int, names) -> dict[str, np.ndarray]:
-    """``bezier.evaluate_grid``'s per-axis basis products, with numpy's own einsum loops: BLAS
-    (einsum's optimize path) runs these inner-dimension-4 products on all cores and stalls when
-    they are busy (5x slower on a loaded 2-core machine); its results differ only by rounding.
-    Output (K, N+1 [v], N+1 [u], 3) views of (K, v, 3, u) arrays."""
+def _grid(P: np.ndarray, resolution: int, names, rows: slice = slice(None)) -> dict[str, np.ndarray]:
+    """``bezier.evaluate_grid``'s per-axis basis products: the sum over v's basis with numpy's
+    own einsum loops (small), the one over u's as a stack of (R, 4) @ (4, N+1) products per
+    component and patch (4x faster than einsum's loops; each below OpenBLAS's threading
+    threshold for the mesh builder's row blocks -- BLAS on all cores stalls when they are busy,
+    5x slower on a loaded 2-core machine).  The results differ from einsum's only by rounding.
+    Output (K, R [v], N+1 [u], 3) views of (3, K, v, u) arrays for the grid rows ``rows``: each
+    component contiguous, so the per-component arithmetic below runs on flat arrays (~1.7x
+    faster than on (K, v, 3, u) rows)."""
     t = np.linspace(0.0, 1.0, resolution + 1)
     B = {}
     half = {}
@@ -146,13 +153,13 @@ def _grid(P: np.ndarray, resolution: int, names) -> dict[str, np.ndarray]:
             if k not in B:
                 B[k] = bezier.basis(t, k)  # (N+1, 4)
         if b not in half:
-            half[b] = np.einsum("vj,kijx->kivx", B[b], P)  # (K, 4 [i], N+1 [v], 3), small
-        out[name] = np.einsum("ui,kivx->kvxu", B[a], half[b]).swapaxes(-1, -2)
+            half[b] = np.einsum("vj,kijx->xkvi", B[b][rows], P)  # (3, K, R [v], 4 [i]), small
+        out[name] = np.moveaxis(half[b] @ B[a].T, 0, -1)
     return out
 
 
 def _grid_normal(d: dict, u, v, scale, second_derivatives) -> np.ndarray:
-    """``_normal`` for whole grids: per component on u-contiguous rows (np.cross and boolean
+    """``_normal`` for whole grids: per component on contiguous component arrays (np.cross and boolean
     gathers of (M, 3) arrays cost ten times more), with np.cross's and np.linalg.norm's formulas
     and operation order.  ``second_derivatives(k)`` gives p_uu, p_uv, p_vv of the patches k,
     needed only where p_u x p_v vanishes."""
@@ -172,8 +179,8 @@ def _grid_normal(d: dict, u, v, scale, second_derivatives) -> np.ndarray:
     any_bad = bool(bad.any())
     if any_bad:
         length[bad] = 1.0  # overwritten below; avoids 0/0
-    # Same memory order as the derivatives (u fastest), so the writes below are contiguous rows.
-    n = np.empty(du.shape[:-2] + (3, du.shape[-2])).swapaxes(-1, -2)
+    # Same memory order as the derivatives (components apart), so the writes below are contiguous.
+    n = np.moveaxis(np.empty((3,) + du.shape[:-1]), 0, -1)
     for c in range(3):
         np.divide(m[c], length, out=n[..., c])
     if any_bad:
@@ -262,3 +269,12 @@ def shared_edges() -> tuple[tuple[int, str, int, str, bool], ...]:
                     found.append((k1, e1, k2, e2, rev))
     return tuple(found)
 
+
+
+def evaluate_patch_points(patch: int, u, v) -> dict[str, np.ndarray]:
+    """``evaluate_points`` for many points of one patch (the adaptive twin's fast path): the
+    same keys and values up to rounding, normal (with its pole limits) included."""
+    P = patches()[int(patch)]
+    out = bezier.evaluate_patch(P, u, v)
+    out["normal"] = _normal(out, u, v, bezier.patch_scale(P))
+    return out

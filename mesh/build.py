@@ -3,7 +3,9 @@ int32, contiguous) and written with ``foreach_set`` straight into Blender's attr
 
 The mesh: every patch its own (N+1) x (N+1) vertex grid (not welded), quads, triangles along
 collapsed edges (see ``core.mesh_topology``), smooth shading with the exact unit normals as
-custom normals, a UV map and the per-point attributes listed in ``ATTRIBUTES``.
+custom normals, a UV map, the per-point attributes listed in ``ATTRIBUTES``, each face's patch
+control points (``CONTROL_POINTS``, face attributes) and a checksum of the positions (for
+``checksum.is_edited``).
 
 Steps and their names in ``timings``: ``evaluation`` (the Bezier grids and their float32
 copies), ``topology`` (index arrays, and the mesh's positions, edges, corners and faces),
@@ -18,8 +20,8 @@ import time
 import bpy
 import numpy as np
 
-from ..core import mesh_topology, teapot
-from . import memory
+from ..core import bezier, mesh_topology, patch_frame, shape, teapot
+from . import checksum, memory
 
 MAX_RESOLUTION = 512
 UV_MAP = "UVMap"
@@ -30,14 +32,25 @@ ATTRIBUTES = {
     "patch_normal": ("FLOAT_VECTOR", "POINT"),
     "patch_uv": ("FLOAT2", "POINT"),
     "pole_axis": ("FLOAT_VECTOR", "POINT"),
+    "dn_du": ("FLOAT_VECTOR", "POINT"),
+    "dn_dv": ("FLOAT_VECTOR", "POINT"),
     "patch_index": ("INT", "FACE"),
 }
+# The 16 control points of each face's patch (object space, constant per face: no interpolation),
+# FLOAT_VECTOR on FACE: CONTROL_POINTS[4 i + j] holds P[i][j], i along u, j along v of the UV map.
+# The AB Patch Frame group evaluates the frame from them; written by ``write_control_points``.
+CONTROL_POINTS = patch_frame.CONTROL_POINT_NAMES
 # From 4.5 on, a POINT FLOAT_VECTOR attribute of this name holds free custom normals (before,
 # normals_split_custom_set_from_vertices: slower, and stored compressed to ~1e-4).
 CUSTOM_NORMAL = "custom_normal"
 FREE_NORMALS = bpy.app.version >= (4, 5, 0)
 # Grid points evaluated at once: ~6 MB per float64 vector array (below glibc's 32 MB mmap limit).
 CHUNK_POINTS = memory.CHUNK_POINTS
+# ``vertex_arrays`` evaluates blocks of at most this many grid points (whole patches, or rows of
+# one): their float64 temporaries (~430 B a point) stay in a core's 2 MiB L2 cache.  Measured
+# (scripts/bench.py's evaluation, N = 256): 1 << 18 points 1190 ms, 1 << 15 743, 1 << 14 574,
+# 1 << 13 638, 1 << 12 735 (smaller blocks pay numpy's per-call overhead).
+BLOCK_POINTS = 1 << 14
 
 # Mesh custom property recording how a teapot mesh was built (resolution, sorted parts, size),
 # so that copies at other resolutions (the displaced twin) can be rebuilt from the patches.
@@ -118,13 +131,7 @@ def teapot_mesh(resolution: int = 16, parts=teapot.PARTS, size: float = 1.0, nam
     topo = mesh_topology.build(resolution, collapsed)
     mesh = bpy.data.meshes.new(name)
     try:
-        # Each array is dropped once Blender has its copy (a lower peak for large meshes).
-        _set_geometry(mesh, topo, arrays.pop("position"))
-        clock.lap("topology")
-        _set_attributes(mesh, topo, arrays, ids)
-        clock.lap("attributes")
-        _set_normals(mesh, arrays.pop("patch_normal"))
-        clock.lap("normals")
+        write_mesh(mesh, topo, arrays, ids, size, clock)
         mesh[PARAMETERS_KEY] = {"resolution": resolution, "parts": parts, "size": size}
     except BaseException:
         bpy.data.meshes.remove(mesh)
@@ -132,29 +139,62 @@ def teapot_mesh(resolution: int = 16, parts=teapot.PARTS, size: float = 1.0, nam
     return mesh
 
 
+def write_mesh(mesh, topo, arrays, ids, size: float, clock=None) -> None:
+    """Everything a teapot mesh holds, written into the empty ``mesh`` from a topology
+    (``core.mesh_topology``'s or ``core.adaptive_topology``'s) and the vertex arrays of
+    ``vertex_arrays`` or ``point_arrays`` (consumed): the one writer of both builders."""
+    clock = clock or _Clock(None)
+    # Each array is dropped once Blender has its copy (a lower peak for large meshes).
+    position = arrays.pop("position")
+    _set_geometry(mesh, topo, position)
+    mesh[checksum.POSITIONS_KEY] = checksum.positions_checksum(position)
+    del position
+    clock.lap("topology")
+    _set_attributes(mesh, topo, arrays, ids)
+    write_control_points(mesh, np.asarray(ids)[topo.face_patch], size)
+    clock.lap("attributes")
+    _set_normals(mesh, arrays.pop("patch_normal"))
+    clock.lap("normals")
+
+
+# The per-vertex vector attributes: (attribute, key of the core's evaluation, scaled by size).
+# Both builders (uniform grids: ``vertex_arrays``; any (patch, u, v): ``point_arrays``) write
+# exactly these, from the same core quantities.
+POINT_FIELDS = (("position", "position", True), ("dp_du", "dp_du", True), ("dp_dv", "dp_dv", True),
+                ("patch_normal", "normal", False), ("dn_du", "dn_du", False), ("dn_dv", "dn_dv", False))
+
+
 def vertex_arrays(resolution: int, ids, size: float = 1.0) -> dict[str, np.ndarray]:
     """Per-vertex float32 arrays, contiguous and flat in Blender's order (patch, v row, u column):
-    position, dp_du, dp_dv, patch_normal, pole_axis (V*3 floats), patch_uv (V*2), and the
-    per-grid-point (u, v) shared by all patches ('grid_uv', ((N+1)^2, 2))."""
+    position, dp_du, dp_dv, patch_normal, dn_du, dn_dv, pole_axis (V*3 floats), patch_uv (V*2),
+    and the per-grid-point (u, v) shared by all patches ('grid_uv', ((N+1)^2, 2)).  dn_du, dn_dv
+    (the derivatives of the unit normal, limits at collapsed edges included) do not change with
+    ``size``."""
     ids = np.asarray(ids)
     k, n1 = len(ids), resolution + 1
-    fields = (("position", "position", size), ("dp_du", "dp_du", size), ("dp_dv", "dp_dv", size),
-              ("patch_normal", "normal", 1.0))
+    fields = tuple((key, src, size if scaled else 1.0) for key, src, scaled in POINT_FIELDS)
+    P = teapot.patches()[ids]
     out = {key: np.empty((k, n1, n1, 3), dtype=np.float32) for key, _, _ in fields}
-    # Evaluate a few patches at a time straight into the float32 arrays: the float64 temporaries
-    # stay small (reused by the allocator instead of fresh pages) and in cache.
-    step = max(1, CHUNK_POINTS // (n1 * n1))
+    # Evaluate a block of patches, or of one patch's grid rows, at a time straight into the
+    # float32 arrays: the float64 temporaries stay small (reused by the allocator instead of
+    # fresh pages) and in the core's cache.
+    step = max(1, BLOCK_POINTS // (n1 * n1))  # patches per block
+    blocks = -(-n1 * n1 // BLOCK_POINTS) if step == 1 else 1  # row blocks per patch, equal sizes
+    rows_per_block = -(-n1 // blocks)
     for start in range(0, k, step):
         part = slice(start, start + step)
-        grid = teapot.evaluate_grid(resolution, ids[part])
-        for key, src, scale in fields:
-            for c in range(3):  # per component: long contiguous inner loops (3x faster)
-                dst, val = out[key][part, ..., c], grid[src][..., c]
-                if scale == 1.0:
-                    np.copyto(dst, val, casting="same_kind")
-                else:
-                    np.multiply(val, scale, out=dst, casting="same_kind")
-        del grid
+        for first in range(0, n1, rows_per_block):
+            rows = slice(first, first + rows_per_block)
+            grid = teapot.evaluate_grid(resolution, ids[part], second=True, rows=rows)
+            grid["dn_du"], grid["dn_dv"] = shape.grid_derivatives(grid, P[part], resolution, rows)
+            for key, src, scale in fields:
+                for c in range(3):  # per component: long contiguous inner loops (3x faster)
+                    dst, val = out[key][part, rows, :, c], grid[src][..., c]
+                    if scale == 1.0:
+                        np.copyto(dst, val, casting="same_kind")
+                    else:
+                        np.multiply(val, scale, out=dst, casting="same_kind")
+            del grid
     for key, _, _ in fields:
         out[key] = out[key].reshape(-1)
     t = np.linspace(0.0, 1.0, n1)  # the same parameters as teapot.evaluate_grid
@@ -166,6 +206,35 @@ def vertex_arrays(resolution: int, ids, size: float = 1.0) -> dict[str, np.ndarr
     axes = [teapot.pole_axis(int(i)) for i in ids]
     rows = {a: np.tile(np.array(a, dtype=np.float32), n1 * n1) for a in set(axes)}
     out["pole_axis"] = _tile_rows([rows[a] for a in axes])
+    return out
+
+
+def point_arrays(ids, uv, size: float = 1.0) -> dict[str, np.ndarray]:
+    """``vertex_arrays`` for vertices at any (patch id, u, v) (the adaptive twin): the same keys
+    and float32 layouts, from ``teapot.evaluate_points`` and ``shape.teapot_point_derivatives``;
+    'grid_uv' is per vertex here (V, 2), as ``core.adaptive_topology``'s corner_values expects."""
+    ids = np.asarray(ids)
+    uv = np.asarray(uv, dtype=np.float64)
+    out = {key: np.empty((len(ids), 3), dtype=np.float32) for key, _, _ in POINT_FIELDS}
+    # One patch (and chunk) at a time: runs of equal ids (the adaptive twin's are contiguous).
+    cuts = np.flatnonzero(np.diff(ids)) + 1
+    bounds = np.concatenate([[0], cuts, [len(ids)]])
+    P = teapot.patches()
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        for start in range(int(a), int(b), CHUNK_POINTS):
+            part = slice(start, min(start + CHUNK_POINTS, int(b)))
+            k, u, v = int(ids[start]), uv[part, 0], uv[part, 1]
+            d = teapot.evaluate_patch_points(k, u, v)
+            d["dn_du"], d["dn_dv"] = shape.point_derivatives(P[k], d, u, v, bezier.patch_scale(P[k]))
+            for key, src, scaled in POINT_FIELDS:
+                np.multiply(d[src], size if scaled else 1.0, out=out[key][part], casting="same_kind")
+            del d
+    for key, _, _ in POINT_FIELDS:
+        out[key] = out[key].reshape(-1)
+    out["grid_uv"] = uv.astype(np.float32)
+    out["patch_uv"] = out["grid_uv"].reshape(-1).copy()
+    axes = np.array([teapot.pole_axis(k) for k in range(32)], dtype=np.float32)
+    out["pole_axis"] = axes[ids].reshape(-1)
     return out
 
 
@@ -187,6 +256,14 @@ def _set_geometry(mesh, topo, position) -> None:
     """Elements, positions and connectivity: edges and corner edges come from the topology, so
     neither ``update(calc_edges=True)`` nor ``validate`` is needed."""
     mesh.vertices.add(topo.vertex_count)
+    if topo.edge_verts is None:  # a topology without edges (the adaptive twin's): Blender finds them
+        mesh.loops.add(topo.corner_count)
+        mesh.polygons.add(topo.face_count)
+        _write(mesh, "position", "vector", position, mesh.vertices, "co")
+        _write(mesh, ".corner_vert", "value", topo.corner_verts, mesh.loops, "vertex_index")
+        mesh.polygons.foreach_set("loop_start", topo.loop_starts)
+        mesh.update(calc_edges=True)
+        return
     mesh.edges.add(topo.edge_count)
     mesh.loops.add(topo.corner_count)
     mesh.polygons.add(topo.face_count)
@@ -211,6 +288,51 @@ def _set_attributes(mesh, topo, arrays, ids) -> None:
         attr = mesh.attributes.new(name, data_type, domain)
         attr.data.foreach_set("value" if data_type == "INT" else "vector", values)
         del values
+
+
+def write_control_points(mesh, face_patches, size: float = 1.0) -> None:
+    """Write (or overwrite) the ``CONTROL_POINTS`` face attributes: the control points of
+    patch ``face_patches[f]`` (ids 0..31 in the data's order, oriented as ``teapot.patches``)
+    scaled by ``size``, on every face f.  For any teapot mesh builder (faces in any order)."""
+    face_patches = np.asarray(face_patches, dtype=np.int64).reshape(-1)
+    if face_patches.size != len(mesh.polygons):
+        raise ValueError(f"{face_patches.size} face patch ids for {len(mesh.polygons)} faces")
+    if face_patches.size == 0:
+        return
+    # Runs of equal patch ids (the teapot's faces come patch by patch), filled into one buffer
+    # reused for all 16 attributes (fresh arrays per attribute cost their page faults each).
+    starts = np.flatnonzero(np.diff(face_patches)) + 1
+    run_patch = face_patches[np.concatenate(([0], starts))]
+    bounds = np.concatenate(([0], starts, [face_patches.size]))
+    cps = (teapot.patches() * size).astype(np.float32)[run_patch]  # (runs, 4, 4, 3)
+    values = np.empty((face_patches.size, 3), dtype=np.float32)
+    for k, name in enumerate(CONTROL_POINTS):
+        _fill_runs(values, cps[:, k // 4, k % 4], bounds)
+        attr = mesh.attributes.get(name)
+        if attr is not None and (attr.domain != "FACE" or attr.data_type != "FLOAT_VECTOR"):
+            mesh.attributes.remove(attr)
+            attr = None
+        if attr is None:
+            attr = mesh.attributes.new(name, "FLOAT_VECTOR", "FACE")
+        attr.data.foreach_set("vector", values.reshape(-1))
+
+
+# Rows written by one broadcast assignment before ``_fill_runs`` doubles them by copying.
+FILL_SEED_ROWS = 256
+
+
+def _fill_runs(out, values, bounds) -> None:
+    """out[bounds[r]:bounds[r + 1]] = values[r] for every run r: a short broadcast, then copies
+    of the filled part doubling in length (memcpy speed; a broadcast of one 3-vector over the
+    whole run is a slow 3-element inner loop)."""
+    for r, value in enumerate(values):
+        start, end = int(bounds[r]), int(bounds[r + 1])
+        done = min(FILL_SEED_ROWS, end - start)
+        out[start:start + done] = value
+        while done < end - start:
+            step = min(done, end - start - done)
+            out[start + done:start + done + step] = out[start:start + step]
+            done += step
 
 
 def _set_normals(mesh, normals) -> None:

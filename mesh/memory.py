@@ -16,21 +16,23 @@ LIMIT_ENV = "ANALYTIC_BUMP_MEMORY_LIMIT"
 
 # Bytes per element, counted from the arrays alive at the build's peak (see mesh/build.py), and
 # what Blender derives from the mesh afterwards.  numpy: float32 position, dp_du, dp_dv, normal,
-# pole_axis (5 x 12 B) and patch_uv (8 B); Blender: position, the four vector attributes and
-# custom_normal (6 x 12 B), patch_uv 8 B, selection 1 B.
-PER_VERTEX = 5 * 12 + 8 + 6 * 12 + 8 + 1
+# dn_du, dn_dv, pole_axis (7 x 12 B) and patch_uv (8 B); Blender: position, the six vector
+# attributes and custom_normal (8 x 12 B), patch_uv 8 B, selection 1 B.
+PER_VERTEX = 7 * 12 + 8 + 8 * 12 + 8 + 1
 # numpy edge_verts 8 B; Blender .edge_verts 8 B and selection 1 B.
 PER_EDGE = 8 + 8 + 1
 # numpy and Blender each: corner vertex and edge (2 x 4 B) and UV (8 B); Blender later: corner
 # normals (12 B) and viewport draw buffers (~24 B).
 PER_CORNER = 16 + 16 + 12 + 24
-# numpy loop_starts, face_patch, patch_index (3 x 4 B); Blender offsets, patch_index (2 x 4 B),
-# selection 1 B, face normals 12 B.
-PER_FACE = 12 + 9 + 12
+# numpy loop_starts, face_patch, patch_index (3 x 4 B) and one control-point array at a time
+# (12 B); Blender offsets, patch_index (2 x 4 B), selection 1 B, face normals 12 B, and the 16
+# control-point face attributes (16 x 12 B, build.CONTROL_POINTS).
+PER_FACE = 12 + 12 + 9 + 12 + 16 * 12
 # The float64 evaluation runs in chunks of at most this many points (build.CHUNK_POINTS), each
-# ~230 B with its temporaries (6 vectors x 24 B + the normal's ~90 B).
+# ~430 B with its temporaries (9 vectors x 24 B: p, its five derivatives, n, n_u, n_v; the
+# normal's ~90 B; m, m_u, m_v and their cross-product temporaries for n_u, n_v ~120 B).
 CHUNK_POINTS = 1 << 18
-PER_CHUNK_POINT = 230
+PER_CHUNK_POINT = 430
 # Margin for what is not counted (allocator slack, undo and evaluated copies -- both share
 # arrays with the mesh in 4.x).  Measured peak RSS growth while adding a resolution-256 teapot
 # headless (Blender 5.2): ~330 B per vertex; this estimate: ~610 B per vertex.
@@ -48,6 +50,16 @@ def estimate_bytes(vertices: int, edges: int, corners: int, faces: int) -> int:
     return int(raw * SAFETY)
 
 
+_budget_bytes: int | None = None  # the add-on preferences' memory budget (None: automatic)
+
+
+def set_budget(n_bytes: int | None) -> None:
+    """Use at most ``n_bytes`` (the Preferences' memory budget); None or 0: what the system
+    says is available.  The environment variable still wins (tests, farms)."""
+    global _budget_bytes
+    _budget_bytes = int(n_bytes) if n_bytes else None
+
+
 def available_bytes() -> int | None:
     """Memory this process may still use, in bytes, or None where it cannot be told.
 
@@ -60,6 +72,8 @@ def available_bytes() -> int | None:
             return int(float(override))
         except ValueError:
             raise ValueError(f"{LIMIT_ENV} must be a number of bytes, got {override!r}") from None
+    if _budget_bytes is not None:
+        return _budget_bytes
     if sys.platform.startswith("linux"):
         found = _linux_available()
         if found is not None:

@@ -1,17 +1,26 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The "AB Bump" shader group: the perturbed normal from the analytic gradient.
+"""The "AB Bump" shader groups: the perturbed normal from the analytic gradient, in two models
+built by one builder (``build(tree, model)``; no second copy of the frame logic).
 
-Inputs are object-space quantities read from the mesh (dp_du, dp_dv, the exact normal) and the
-height group's Gradient (g1, g2) = (dh/du, dh/dv).  In object space (core.bump):
+Inputs are object-space quantities read from the mesh (dp_du, dp_dv, the exact normal n; for
+EXACT also dn_du, dn_dv) and the height group's Gradient (g1, g2) = (dh/du, dh/dv) (and Height
+h for EXACT).  In object space (core.bump):
 
-    n_b = normalize( max(|p_u x p_v|, GUARD (|p_u|^2 + |p_v|^2)) n + g1 (n x p_v) + g2 (p_u x n) )
+    n_b = normalize( a n + n x (g1 P_v - g2 P_u) ),   a = max(a0, GUARD (|P_u|^2 + |P_v|^2), |t| cot 85deg)
 
-the seed's (p_u + g1 n) x (p_v + g2 n) with |m| n for p_u x p_v (so g = 0 gives n exactly) and
-a guarded normal component (so at a collapsed patch edge, where |m| -> 0, the result stays
-finite and n_b . n > 0).  Blender's Bump-node conventions: Distance scales the gradient, Invert
-negates it, Strength mixes with n.  The finished normal is transformed once, as a normal (the
-inverse transpose: right under non-uniform and negative scale), to world space, and flipped on
-back faces like Blender's own normals, for the BSDF's Normal input.
+* FIRST_ORDER ("AB Bump"): P = p, a0 = |p_u x p_v| -- the seed's (p_u + g1 n) x (p_v + g2 n)
+  with |m| n for p_u x p_v, so g = 0 gives n exactly, also at a collapsed edge;
+* EXACT ("AB Bump · Exact"): P_u = p_u + h n_u, P_v = p_v + h n_v (the parallel surface's
+  tangents), a0 = n . (P_u x P_v) -- the exact normal of p + h n, no term dropped; a0 <= 0 where
+  the surface folds, and the guard then caps the tilt instead of flipping the normal.
+
+n x (g1 P_v - g2 P_u) is g1 (n x P_v) + g2 (P_u x n) with one cross product.  n is used as
+interpolated (not normalised): a n + t scales with |n|, so its direction does not depend on it.
+Blender's Bump-node conventions: Distance scales the gradient (and, for EXACT, h itself: the
+surface shaded is p + Distance h n), Invert negates both, Strength mixes with n.  The finished
+normal is normalised once, transformed once as a normal (the inverse transpose: right under
+non-uniform and negative scale) to world space, and flipped on back faces like Blender's own
+normals, for the BSDF's Normal input.
 """
 
 from __future__ import annotations
@@ -19,10 +28,14 @@ from __future__ import annotations
 import bpy
 
 from ..core import bump as bump_math
-from .emit import input_socket
+from .emit import input_socket, socket_by_identifier
 from .groups import get_or_create_group
 
-NAME = "AB Bump"
+FIRST_ORDER = "FIRST_ORDER"
+EXACT = "EXACT"
+MODELS = (FIRST_ORDER, EXACT)
+NAMES = {FIRST_ORDER: "AB Bump", EXACT: "AB Bump · Exact"}
+NAME = NAMES[FIRST_ORDER]
 INPUTS = (
     # name, socket type, default, min, max, description
     ("Tangent U", "NodeSocketVector", (1.0, 0.0, 0.0), None, None, "dp/du in object space (attribute dp_du)"),
@@ -33,8 +46,19 @@ INPUTS = (
     ("Distance", "NodeSocketFloat", 1.0, -1000.0, 1000.0, "Multiplier of the height, as the Bump node's Distance"),
     ("Invert", "NodeSocketFloat", 0.0, 0.0, 1.0, "1 inverts the bump (as the Bump node's Invert)"),
 )
+# The exact model's extra inputs.
+EXACT_INPUTS = (
+    ("Normal U", "NodeSocketVector", (0.0, 0.0, 0.0), None, None, "dn/du in object space (attribute dn_du)"),
+    ("Normal V", "NodeSocketVector", (0.0, 0.0, 0.0), None, None, "dn/dv in object space (attribute dn_dv)"),
+    ("Height", "NodeSocketFloat", 0.0, None, None, "h from the AB Height group (the exact model moves p by h n)"),
+)
 # Bump this when the group's content changes (its hash makes old files keep their own copy).
-VERSION = 2
+VERSION = 3
+
+
+def inputs_of(model: str):
+    """The group inputs of a model (FIRST_ORDER's, plus EXACT_INPUTS for EXACT)."""
+    return INPUTS + (EXACT_INPUTS if model == EXACT else ())
 
 
 class _Builder:
@@ -59,12 +83,14 @@ class _Builder:
         else:
             socket.default_value = value
 
-    def vmath(self, op, column, row, a, b=None, label=""):
+    def vmath(self, op, column, row, a, b=None, c=None, label=""):
         n = self.node("ShaderNodeVectorMath", column, row, label, operation=op)
         # Vector Math's inputs share the name "Vector": address them by identifier.
         self.feed(input_socket(n, "Vector"), a)
         if b is not None:
             self.feed(input_socket(n, "Scale" if op == "SCALE" else "Vector_001"), b)
+        if c is not None:
+            self.feed(input_socket(n, "Vector_002"), c)
         out = "Value" if op in ("LENGTH", "DOT_PRODUCT", "DISTANCE") else "Vector"
         return n.outputs[out]
 
@@ -76,8 +102,10 @@ class _Builder:
         return n.outputs["Value"]
 
 
-def build(tree) -> None:
-    for name, socket_type, default, lo, hi, description in INPUTS:
+def build(tree, model: str = FIRST_ORDER) -> None:
+    if model not in MODELS:
+        raise ValueError(f"bump model must be one of {MODELS}, not {model!r}")
+    for name, socket_type, default, lo, hi, description in inputs_of(model):
         s = tree.interface.new_socket(name, in_out="INPUT", socket_type=socket_type)
         s.default_value = default
         s.description = description
@@ -88,43 +116,51 @@ def build(tree) -> None:
 
     b = _Builder(tree)
     gi = b.node("NodeGroupInput", 0, 2)
-    pu, pv = gi.outputs["Tangent U"], gi.outputs["Tangent V"]
-    n = b.vmath("NORMALIZE", 1, 4, gi.outputs["Normal"], label="n")
-    # |m| and its guard GUARD (|p_u|^2 + |p_v|^2)  (core.bump.GUARD)
-    m_len = b.vmath("LENGTH", 2, 0, b.vmath("CROSS_PRODUCT", 1, 0, pu, pv, label="m = p_u × p_v"), label="|m|")
-    tangent2 = b.math("ADD", 2, 1, b.vmath("DOT_PRODUCT", 1, 1, pu, pu), b.vmath("DOT_PRODUCT", 1, 2, pv, pv))
-    floor = b.math("MULTIPLY", 3, 1, tangent2, bump_math.GUARD, label="guard")
-    a_len = b.math("MAXIMUM", 4, 0, m_len, floor, label="max(|m|, guard)")
+    n = gi.outputs["Normal"]
     # signed scale: Distance, negated by Invert
     sign = b.math("MULTIPLY_ADD", 1, 6, gi.outputs["Invert"], -2.0, 1.0, label="1 − 2·invert")
     scale = b.math("MULTIPLY", 2, 6, gi.outputs["Distance"], sign, label="distance")
-    g = b.node("ShaderNodeSeparateXYZ", 1, 5, "g")
-    b.feed(g.inputs["Vector"], gi.outputs["Gradient"])
-    g1 = b.math("MULTIPLY", 3, 5, g.outputs["X"], scale, label="g1")
-    g2 = b.math("MULTIPLY", 3, 6, g.outputs["Y"], scale, label="g2")
-    t1 = b.vmath("SCALE", 4, 3, b.vmath("CROSS_PRODUCT", 2, 3, n, pv, label="n × p_v"), g1, label="g1 (n × p_v)")
-    t2 = b.vmath("SCALE", 4, 4, b.vmath("CROSS_PRODUCT", 2, 4, pu, n, label="p_u × n"), g2, label="g2 (p_u × n)")
-    t = b.vmath("ADD", 5, 3, t1, t2, label="t")
-    tilt = b.math("MULTIPLY", 6, 1, b.vmath("LENGTH", 6, 2, t), bump_math.COT_MAX_TILT, label="|t| cot(max tilt)")
-    a = b.math("MAXIMUM", 7, 0, a_len, tilt, label="normal component")
-    base = b.vmath("SCALE", 8, 2, n, a, label="a n")
-    bumped = b.vmath("NORMALIZE", 9, 3, b.vmath("ADD", 9, 2, base, t), label="n_b")
-    # Strength mixes with n, as the Bump node: normalize(s n_b + (1 - s) n)
-    s = b.math("MAXIMUM", 6, 7, gi.outputs["Strength"], 0.0, label="strength")
-    one_minus = b.math("SUBTRACT", 7, 7, 1.0, s)
-    mixed = b.vmath("ADD", 11, 4, b.vmath("SCALE", 10, 4, bumped, s), b.vmath("SCALE", 10, 5, n, one_minus))
-    obj_normal = b.vmath("NORMALIZE", 12, 4, mixed, label="object-space normal")
-    xf = b.node("ShaderNodeVectorTransform", 13, 4, "to world (as a normal)",
+    pu, pv = gi.outputs["Tangent U"], gi.outputs["Tangent V"]
+    if model == EXACT:
+        # the parallel surface's tangents P = p + h n_u (h scaled like the gradient)
+        h = b.math("MULTIPLY", 3, 7, gi.outputs["Height"], scale, label="h")
+        pu = b.vmath("MULTIPLY_ADD", 4, 0, gi.outputs["Normal U"], h, pu, label="P_u = p_u + h n_u")
+        pv = b.vmath("MULTIPLY_ADD", 4, 1, gi.outputs["Normal V"], h, pv, label="P_v = p_v + h n_v")
+    g = b.node("ShaderNodeSeparateXYZ", 3, 5, "g")
+    b.feed(g.inputs["Vector"], b.vmath("SCALE", 3, 6, gi.outputs["Gradient"], scale, label="scaled gradient"))
+    w = b.vmath("SUBTRACT", 5, 4, b.vmath("SCALE", 4, 3, pv, g.outputs["X"], label="g1 P_v"),
+                b.vmath("SCALE", 4, 4, pu, g.outputs["Y"], label="g2 P_u"))
+    t = b.vmath("CROSS_PRODUCT", 6, 4, n, w, label="t = n × (g1 P_v − g2 P_u)")
+    tilt = b.math("MULTIPLY", 7, 3, b.vmath("LENGTH", 7, 4, t), bump_math.COT_MAX_TILT, label="|t| cot(max tilt)")
+    m = b.vmath("CROSS_PRODUCT", 5, 0, pu, pv, label="P_u × P_v")
+    if model == EXACT:
+        a0 = b.vmath("DOT_PRODUCT", 6, 0, n, m, label="n · (P_u × P_v)")
+    else:
+        a0 = b.vmath("LENGTH", 6, 0, m, label="|m|")
+    # the guard GUARD (|P_u|^2 + |P_v|^2)  (core.bump.GUARD)
+    tangent2 = b.math("ADD", 6, 1, b.vmath("DOT_PRODUCT", 5, 1, pu, pu), b.vmath("DOT_PRODUCT", 5, 2, pv, pv))
+    floor = b.math("MULTIPLY", 7, 1, tangent2, bump_math.GUARD, label="guard")
+    a = b.math("MAXIMUM", 8, 1, b.math("MAXIMUM", 8, 0, a0, floor), tilt, label="normal component a")
+    bumped = b.vmath("NORMALIZE", 10, 3, b.vmath("MULTIPLY_ADD", 9, 3, n, a, t, label="a n + t"), label="n_b")
+    # Strength mixes with n, as the Bump node: normalize(s n_b + (1 - s) n), s clamped to [0, 1]
+    mix = b.node("ShaderNodeMix", 11, 4, "strength", data_type="VECTOR", clamp_factor=True)
+    b.feed(input_socket(mix, "Factor_Float"), gi.outputs["Strength"])
+    b.feed(input_socket(mix, "A_Vector"), n)
+    b.feed(input_socket(mix, "B_Vector"), bumped)
+    xf = b.node("ShaderNodeVectorTransform", 12, 4, "to world (as a normal)",
                 vector_type="NORMAL", convert_from="OBJECT", convert_to="WORLD")
-    b.feed(xf.inputs["Vector"], obj_normal)
-    world = b.vmath("NORMALIZE", 14, 4, xf.outputs["Vector"])
-    geo = b.node("ShaderNodeNewGeometry", 13, 6, "back faces")
-    flip = b.math("MULTIPLY_ADD", 14, 6, geo.outputs["Backfacing"], -2.0, 1.0, label="±1")
-    final = b.vmath("SCALE", 15, 4, world, flip, label="flip on back faces")
-    go = b.node("NodeGroupOutput", 16, 4)
+    b.feed(xf.inputs["Vector"], socket_by_identifier(mix.outputs, "Result_Vector"))
+    world = b.vmath("NORMALIZE", 13, 4, xf.outputs["Vector"], label="normalise once")
+    geo = b.node("ShaderNodeNewGeometry", 12, 6, "back faces")
+    flip = b.math("MULTIPLY_ADD", 13, 6, geo.outputs["Backfacing"], -2.0, 1.0, label="±1")
+    final = b.vmath("SCALE", 14, 4, world, flip, label="flip on back faces")
+    go = b.node("NodeGroupOutput", 15, 4)
     b.feed(go.inputs["Normal"], final)
 
 
-def bump_group():
-    """The (shared, pattern-independent) AB Bump shader group, reused when unedited."""
-    return get_or_create_group(NAME, "ShaderNodeTree", f"ab-bump-{VERSION}-{bump_math.GUARD!r}-{bump_math.MAX_TILT_DEG!r}", build)
+def bump_group(model: str = FIRST_ORDER):
+    """The (shared, pattern-independent) AB Bump shader group of ``model``, reused when unedited."""
+    if model not in MODELS:
+        raise ValueError(f"bump model must be one of {MODELS}, not {model!r}")
+    key = f"ab-bump-{VERSION}-{model}-{bump_math.GUARD!r}-{bump_math.MAX_TILT_DEG!r}"
+    return get_or_create_group(NAMES[model], "ShaderNodeTree", key, lambda tree: build(tree, model))

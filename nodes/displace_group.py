@@ -12,7 +12,7 @@ drives the bump material and this modifier alike.
 from __future__ import annotations
 
 from .groups import get_or_create_group
-from .height_group import HEIGHT, height_group, new_interface_socket
+from .height_group import HEIGHT, height_group, new_interface_socket, variant_label
 
 NAME_PREFIX = "AB Displace · "
 FROM_MESH = {"UV": "patch_uv", "Pole Axis": "pole_axis"}  # height input -> point attribute
@@ -21,7 +21,7 @@ VERSION = 1
 
 
 def group_name(hg) -> str:
-    return NAME_PREFIX + hg.pattern.label
+    return NAME_PREFIX + variant_label(hg)  # "... · Pole Fade" with the pole-fade stage
 
 
 def parameter_sockets(hg):
@@ -30,6 +30,7 @@ def parameter_sockets(hg):
 
 
 def build(tree, hg) -> None:
+    tree.is_modifier = True  # offered in Add Modifier › Geometry Nodes (GeometryNodeTree, 4.0+)
     tree.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
     for sock in parameter_sockets(hg):
         new_interface_socket(tree, sock)

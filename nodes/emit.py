@@ -13,7 +13,9 @@ The graph's operators map one to one onto Math operations:
     lt LESS_THAN   sin SINE   cos COSINE   exp EXPONENT   sqrt SQRT   abs ABSOLUTE
     floor FLOOR   fract FRACT   sign SIGN   neg -> MULTIPLY by -1
 
-and the edge cases the graph (and ``numpy_eval``) assume are Blender's own: x/0 = 0,
+plus ``hash3`` -> Combine XYZ + White Noise Texture (3D, Value) and ``call`` -> a group node
+of the function's own group (``function_group``), and the edge cases the graph (and
+``numpy_eval``) assume are Blender's own: x/0 = 0,
 sqrt(x<0) = 0, pow(x<0, non-integer) = 0, fract(x) = x - floor(x) (also for x < 0),
 sign(0) = 0, lt(a, a) = 0.  Verified against the sources (Cycles ``svm_math``, the
 multi-function ``NOD_math_functions.hh``, GLSL ``gpu_shader_common_math.glsl``) and by tests
@@ -28,10 +30,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from ..core.expr.graph import topological
+from ..core.expr.graph import function_of, topological
 
 MATH_NODE = "ShaderNodeMath"
 VALUE_NODE = "ShaderNodeValue"
+COMBINE_NODE = "ShaderNodeCombineXYZ"
+WHITE_NOISE_NODE = "ShaderNodeTexWhiteNoise"  # in shader and geometry trees alike
+GROUP_NODES = {"ShaderNodeTree": "ShaderNodeGroup", "GeometryNodeTree": "GeometryNodeGroup"}
 
 # graph op -> Math node operation
 OPERATIONS = {
@@ -137,37 +142,111 @@ def input_socket(node, identifier: str):
         raise KeyError(f"{node.bl_idname} has no input {identifier!r}") from None
 
 
-def _math_node(tree, n, socket_of):
-    node = tree.nodes.new(MATH_NODE)
-    # Rename at once: Blender finds a free "Math.NNN" by scanning every node for every
-    # candidate number, quadratic per new node once thousands exist; with each node renamed,
-    # "Math" is always free.  (Every RNA edit re-runs the tree update, linear in the tree, so
-    # only what differs from the new node's defaults is set, and values go in by foreach_set.)
-    node.name = f"{n.op} {n.id}"
-    operation = OPERATIONS[n.op]
-    if node.operation != operation:
-        node.operation = operation
-    if node.use_clamp:
-        node.use_clamp = False
-    node.label = label(n)
+RENAME_FROM = 256  # nodes in the tree from which a new node is renamed at once (see below)
+
+
+def _operation_values():
+    """Math operation identifier -> its RNA enum value (what ``foreach_set`` writes)."""
+    import bpy
+
+    items = bpy.types.ShaderNodeMath.bl_rna.properties["operation"].enum_items
+    return {item.identifier: item.value for item in items}
+
+
+def _math_arguments(n):
     args = list(n.args)
     if n.op == "neg":
         args.append(None)  # the constant -1
+    return list(zip(_INPUT_IDS, args))
+
+
+def _new_math_node(tree, n, set_operation: bool):
+    """A Math node for ``n`` with its label and constant inputs, not yet linked.
+
+    Every RNA edit that changes a node tree (a new node, a link, a name, an operation, one
+    socket value) re-runs the tree's update, which is linear in the tree: that is why building
+    through the Python API is quadratic.  So only what cannot be batched is set per node; the
+    operation is set for all Math nodes at once by ``foreach_set`` (``set_operation=False``),
+    constants by one ``foreach_set`` per node (no update), labels cost no update.  Blender
+    finds a free default name "Math.NNN" by trying numbers in turn, quadratic per node in a
+    large tree; there a node is renamed at once (one more update, cheaper from about
+    RENAME_FROM nodes on)."""
+    node = tree.nodes.new(MATH_NODE)
+    if len(tree.nodes) >= RENAME_FROM:
+        node.name = f"{n.op} {n.id}"
+    if set_operation and node.operation != OPERATIONS[n.op]:
+        node.operation = OPERATIONS[n.op]
+    if node.use_clamp:
+        node.use_clamp = False
+    node.label = label(n)
     constants = {}
-    for identifier, a in zip(_INPUT_IDS, args):
+    for identifier, a in _math_arguments(n):
         if a is None:
             constants[identifier] = -1.0
         elif a.op == "const":
             constants[identifier] = a.value
-        else:
-            tree.links.new(socket_of(a, n.stage), input_socket(node, identifier))
     if constants:
         node.inputs.foreach_set(
             "default_value", [constants.get(s.identifier, s.default_value) for s in node.inputs])
     return node
 
 
-def emit(tree, outputs: dict, sources) -> Emission:
+def _link_math_node(tree, node, n, socket_of):
+    for identifier, a in _math_arguments(n):
+        if a is not None and a.op != "const":
+            tree.links.new(socket_of(a, n.stage), input_socket(node, identifier))
+
+
+def _math_node(tree, n, socket_of):
+    node = _new_math_node(tree, n, set_operation=True)
+    _link_math_node(tree, node, n, socket_of)
+    return node
+
+
+def _set_or_link(tree, node, identifier, a, socket_of, stage, constants):
+    if a.op == "const":
+        constants[identifier] = a.value
+    else:
+        tree.links.new(socket_of(a, stage), input_socket(node, identifier))
+
+
+def _white_noise(tree, n, socket_of):
+    """hash3(a, b, c): Combine XYZ -> White Noise Texture (3D) -> Value.  Two nodes."""
+    comb = tree.nodes.new(COMBINE_NODE)
+    comb.name = f"hash3 {n.id} xyz"
+    constants = {}
+    for axis, a in zip("XYZ", n.args):
+        _set_or_link(tree, comb, axis, a, socket_of, n.stage, constants)
+    for axis, value in constants.items():
+        comb.inputs[axis].default_value = value
+    noise = tree.nodes.new(WHITE_NOISE_NODE)
+    noise.name = f"hash3 {n.id}"
+    noise.label = "hash(i, j, salt)"
+    if noise.noise_dimensions != "3D":
+        noise.noise_dimensions = "3D"
+    tree.links.new(comb.outputs["Vector"], noise.inputs["Vector"])
+    return comb, noise
+
+
+def _group_call(tree, n, socket_of, function_tree):
+    """The group node of a call site: the function's node group, its inputs linked or set."""
+    fn, _ = function_of(n)
+    if function_tree is None:
+        raise ValueError(f"the graph calls {fn.label}, but no function_tree was given")
+    node = tree.nodes.new(GROUP_NODES[tree.bl_idname])
+    node.name = f"call {n.id}"
+    node.label = fn.label
+    node.node_tree = function_tree(fn)
+    constants = {}
+    for param, a in zip(fn.params, n.args):
+        identifier = node.inputs[param].identifier
+        _set_or_link(tree, node, identifier, a, socket_of, n.stage, constants)
+    for identifier, value in constants.items():
+        input_socket(node, identifier).default_value = value
+    return node
+
+
+def emit(tree, outputs: dict, sources, function_tree=None) -> Emission:
     """Add the nodes computing ``outputs`` (name -> graph Node) to ``tree``.
 
     ``sources`` gives the Blender socket of every variable the outputs depend on: either a
@@ -175,7 +254,9 @@ def emit(tree, outputs: dict, sources) -> Emission:
     of the node that reads the variable (so a caller can give each stage its own input nodes;
     'output' for an output that is a variable).  A missing variable raises KeyError naming it.
     An output that is a constant gets a Value node (the only case where a constant becomes a
-    node).
+    node).  ``hash3`` becomes a Combine XYZ and a White Noise Texture; a ``call`` becomes one
+    group node per call site (function and arguments), whose node group
+    ``function_tree(fn)`` gives (built once per function, see ``function_group``).
     """
     if callable(sources):
         lookup = sources
@@ -199,10 +280,38 @@ def emit(tree, outputs: dict, sources) -> Emission:
     def socket_of(a, stage):
         return source(a.name, stage) if a.op == "var" else sockets[a.id]
 
-    for n in topological(list(outputs.values())):
-        if n.op in ("const", "var"):
+    order = [n for n in topological(list(outputs.values())) if n.op not in ("const", "var")]
+    # Pass 1: every Math node, before any other node exists (so that one foreach_set over the
+    # tree's nodes can set all operations); pass 2: the other nodes and all links.
+    batch = all(node.bl_idname == MATH_NODE for node in tree.nodes)
+    before = len(tree.nodes)
+    maths = {n.id: _new_math_node(tree, n, set_operation=not batch)
+             for n in order if n.op in OPERATIONS}
+    if batch and maths:
+        values = _operation_values()
+        current = [0] * len(tree.nodes)
+        tree.nodes.foreach_get("operation", current)
+        for k, n in enumerate(n for n in order if n.op in OPERATIONS):
+            current[before + k] = values[OPERATIONS[n.op]]
+        tree.nodes.foreach_set("operation", current)
+    sites: dict[tuple, object] = {}  # (function, argument ids) -> its group node
+    for n in order:
+        if n.op == "hash3":
+            comb, node = _white_noise(tree, n, socket_of)
+            emission.nodes += [(n, comb), (n, node)]
+            sockets[n.id] = node.outputs["Value"]
             continue
-        node = _math_node(tree, n, socket_of)
+        if n.op == "call":
+            fn, k = function_of(n)
+            site = (fn.key, tuple(a.id for a in n.args))
+            node = sites.get(site)
+            if node is None:
+                node = sites[site] = _group_call(tree, n, socket_of, function_tree)
+                emission.nodes.append((n, node))
+            sockets[n.id] = node.outputs[fn.names[k]]
+            continue
+        node = maths[n.id]
+        _link_math_node(tree, node, n, socket_of)
         sockets[n.id] = node.outputs["Value"]
         emission.nodes.append((n, node))
     for name, n in outputs.items():
@@ -217,9 +326,9 @@ def emit(tree, outputs: dict, sources) -> Emission:
     return emission
 
 
-def emit_graph(tree, outputs: dict, sources: dict) -> dict:
+def emit_graph(tree, outputs: dict, sources: dict, function_tree=None) -> dict:
     """``emit`` returning only the output sockets: {output name: NodeSocket}."""
-    return emit(tree, outputs, sources).sockets
+    return emit(tree, outputs, sources, function_tree).sockets
 
 
 __all__ = ["OPERATIONS", "Emission", "emit", "emit_graph", "input_socket", "label", "format_number"]

@@ -15,8 +15,10 @@ same content therefore gives the same group, never a duplicate.
 
 Moving, resizing, relabelling, selecting, hiding or colouring nodes, and frames, are not edits:
 they do not change what the group computes, so they are left out of the fingerprint.  Renaming
-a node is (conservatively) an edit.  Checking costs one pass over the group (about 30 ms for
-1500 nodes), so callers should ask when the content may have changed, not on every redraw.
+a node is (conservatively) an edit, and so is an edit inside a generated group that this one
+uses (a function's group: its fingerprint is part of the user's).  Checking costs one pass over
+the group (about 30 ms for 1500 nodes), so callers should ask when the content may have
+changed, not on every redraw.
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ import json
 import bpy
 
 # Bump when the emitted trees change for the same content (node set, layout, interface).
-EMITTER_VERSION = 1
+# 2: Math operations set in one batch, default node names in small trees, function groups.
+EMITTER_VERSION = 2
 
 HASH_KEY = "analytic_bump_hash"
 FINGERPRINT_KEY = "analytic_bump_fingerprint"
@@ -104,13 +107,19 @@ def fingerprint(tree) -> str:
     for node in sorted(tree.nodes, key=lambda n: n.name):
         if node.bl_idname in _COSMETIC_NODES:
             continue
-        nodes.append([
+        entry = [
             node.name,
             node.bl_idname,
             _node_settings(node),
             _socket_values(node.inputs),
             _socket_values(node.outputs),
-        ])
+        ]
+        sub = getattr(node, "node_tree", None)
+        if sub is not None and sub.get(FINGERPRINT_KEY) is not None:
+            # a generated group inside a generated group (a function's group): editing the
+            # inner one edits the outer one
+            entry.append(fingerprint(sub))
+        nodes.append(entry)
     links = sorted(
         [link.from_node.name, link.from_socket.identifier, link.to_node.name,
          link.to_socket.identifier, bool(getattr(link, "is_muted", False))]

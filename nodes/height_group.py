@@ -24,6 +24,7 @@ import bpy
 
 from ..core.expr.graph import structural_key
 from .emit import emit, socket_by_identifier
+from .function_group import resolver
 from .groups import get_or_create_group
 from .layout import arrange
 
@@ -36,9 +37,19 @@ GRADIENT = "Gradient"
 _XYZ = ("X", "Y", "Z")
 
 
+FADE_MARK = " · Pole Fade"  # the name's mark of the variant with the pole-fade stage
+
+
+def variant_label(hg) -> str:
+    """"Scales" for the variant a pole fade of 0 uses (``core.height.height_graph(fade=False)``,
+    what a new material gets), "Scales · Pole Fade" for the one with the fade stage."""
+    return hg.pattern.label + (FADE_MARK if getattr(hg, "fade", None) is True else "")
+
+
 def group_name(hg, kind: str) -> str:
-    """"AB Height · Scales" (shader) or "AB Height · Scales (Geometry)"."""
-    name = NAME_PREFIX + hg.pattern.label
+    """"AB Height · Scales" (shader) or "AB Height · Scales (Geometry)"; with the pole-fade
+    stage "AB Height · Scales · Pole Fade" (see ``variant_label``)."""
+    name = NAME_PREFIX + variant_label(hg)
     return name + " (Geometry)" if kind == "GEOMETRY" else name
 
 
@@ -164,7 +175,7 @@ def build(tree, hg, kind: str) -> None:
     in_items = [(new_interface_socket(tree, s), s) for s in hg.sockets]
 
     inputs = _StageInputs(tree, in_items)
-    emission = emit(tree, outputs, inputs)
+    emission = emit(tree, outputs, inputs, resolver(outputs.values(), tree.bl_idname))
     inputs.hide_unused()
     if not inputs.group_inputs:  # a constant pattern: the interface still needs its node
         inputs._node("NodeGroupInput", "input", "Group Input")
@@ -238,6 +249,20 @@ def _modifier_slot(modifier, identifier):
         lambda value: modifier.__setitem__(identifier, value))
 
 
+def modifier_input_target(modifier, name: str):
+    """(struct, data path) of a Geometry Nodes modifier's input called ``name``, for
+    ``struct.driver_add``/``keyframe_insert`` (the same 5.2 / 4.x split as ``_modifier_slot``);
+    None if the group has no such input."""
+    item = next((i for i in modifier.node_group.interface.items_tree if i.item_type == "SOCKET"
+                 and i.in_out == "INPUT" and i.name == name), None)
+    if item is None:
+        return None
+    inputs = getattr(getattr(modifier, "properties", None), "inputs", None)
+    if inputs is not None:
+        return getattr(inputs, item.identifier), "value"
+    return modifier, f'["{item.identifier}"]'
+
+
 def set_modifier_inputs(modifier, values: dict, strict: bool = True) -> None:
     """Set a Geometry Nodes modifier's inputs by socket name.
 
@@ -273,6 +298,6 @@ def set_inputs(target, values: dict, strict: bool = True) -> None:
 
 
 __all__ = [
-    "HEIGHT", "GRADIENT", "group_name", "content_hash", "height_group", "build",
-    "new_interface_socket", "set_inputs", "set_node_inputs", "set_modifier_inputs",
+    "HEIGHT", "GRADIENT", "FADE_MARK", "variant_label", "group_name", "content_hash", "height_group", "build",
+    "new_interface_socket", "set_inputs", "set_node_inputs", "set_modifier_inputs", "modifier_input_target",
 ]

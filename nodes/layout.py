@@ -43,6 +43,7 @@ FRAME_PAD = 40.0  # what a frame adds around its children (label included), at m
 _PROPERTY_ROWS = {
     "ShaderNodeMath": 2,  # operation, clamp
     "ShaderNodeValue": 1,
+    "ShaderNodeTexWhiteNoise": 1,  # dimensions
     "ShaderNodeGroup": 1,
     "GeometryNodeGroup": 1,
 }

@@ -29,7 +29,8 @@ def _material_for(ob, method: str):
 def apply(ob, owner, method: str = bump_material.ANALYTIC):
     """Copy the height properties of ``owner`` into ``ob``'s settings, make or reuse the
     material, put it on the mesh and sync.  Returns (material, error message or '')."""
-    missing = bump_material.missing_attributes(ob.data)
+    missing = bump_material.missing_attributes(ob.data, getattr(owner, "frame", bump_material.FRAME_MESH),
+                                               getattr(owner, "bump_model", bump_material.FIRST_ORDER))
     if missing:
         return None, (f"{ob.name!r} lacks {', '.join(missing)}: add a Bézier Teapot (Add › Mesh) — "
                       "the analytic bump needs its exact tangents, normal and patch UVs")
@@ -39,6 +40,7 @@ def apply(ob, owner, method: str = bump_material.ANALYTIC):
         return None, str(exc)
     with sync.suspended():
         properties.copy_height_properties(owner, ob.analytic_bump)
+        properties.copy_shading_properties(owner, ob.analytic_bump)
     mat = _material_for(ob, method)
     error = sync.sync(ob)
     if error:
@@ -59,7 +61,7 @@ class AB_OT_add_bump_material(bpy.types.Operator):
     bl_idname = "analytic_bump.add_bump_material"
     bl_label = "Add Bump Material"
     bl_options = {"REGISTER", "UNDO"}
-    __annotations__ = properties.annotations()
+    __annotations__ = {**properties.annotations(), **properties.shading_annotations()}
 
     @classmethod
     def poll(cls, context):
@@ -68,9 +70,13 @@ class AB_OT_add_bump_material(bpy.types.Operator):
     def invoke(self, context, event):
         # Start from the object's current settings, so the redo panel edits them.
         properties.copy_height_properties(context.active_object.analytic_bump, self)
+        properties.copy_shading_properties(context.active_object.analytic_bump, self)
         return self.execute(context)
 
     def draw(self, context):
+        row = self.layout.row(align=True)
+        row.prop(self, "bump_model", expand=True)
+        self.layout.row(align=True).prop(self, "frame", expand=True)
         properties.draw_height_properties(self.layout, self)
 
     def execute(self, context):

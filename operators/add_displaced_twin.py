@@ -5,6 +5,7 @@ import bpy
 
 from ..selection import active_mesh
 from ..bump import twin as bump_twin
+from ..bump import twin_plan
 from ..mesh import build as mesh_build
 
 
@@ -22,6 +23,23 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
     spacing: bpy.props.FloatProperty(
         name="Spacing", default=1.3, min=0.0, soft_max=5.0,
         description="Place a new twin this many widths of the teapot to its right (0: in place)")
+    shading: bpy.props.EnumProperty(
+        name="Shading", default="MESH",
+        items=(("MESH", "Mesh", "The displaced mesh's own normals (depend on its resolution)"),
+               ("ANALYTIC", "Analytic", "The exact normal of p + h·n at every shading point, from the twin's own "
+                                        "attributes: independent of the resolution")),
+        description="How the displaced twin is shaded")
+
+    resolution_mode: bpy.props.EnumProperty(
+        name="Resolution Mode", default="UNIFORM",
+        items=(("UNIFORM", "Uniform", "Every patch at Resolution segments per edge"),
+               ("ADAPTIVE", "Adaptive", "Per patch (and per part of a patch) as fine as the scene camera needs, "
+                                        "within Pixel Size of the exact p + h·n at the render size; crack-free")),
+        description="How the twin's resolution is chosen")
+    pixel_size: bpy.props.FloatProperty(
+        name="Pixel Size", default=1.0, min=0.05, soft_max=8.0, precision=2,
+        description="Adaptive: the most the twin's triangles may stray from p + h·n on screen, in pixels "
+                    "(off-screen and back-facing parts: 4 times that)")
 
     @classmethod
     def poll(cls, context):
@@ -35,14 +53,50 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
         if source.analytic_bump.source is not None:
             source = source.analytic_bump.source  # asked on a twin: rebuild that twin
         try:
-            twin = bump_twin.make_twin(source, self.resolution, spacing=self.spacing)
+            twin = bump_twin.make_twin(source, self.resolution, spacing=self.spacing, shading=self.shading,
+                                       resolution_mode=self.resolution_mode, pixel_size=self.pixel_size,
+                                       scene=context.scene)
         except (ValueError, MemoryError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
+        if self.resolution_mode == "ADAPTIVE":
+            plan = twin_plan.summary(twin)
+            self.report({"INFO"}, f"{twin.name}: {plan['triangles']:,} triangles planned for {self.pixel_size:g} px, "
+                                  f"{plan['min']}–{plan['max']} segments per patch edge")
+            return {"FINISHED"}
         vertices = len(twin.data.vertices)
         self.report({"INFO"}, f"{twin.name}: {vertices:,} vertices displaced by {source.analytic_bump.pattern.title()}")
         return {"FINISHED"}
 
 
-CLASSES = (AB_OT_add_displaced_twin,)
+class AB_OT_replan_twin(bpy.types.Operator):
+    """Re-plan the active adaptive displaced twin for the scene camera as it is now (after the
+    camera or the twin moved, or the render size changed)"""
+
+    bl_idname = "analytic_bump.replan_twin"
+    bl_label = "Re-plan"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        ob = context.active_object
+        return ob is not None and twin_plan.summary(ob) is not None
+
+    def execute(self, context):
+        twin = context.active_object
+        if twin is None or twin_plan.summary(twin) is None:
+            self.report({"ERROR"}, "Select an adaptive displaced twin first")
+            return {"CANCELLED"}
+        try:
+            plan = twin_plan.replan(twin, context.scene)
+        except (ValueError, MemoryError) as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        s = plan.summary()
+        self.report({"INFO"}, f"{twin.name}: re-planned, {s['triangles']:,} triangles, "
+                              f"{s['min']}–{s['max']} segments per patch edge")
+        return {"FINISHED"}
+
+
+CLASSES = (AB_OT_add_displaced_twin, AB_OT_replan_twin)
 MENUS = ()

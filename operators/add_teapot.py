@@ -4,6 +4,7 @@ import bpy
 from bpy.props import EnumProperty, FloatProperty, IntProperty
 from bpy_extras.object_utils import AddObjectHelper, object_data_add
 
+from .. import icons
 from ..core import teapot
 from ..mesh import build
 
@@ -39,6 +40,7 @@ class MESH_OT_primitive_bezier_teapot_add(bpy.types.Operator, AddObjectHelper):
         min=0.0,
         soft_min=0.01,
         soft_max=100.0,
+        subtype="DISTANCE",
     )
 
     def execute(self, context):
@@ -56,7 +58,7 @@ class MESH_OT_primitive_bezier_teapot_add(bpy.types.Operator, AddObjectHelper):
 
 def menu_func(menu, context):
     """Entry in Add › Mesh."""
-    menu.layout.operator(MESH_OT_primitive_bezier_teapot_add.bl_idname, text="Bézier Teapot", icon="MESH_UVSPHERE")
+    menu.layout.operator(MESH_OT_primitive_bezier_teapot_add.bl_idname, text="Bézier Teapot", icon=icons.TEAPOT)
 
 
 CLASSES = (MESH_OT_primitive_bezier_teapot_add,)

@@ -1,4 +1,5 @@
-"""The side-by-side comparison: analytic bump, true displacement, Blender's Bump node.
+"""The side-by-side comparison: analytic bump (first-order and exact), true displacement (mesh-
+and analytically shaded), Blender's Bump node.
 
     blender -b --python-exit-code 1 -P scripts/compare.py -- --out out/
     python scripts/compare.py --out out/          # with the bpy module
@@ -44,9 +45,12 @@ def parser():
     p.add_argument("--resolution", type=_bootstrap.int_in(1, 256), default=32, help="segments per patch edge of the bump teapots")
     p.add_argument("--twin-resolution", type=_bootstrap.int_in(1, 256), default=128, help="... of the displaced twin")
     p.add_argument("--size", type=_bootstrap.positive_float, default=1.0, help="teapot scale")
-    p.add_argument("--width", type=_bootstrap.int_in(64, 8192), default=960)
-    p.add_argument("--height", type=_bootstrap.int_in(32, 8192), default=360)
+    p.add_argument("--width", type=_bootstrap.int_in(64, 8192), default=1536)
+    p.add_argument("--height", type=_bootstrap.int_in(32, 8192), default=320)
     p.add_argument("--samples", type=_bootstrap.int_in(1, 4096), default=32)
+    p.add_argument("--methods", default=None, metavar="a,b,c",
+                   help="which teapots, comma-separated, from bump, bump_exact, displacement, "
+                        "displacement_analytic, bump_node (default: all)")
     return p
 
 
@@ -92,10 +96,17 @@ def main(argv=None) -> int:
     warning = addon.core.seams.period_warning(settings)
     if warning:
         print(f"compare.py: warning: {warning}", file=sys.stderr)
+    methods = addon.compare.scene.METHODS
+    if args.methods is not None:
+        try:
+            methods = addon.compare.scene.check_methods(args.methods)
+        except ValueError as exc:
+            parser().error(f"--methods: {exc}")
     bpy.ops.wm.read_homefile(use_empty=True)
     options = addon.compare.run.Options(out_dir=out, settings=settings, resolution=args.resolution,
                                         twin_resolution=args.twin_resolution, size=args.size,
-                                        width=args.width, height=args.height, samples=args.samples)
+                                        width=args.width, height=args.height, samples=args.samples,
+                                        methods=methods)
     try:
         metrics = addon.compare.run.run(options)
     except (ValueError, MemoryError) as exc:

@@ -1,59 +1,353 @@
-"""Render the Bezier teapot with Cycles on the CPU.
+"""Render the Bézier teapot with its height pattern: a still, frames of an animation, or the
+comparison -- the pipeline tool (a farm can split the work by frame).
 
-    blender -b --python-exit-code 1 -P scripts/render.py -- --out teapot.png
-    python scripts/render.py --out teapot.png          # with the bpy module
+    blender -b --python-exit-code 1 -P scripts/render.py -- --out teapot.png --pattern SCALES
+    python scripts/render.py --out frames/teapot_####.png --frames 1-24 \\
+        --key amplitude=1:0.0,24:0.02                       # with the bpy module
+    python scripts/render.py --config shot.json --frames 5   # flags override the file
 
-Options: --resolution (segments per patch edge), --size (teapot scale), --samples,
---width/--height (image pixels).  Bad arguments: a one-line error and exit status 2.
+Every panel setting is a flag (``--pattern --param NAME=VALUE --amplitude --scale --rotation
+--shear --matrix --offset --period-min --period-max --pole-fade --expression
+--expression-params --tangent-frame``); ``--config FILE`` gives the same as a JSON object whose
+keys are the flag names (``{"pattern": "SCALES", "param": {"rows": 6}, "key": {"amplitude":
+{"1": 0, "24": 0.02}}}``).  ``--mode`` bump | bump_exact | displacement |
+displacement_analytic | compare, ``--engine`` cycles | eevee, ``--frames`` N or A-B (one
+progress line per frame; '#'s in --out become the zero-padded frame number, else _NNNN is
+added).  ``--key NAME=F:V,F:V`` keyframes a setting (NAME may be indexed: ``scale[0]``).
+Bad flags or config: one line and exit status 2; other user errors one line and status 1.
 """
 
+import json
 import os
+import re
 import sys
+import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import _bootstrap  # noqa: E402  (sibling module; works under blender -P and python)
 
+PATTERNS = ("WAVES", "DIMPLES", "SCALES", "TILES", "SCRATCHES", "ROUGH", "EXPRESSION")
+MODES = ("bump", "bump_exact", "displacement", "displacement_analytic", "compare")
+ENGINES = ("cycles", "eevee")
+_VECTOR_FLAGS = {"scale": 2, "matrix": 4, "offset": 2, "period_min": 2, "period_max": 2}
+
+
+def floats(count):
+    def parse(text):
+        parts = [p for p in str(text).replace(",", " ").split() if p]
+        if len(parts) != count:
+            raise _bootstrap.argparse.ArgumentTypeError(f"expected {count} numbers, got {text!r}")
+        return tuple(_bootstrap.finite_float(p) for p in parts)
+
+    return parse
+
+
+def frame_range(text):
+    m = re.fullmatch(r"\s*(-?\d+)\s*(?:-\s*(-?\d+)\s*)?", str(text))
+    if not m:
+        raise _bootstrap.argparse.ArgumentTypeError(f"expected N or A-B, got {text!r}")
+    a = int(m.group(1))
+    b = int(m.group(2)) if m.group(2) is not None else a
+    if b < a or b - a > 100000:
+        raise _bootstrap.argparse.ArgumentTypeError(f"{text!r} is not a range A-B with A <= B")
+    return a, b
+
+
+def key_spec(text):
+    """NAME=F:V,F:V -> (name, index or -1, [(frame, value)])."""
+    name, sep, rest = str(text).partition("=")
+    m = re.fullmatch(r"\s*([a-z_][a-z0-9_]*)(?:\[(\d)\])?\s*", name)
+    if not sep or not m:
+        raise _bootstrap.argparse.ArgumentTypeError(f"expected NAME=FRAME:VALUE,..., got {text!r}")
+    keys = []
+    for item in rest.split(","):
+        f, sep, v = item.partition(":")
+        try:
+            keys.append((int(f), _bootstrap.finite_float(v)))
+        except (ValueError, _bootstrap.argparse.ArgumentTypeError):
+            raise _bootstrap.argparse.ArgumentTypeError(f"bad key {item!r} in {text!r} (FRAME:VALUE)") from None
+    return m.group(1), int(m.group(2)) if m.group(2) is not None else -1, keys
+
 
 def parser():
-    p = _bootstrap.ArgumentParser(prog="render.py", description="Render the Bezier teapot (Cycles, CPU).")
-    p.add_argument("--out", required=True, help="output PNG file")
-    p.add_argument("--resolution", type=_bootstrap.int_in(1, 512), default=16,
-                   help="segments per patch edge (1-512, default 16)")
-    p.add_argument("--size", type=_bootstrap.positive_float, default=1.0, help="teapot scale (default 1)")
-    p.add_argument("--samples", type=_bootstrap.int_in(1, 4096), default=32, help="Cycles samples (default 32)")
-    p.add_argument("--width", type=_bootstrap.int_in(16, 8192), default=640, help="image width in pixels")
-    p.add_argument("--height", type=_bootstrap.int_in(16, 8192), default=480, help="image height in pixels")
+    b = _bootstrap
+    p = b.ArgumentParser(prog="render.py", description="Render the Bézier teapot with its height pattern.")
+    p.add_argument("--config", metavar="FILE.json", help="settings as a JSON object of flag names; flags override it")
+    p.add_argument("--out", required=True, help="output PNG (stills, frames) or folder (--mode compare)")
+    p.add_argument("--mode", choices=MODES, default="bump", help="what to render (default bump)")
+    p.add_argument("--engine", type=str.lower, choices=ENGINES, default="cycles",
+                   help="render engine (default cycles, CPU)")
+    p.add_argument("--frames", type=frame_range, default=None, metavar="N|A-B", help="render these frames")
+    p.add_argument("--key", type=key_spec, action="append", default=[], metavar="NAME=F:V,F:V",
+                   help="keyframe a setting (repeatable), e.g. amplitude=1:0,24:0.02")
+    p.add_argument("--resolution", type=b.int_in(1, 512), default=16, help="segments per patch edge (default 16)")
+    p.add_argument("--twin-resolution", type=b.int_in(1, 512), default=64,
+                   help="... of the displaced twin (default 64)")
+    p.add_argument("--size", type=b.positive_float, default=1.0, help="teapot scale (default 1)")
+    p.add_argument("--samples", type=b.int_in(1, 4096), default=32, help="render samples (default 32)")
+    p.add_argument("--width", type=b.int_in(16, 8192), default=640, help="image width in pixels")
+    p.add_argument("--height", type=b.int_in(16, 8192), default=480, help="image height in pixels")
+    p.add_argument("--pattern", type=str.upper, choices=PATTERNS, default=None,
+                   help="height pattern (default: none, plain porcelain; SCALES for the other modes)")
+    p.add_argument("--expression", default=None, help="d̃(x, y) for --pattern EXPRESSION")
+    p.add_argument("--expression-params", default=None, help="its named parameters, e.g. 'k=3, a=0.5'")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="a pattern parameter (repeatable), e.g. --param rows=6")
+    p.add_argument("--amplitude", type=b.finite_float, default=None, help="height amplitude (object units)")
+    p.add_argument("--scale", type=floats(2), default=None, metavar="'su sv'", help="pattern Scale (u, v)")
+    p.add_argument("--rotation", type=b.finite_float, default=None, help="pattern Rotation in degrees")
+    p.add_argument("--shear", type=b.finite_float, default=None, help="pattern Shear")
+    p.add_argument("--matrix", type=floats(4), default=None, metavar="'m0 m1 m2 m3'",
+                   help="raw pattern matrix L, row-major (instead of scale/rotation/shear)")
+    p.add_argument("--offset", type=floats(2), default=None, metavar="'t0 t1'", help="pattern offset t")
+    p.add_argument("--period-min", type=floats(2), default=None, metavar="'a c'")
+    p.add_argument("--period-max", type=floats(2), default=None, metavar="'b d'")
+    p.add_argument("--pole-fade", type=b.finite_float, default=None, help="fade width at collapsed edges (0 = off)")
+    p.add_argument("--twin-mode", type=str.upper, choices=("UNIFORM", "ADAPTIVE"), default="UNIFORM",
+                   help="displacement modes: a uniform twin at --twin-resolution, or one planned for the camera")
+    p.add_argument("--pixel-size", type=b.positive_float, default=1.0,
+                   help="ADAPTIVE twin: the largest triangle edge on screen, in pixels (default 1)")
+    p.add_argument("--replan", choices=("each", "union"), default=None,
+                   help="ADAPTIVE twin with --frames: re-plan it for every frame, or once for all of them")
+    p.add_argument("--tangent-frame", type=str.upper, choices=("MESH", "PATCH"), default=None,
+                   help="the bump's frame: MESH (interpolated attributes) or PATCH (exact)")
     return p
 
 
+def config_args(path) -> list[str]:
+    """The JSON file as flags (so a config and the same flags are the same run)."""
+    try:
+        with open(path) as fh:
+            data = json.load(fh)
+    except OSError as exc:
+        _config_error(f"cannot read {path}: {exc.strerror}")
+    except json.JSONDecodeError as exc:
+        _config_error(f"{path} is not JSON: {exc.msg} (line {exc.lineno})")
+    if not isinstance(data, dict):
+        _config_error(f"{path} must hold a JSON object of flag names")
+    known = {a.dest: a for a in parser()._actions if a.option_strings and a.dest not in ("help", "config")}
+    argv = []
+    for key, value in data.items():
+        dest = str(key).replace("-", "_")
+        action = known.get(dest)
+        if action is None:
+            _config_error(f"unknown key {key!r} in {path}")
+        flag = action.option_strings[0]
+        if dest == "param":
+            if not isinstance(value, dict):
+                _config_error(f"'param' in {path} must be an object of NAME: VALUE")
+            argv += [x for k, v in value.items() for x in (flag, f"{k}={v}")]
+        elif dest == "key":
+            if not isinstance(value, dict) or not all(isinstance(v, dict) for v in value.values()):
+                _config_error(f"'key' in {path} must be an object of NAME: {{FRAME: VALUE}}")
+            argv += [x for k, v in value.items()
+                     for x in (flag, f"{k}=" + ",".join(f"{f}:{val}" for f, val in v.items()))]
+        elif isinstance(value, list):
+            argv += [flag, " ".join(str(v) for v in value)]
+        elif isinstance(value, (bool, dict)) or value is None:
+            _config_error(f"{key!r} in {path}: expected a number, string or list")
+        else:
+            argv += [flag, str(value)]
+    return argv
+
+
+def _config_error(message):
+    sys.stderr.write(f"render.py: error: --config: {message}\n")
+    _bootstrap._exit(2)
+    raise SystemExit(2)  # not reached
+
+
+def parse(argv):
+    p = parser()
+    args = p.parse_args(argv)
+    if args.config:
+        args = p.parse_args(config_args(args.config) + list(argv))  # flags after the file's: they win
+    return args
+
+
+def apply_settings(args, ob, addon):
+    """The flags into ``ob.analytic_bump`` (via the operator's properties, as the panel does)."""
+    s = ob.analytic_bump
+    kw = {"pattern": args.pattern}
+    for name in ("amplitude", "offset", "period_min", "period_max", "pole_fade"):
+        if getattr(args, name) is not None:
+            kw[name] = getattr(args, name)
+    if args.matrix is not None:
+        kw["matrix"] = args.matrix
+    if args.pattern == "EXPRESSION":
+        if not (args.expression or "").strip():
+            raise _bootstrap.ScriptError("--pattern EXPRESSION needs --expression")
+        kw["expression"] = args.expression
+        kw["expression_params"] = args.expression_params or ""
+    props = addon.bump.properties
+    for item in args.param:
+        name, sep, value = item.partition("=")
+        prop = props.param_property_name(args.pattern, name.strip())
+        if not sep or not hasattr(s, prop):
+            raise _bootstrap.ScriptError(f"--param {item!r}: {args.pattern.title()} has no parameter "
+                                         f"{name.strip()!r}")
+        try:
+            number = _bootstrap.finite_float(value)
+        except _bootstrap.argparse.ArgumentTypeError as exc:
+            raise _bootstrap.ScriptError(f"--param {name.strip()}: {exc}") from None
+        if s.bl_rna.properties[prop].type == "INT":
+            if number != int(number):
+                raise _bootstrap.ScriptError(f"--param {name.strip()}: expected a whole number, got {value!r}")
+            number = int(number)
+        kw[prop] = number
+    if args.mode == "bump_exact":
+        kw["bump_model"] = "EXACT"
+    if args.tangent_frame is not None:
+        kw["frame"] = args.tangent_frame
+    return kw
+
+
 def main(argv=None) -> int:
-    args = parser().parse_args(_bootstrap.script_args() if argv is None else argv)
-    out = _bootstrap.output_file(args.out, ".png")
+    argv = _bootstrap.script_args() if argv is None else argv
+    args = parse(argv)
+    compare = args.mode == "compare"
+    out = _bootstrap.output_dir(args.out) if compare else _bootstrap.output_file(args.out, ".png")
+    if args.key and args.frames is None:
+        parser().error("--key needs --frames (an animation)")
+    if args.pattern is None and (args.mode != "bump" or args.key):
+        args.pattern = "SCALES"
     addon = _bootstrap.enable_addon()
     import bpy
 
-    from_studio = addon.studio
+    studio = addon.studio
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
-    from_studio.stage.set_output(scene, args.width, args.height)
-    from_studio.engines.use_cycles_cpu(scene, samples=args.samples)
-    from_studio.engines.use_standard_view(scene)
-    result = bpy.ops.mesh.primitive_bezier_teapot_add(resolution=args.resolution, size=args.size)
-    if result != {"FINISHED"}:
+    if bpy.ops.mesh.primitive_bezier_teapot_add(resolution=args.resolution, size=args.size) != {"FINISHED"}:
         raise _bootstrap.ScriptError("could not add the teapot")
     teapot = bpy.context.active_object
-    material = bpy.data.materials.new("AB Porcelain")
-    if bpy.app.version < (5, 0, 0):
-        material.use_nodes = True
-    bsdf = next(n for n in material.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
-    bsdf.inputs["Base Color"].default_value = (0.8, 0.78, 0.72, 1.0)
-    bsdf.inputs["Roughness"].default_value = 0.35
-    teapot.data.materials.append(material)
-    from_studio.stage.add_camera(scene, [teapot])
-    from_studio.stage.add_lights(scene)
-    from_studio.stage.render_still(scene, out)
-    print(f"wrote {out}")
+    shown = [teapot]
+    if args.pattern is None:
+        teapot.data.materials.append(addon.bump.twin.plain_material())
+    else:
+        kw = apply_settings(args, teapot, addon)
+        try:
+            result = bpy.ops.analytic_bump.add_bump_material(**{k: v for k, v in kw.items() if v is not None})
+        except (RuntimeError, TypeError) as exc:
+            raise _bootstrap.ScriptError(str(exc).removeprefix("Error: ").strip()) from None
+        if result != {"FINISHED"}:
+            raise _bootstrap.ScriptError("could not add the bump material")
+        s = teapot.analytic_bump
+        if args.matrix is not None:
+            s.use_raw_matrix = True
+        else:
+            if args.scale is not None:
+                s.scale = args.scale
+            if args.rotation is not None:
+                s.rotation = args.rotation * 3.141592653589793 / 180.0
+            if args.shear is not None:
+                s.shear = args.shear
+        if s.error:
+            raise _bootstrap.ScriptError(s.error)
+        if args.mode.startswith("displacement"):
+            shown = [_add_twin(args, teapot, scene, studio)]
+        for name, index, keys in args.key:
+            if name not in s.bl_rna.properties or not s.bl_rna.properties[name].is_animatable:
+                raise _bootstrap.ScriptError(f"--key: no animatable setting {name!r}")
+            for frame, value in keys:
+                if index >= 0:
+                    getattr(s, name)[index] = value
+                else:
+                    setattr(s, name, value)
+                s.keyframe_insert(name, index=index, frame=frame)
+    if compare:
+        return _compare(args, addon, teapot, out)
+    if not args.mode.startswith("displacement"):
+        _set_up_shot(args, scene, studio, shown)
+    frames = range(args.frames[0], args.frames[1] + 1) if args.frames else None
+    if frames is None:
+        _render(studio, scene, out)
+        print(f"wrote {out}")
+        return 0
+    scene.frame_start, scene.frame_end = frames[0], frames[-1]
+    twin = shown[0] if args.mode.startswith("displacement") else None
+    if args.replan == "union" and twin is not None:
+        _replan(addon, twin, scene, list(frames))
+    for i, frame in enumerate(frames):
+        t0 = time.perf_counter()
+        scene.frame_set(frame)
+        if args.replan == "each" and twin is not None:
+            _replan(addon, twin, scene, None)
+        path = frame_path(out, frame)
+        _render(studio, scene, path)
+        print(f"frame {frame} ({i + 1}/{len(frames)}): wrote {path} in {time.perf_counter() - t0:.2f} s", flush=True)
+    return 0
+
+
+def _set_up_shot(args, scene, studio, shown):
+    studio.stage.set_output(scene, args.width, args.height)
+    if args.engine == "eevee":
+        studio.engines.use_eevee(scene, samples=args.samples)
+    else:
+        studio.engines.use_cycles_cpu(scene, samples=args.samples)
+    studio.engines.use_standard_view(scene)
+    studio.stage.add_camera(scene, shown)
+    studio.stage.add_lights(scene)
+
+
+def _add_twin(args, teapot, scene, studio):
+    """The displaced twin in the teapot's place (the camera first: an adaptive twin is planned
+    for it); the teapot itself is hidden from the render."""
+    import bpy
+
+    _set_up_shot(args, scene, studio, [teapot])
+    if args.replan and args.twin_mode != "ADAPTIVE":
+        raise _bootstrap.ScriptError("--replan needs --twin-mode ADAPTIVE")
+    shading = "ANALYTIC" if args.mode == "displacement_analytic" else "MESH"
+    kw = dict(resolution=args.twin_resolution, spacing=0.0, shading=shading)
+    if args.twin_mode == "ADAPTIVE":
+        kw.update(resolution_mode="ADAPTIVE", pixel_size=args.pixel_size)
+    bpy.context.view_layer.objects.active = teapot
+    try:
+        bpy.ops.analytic_bump.add_displaced_twin(**kw)
+    except (RuntimeError, TypeError) as exc:
+        raise _bootstrap.ScriptError(str(exc).removeprefix("Error: ").strip()) from None
+    teapot.hide_render = True
+    return next(o for o in bpy.data.objects if o.analytic_bump.source == teapot)
+
+
+def _replan(addon, twin, scene, frames):
+    replan = getattr(addon.bump.twin, "replan", None)
+    if replan is None:
+        raise _bootstrap.ScriptError("this build of the add-on cannot re-plan adaptive twins")
+    try:
+        replan(twin, scene, frames)
+    except ValueError as exc:
+        raise _bootstrap.ScriptError(str(exc)) from None
+
+
+def frame_path(out: str, frame: int) -> str:
+    head, tail = os.path.split(out)
+    m = re.search(r"#+", tail)
+    if m:
+        return os.path.join(head, tail[:m.start()] + f"{frame:0{len(m.group())}d}" + tail[m.end():])
+    stem, ext = os.path.splitext(tail)
+    return os.path.join(head, f"{stem}_{frame:04d}{ext}")
+
+
+def _render(studio, scene, path):
+    try:
+        studio.stage.render_still(scene, path)
+    except RuntimeError as exc:
+        raise _bootstrap.ScriptError(f"{scene.render.engine} cannot render here: "
+                                     f"{str(exc).strip().splitlines()[-1]}") from None
+
+
+def _compare(args, addon, teapot, out):
+    settings = addon.bump.sync.height_settings(teapot)
+    options = addon.compare.run.Options(out_dir=out, settings=settings, resolution=args.resolution,
+                                        twin_resolution=args.twin_resolution, size=args.size,
+                                        width=args.width, height=args.height, samples=args.samples)
+    try:
+        metrics = addon.compare.run.run(options)
+    except (ValueError, MemoryError, OSError) as exc:
+        raise _bootstrap.ScriptError(str(exc)) from None
+    print(addon.compare.report.table(metrics))
     return 0
 
 

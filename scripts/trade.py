@@ -1,113 +1,641 @@
-"""The speed-for-accuracy trade (not a test): true displacement at growing resolution against
-the analytic bump, for one height pattern.
+"""The speed-for-accuracy trade, measured in one run: every method side by side on the same
+scene, renders interleaved, with Cycles' own adaptive displacement among them.
 
-    python scripts/trade.py [--pattern DIMPLES] [--resolutions 16 32 64 128 256]
-    blender -b --python-exit-code 1 -P scripts/trade.py -- [options]
+    python scripts/trade.py --out DIR [--quick] [options]
+    blender -b --python-exit-code 1 -P scripts/trade.py -- --out DIR [--quick] [options]
 
-For each resolution of the displaced twin: its build time (the operator: mesh and modifier
-set-up), its Geometry Nodes evaluation time (the modifier re-run alone), its triangles and memory (the evaluated mesh's float data), and the error of its shading
-normals -- Blender's normals of the displaced mesh at the vertices -- against the exact normal of
-p + d n there (float64, core.bump).  The analytic bump's row is the first-order formula at the
-same points: its error does not depend on the mesh (that is the point of bump mapping), only on
-the dropped term d Dn.  Prints a table; times are medians of --repeat runs.
+Writes into DIR: ``trade.md`` (the tables), ``trade.json`` (every figure: ``rows``, each with
+``method``, ``engine``, ``pattern``, ``amplitude``, ``render_s``, ``prep_s``, ``peak_mib``,
+``triangles``, ``angle_deg`` {median, p95, max}, ``silhouette_px``) and ``trade.png`` (render
+time against p95 normal error with the Pareto front; peak memory against p95 beside it).
+
+Per scene (pattern and amplitude) every available method gets its own object at the origin,
+built through the add-on's operators; the renders go round-robin over the methods (one warm-up
+pass, then ``--repeat`` passes; medians), each object rendered alone with the comparison's
+camera and light (Cycles CPU, fixed samples and size).  Then each method's data views (the
+comparison's id and shading-normal renders) give the angle to the float64 exact normal of
+p + d n at every teapot pixel and the silhouette, compared with the reference: the uniform
+twin with the most segments (the finest geometry of the run).  A method the installed add-on
+does not offer yet (an operator property missing) is listed as not available.
+
+Bad arguments: one line and exit status 2; matplotlib missing: one line and exit status 1.
 """
 
+from __future__ import annotations
+
+import importlib
+import json
+import math
 import os
+import platform
 import statistics
 import sys
+import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import _bootstrap  # noqa: E402
+import _shading  # noqa: E402
 
 PATTERNS = ("WAVES", "DIMPLES", "SCALES", "TILES", "SCRATCHES", "ROUGH")
+FULL_SCENES = tuple((p, a) for p in ("WAVES", "SCALES", "ROUGH") for a in (0.001, 0.01, 0.05))
+QUICK_SCENES = (("SCALES", 0.01), ("ROUGH", 0.05))
+FULL_TWINS = (16, 32, 64, 128, 256)
+QUICK_TWINS = (16, 64, 256)
+# Frame and repeats: the full run as the issue's first reading (640x480, 32 samples); the quick
+# run at 16 % of the pixels and half the samples, to finish in a few minutes on 2 busy cores.
+FULL = {"width": 640, "height": 480, "samples": 32, "repeat": 3, "pixel_sizes": (1.0, 0.5), "eevee": True}
+QUICK = {"width": 256, "height": 192, "samples": 16, "repeat": 2, "pixel_sizes": (1.0,), "eevee": False}
+BUMP_RESOLUTION = 32  # segments of the bump teapots (the comparison's)
+CYCLES_BASE = 16  # segments of the base mesh Cycles dices (the issue's first reading)
+ELEVATION_DEG, AZIMUTH_DEG = 18.0, 0.0  # the comparison's camera (compare.scene.frame)
+
+BUMP_METHODS = {  # id: add_bump_material properties beyond the height settings
+    "analytic_first_order": {"bump_model": "FIRST_ORDER"},
+    "analytic_exact": {"bump_model": "EXACT"},
+    "analytic_first_order_patch": {"bump_model": "FIRST_ORDER", "frame": "PATCH"},
+    "analytic_exact_patch": {"bump_model": "EXACT", "frame": "PATCH"},
+}
+
+
+def _scene_arg(text: str):
+    pattern, sep, amp = text.partition(":")
+    pattern = pattern.upper()
+    if not sep or pattern not in PATTERNS:
+        raise _bootstrap.argparse.ArgumentTypeError(f"expected PATTERN:AMPLITUDE with a library pattern, got {text!r}")
+    return pattern, _bootstrap.finite_float(amp)
 
 
 def parser():
-    p = _bootstrap.ArgumentParser(prog="trade.py", description="Bump vs displacement: time and memory against error.")
-    p.add_argument("--pattern", type=str.upper, choices=PATTERNS, default="DIMPLES")
-    p.add_argument("--amplitude", type=_bootstrap.finite_float, default=0.01)
-    p.add_argument("--resolutions", type=_bootstrap.int_in(2, 512), nargs="+", default=[16, 32, 64, 128, 256])
-    p.add_argument("--repeat", type=_bootstrap.int_in(1, 50), default=3)
+    p = _bootstrap.ArgumentParser(prog="trade.py", description="Every method side by side: time, memory, error.")
+    p.add_argument("--out", required=True, help="output folder (created)")
+    p.add_argument("--quick", action="store_true", help="Scales 0.01 and Rough 0.05, twins 16/64/256, smaller frame")
+    p.add_argument("--scenes", type=_scene_arg, nargs="+", default=None, metavar="PATTERN:AMP",
+                   help="scenes to measure (default: quick or full set)")
+    p.add_argument("--resolutions", type=_bootstrap.int_in(1, 512), nargs="+", default=None,
+                   help="segments of the uniform twins")
+    p.add_argument("--pixel-sizes", type=_bootstrap.positive_float, nargs="+", default=None,
+                   help="dicing rates of Cycles' adaptive displacement, in pixels")
+    p.add_argument("--width", type=_bootstrap.int_in(16, 4096), default=None)
+    p.add_argument("--height", type=_bootstrap.int_in(16, 4096), default=None)
+    p.add_argument("--samples", type=_bootstrap.int_in(1, 4096), default=None)
+    p.add_argument("--repeat", type=_bootstrap.int_in(1, 20), default=None, help="timed renders per method (median)")
+    p.add_argument("--bump-resolution", type=_bootstrap.int_in(1, 512), default=BUMP_RESOLUTION)
+    p.add_argument("--cycles-base", type=_bootstrap.int_in(1, 512), default=CYCLES_BASE)
+    p.add_argument("--eevee", action=_bootstrap.argparse.BooleanOptionalAction, default=None,
+                   help="also the bump rows on EEVEE (first scene only; default: full run yes, quick no)")
+    p.add_argument("--shading-patterns", type=str.upper, nargs="*", default=list(PATTERNS), choices=PATTERNS,
+                   help="patterns of the shading-cost table (none: skip it)")
     return p
 
 
-def _bilinear(grid, k, u, v, n, np):
-    """Vertex values of (32, n+1, n+1, 3) grids interpolated at (patch k, u, v)."""
-    x, y = u * n, v * n
-    i, j = np.minimum(x.astype(int), n - 1), np.minimum(y.astype(int), n - 1)
-    fx, fy = (x - i)[:, None], (y - j)[:, None]
-    return ((1 - fx) * (1 - fy) * grid[k, j, i] + fx * (1 - fy) * grid[k, j, i + 1]
-            + (1 - fx) * fy * grid[k, j + 1, i] + fx * fy * grid[k, j + 1, i + 1])
+def _options(args) -> dict:
+    base = QUICK if args.quick else FULL
+    o = dict(base)
+    for key in ("width", "height", "samples", "repeat", "eevee"):
+        if getattr(args, key) is not None:
+            o[key] = getattr(args, key)
+    o["pixel_sizes"] = tuple(args.pixel_sizes) if args.pixel_sizes else base["pixel_sizes"]
+    o["scenes"] = tuple(args.scenes) if args.scenes else (QUICK_SCENES if args.quick else FULL_SCENES)
+    o["twins"] = tuple(sorted(set(args.resolutions))) if args.resolutions else (QUICK_TWINS if args.quick else FULL_TWINS)
+    o["bump_resolution"], o["cycles_base"] = args.bump_resolution, args.cycles_base
+    o["shading_patterns"] = tuple(args.shading_patterns)
+    o["quick"] = bool(args.quick)
+    return o
+
+
+def _need_matplotlib():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot  # noqa: F401
+    except ImportError:
+        raise _bootstrap.ScriptError("trade.png needs matplotlib in this Python: pip install matplotlib "
+                                     "(tools/env.sh installs it into the project's environments)") from None
+
+
+class Progress:
+    """One line per step: '[done/total] elapsed, ETA · message' (ETA from the mean step)."""
+
+    def __init__(self, total: int):
+        self.total, self.done, self.t0 = max(total, 1), 0, time.perf_counter()
+
+    def __call__(self, message: str) -> None:
+        elapsed = time.perf_counter() - self.t0
+        eta = "--:--" if self.done == 0 else _mmss(elapsed / self.done * max(self.total - self.done, 0))
+        print(f"[{self.done:3d}/{self.total}] {_mmss(elapsed)} elapsed, ETA {eta} · {message}", flush=True)
+        self.done = min(self.done + 1, self.total)
+
+
+def _mmss(seconds: float) -> str:
+    return f"{int(seconds // 60):02d}:{int(seconds % 60):02d}"
+
+
+# ---------------------------------------------------------------- methods and availability
+
+
+class Method:
+    def __init__(self, mid, family, label, build=None, note=""):
+        self.id, self.family, self.label, self.build, self.note = mid, family, label, build, note
+        self.available, self.reason = True, ""
+        self.ob = None  # the rendered object
+        self.owner = None  # the object carrying the height settings
+        self.before_render = None
+
+
+def _op_offers(op, prop: str, value=None) -> bool:
+    """Whether operator ``op`` has property ``prop`` (and, for an enum, the item ``value``)."""
+    props = op.get_rna_type().properties
+    if prop not in props.keys():
+        return False
+    p = props[prop]
+    if value is None or p.type != "ENUM":
+        return True
+    return value in {item.identifier for item in p.enum_items}
+
+
+def plan_methods(o) -> list[Method]:
+    import bpy
+
+    bump_op, twin_op = bpy.ops.analytic_bump.add_bump_material, bpy.ops.analytic_bump.add_displaced_twin
+    methods = [Method("bump_node", "bump", "Bump node")]
+    for mid, extra in BUMP_METHODS.items():
+        m = Method(mid, "bump", mid.replace("_", " "))
+        m.extra = dict(extra)
+        if mid == "analytic_first_order" and not _op_offers(bump_op, "bump_model", "FIRST_ORDER"):
+            m.extra = {}  # before bump_model existed the first-order bump was the only one
+        missing = [f"{k}='{v}'" for k, v in m.extra.items() if not _op_offers(bump_op, k, v)]
+        if missing:
+            m.available, m.reason = False, f"add_bump_material has no {', '.join(missing)} in this build"
+        methods.append(m)
+    has_shading = _op_offers(twin_op, "shading", "ANALYTIC")
+    for n in o["twins"]:
+        m = Method(f"twin_uniform_{n}", "twin", f"twin {n}, mesh normals")
+        m.extra = {"resolution": n, **({"shading": "MESH"} if _op_offers(twin_op, "shading", "MESH") else {})}
+        methods.append(m)
+        m = Method(f"twin_uniform_{n}_analytic", "twin", f"twin {n}, analytic shading")
+        m.extra = {"resolution": n, "shading": "ANALYTIC"}
+        if not has_shading:
+            m.available, m.reason = False, "add_displaced_twin has no shading='ANALYTIC' in this build"
+        methods.append(m)
+    # Planned for the camera; detail below the tolerance is left to the shading (the planner's
+    # premise), so it is shaded analytically like the uniform *_analytic twins.
+    m = Method("twin_adaptive", "twin", "adaptive twin, 1 px, analytic shading")
+    m.extra = {"resolution_mode": "ADAPTIVE", "pixel_size": 1.0, **({"shading": "ANALYTIC"} if has_shading else {})}
+    if not (_op_offers(twin_op, "resolution_mode", "ADAPTIVE") and _op_offers(twin_op, "pixel_size")):
+        m.available, m.reason = False, "add_displaced_twin has no resolution_mode='ADAPTIVE' in this build"
+    methods.append(m)
+    for px in o["pixel_sizes"]:
+        m = Method(f"cycles_adaptive_{px:g}px", "cycles", f"Cycles adaptive displacement, {px:g} px")
+        m.pixel_size = px
+        methods.append(m)
+    return methods
+
+
+# ---------------------------------------------------------------- building
+
+
+def _mod(addon, dotted):
+    return importlib.import_module(f"{addon.__name__}.{dotted}")
+
+
+def _teapot(resolution):
+    import bpy
+
+    if bpy.ops.mesh.primitive_bezier_teapot_add(resolution=resolution, location=(0.0, 0.0, 0.0)) != {"FINISHED"}:
+        raise _bootstrap.ScriptError(f"adding a teapot at {resolution} segments failed")
+    return bpy.context.active_object
+
+
+def _bump_material(pattern, amplitude, **extra):
+    import bpy
+
+    r = bpy.ops.analytic_bump.add_bump_material(pattern=pattern, amplitude=amplitude, **extra)
+    if r != {"FINISHED"}:
+        raise _bootstrap.ScriptError(f"add_bump_material({pattern}, {amplitude}, {extra}) failed")
+
+
+def build_method(addon, m: Method, scene, pattern, amplitude, o) -> float:
+    """Make ``m``'s object (through the operators) at the origin; returns the build seconds."""
+    import bpy
+
+    t0 = time.perf_counter()
+    if m.family == "bump":
+        ob = _teapot(o["bump_resolution"])
+        _bump_material(pattern, amplitude, **getattr(m, "extra", {}))
+        if m.id == "bump_node":
+            _shading.use_bump_node(addon, ob)
+        m.ob = m.owner = ob
+    elif m.family == "twin":
+        source = _teapot(4)  # carries the settings; the twin is rebuilt from the patches
+        _bump_material(pattern, amplitude)
+        r = bpy.ops.analytic_bump.add_displaced_twin(spacing=0.0, **m.extra)
+        if r != {"FINISHED"}:
+            raise _bootstrap.ScriptError(f"add_displaced_twin({m.extra}) failed")
+        source.hide_render = True
+        m.ob, m.owner = _mod(addon, "bump.twin").find_twin(source), source
+    else:  # Cycles' own displacement of the same height, diced at render time
+        material, sync = _mod(addon, "bump.material"), _mod(addon, "bump.sync")
+        adaptive = _mod(addon, "studio.adaptive")
+        ob = _teapot(o["cycles_base"])
+        _bump_material(pattern, amplitude)
+        mat = material.new_material(f"AB Trade · {ob.name} (Cycles displacement)", material.DISPLACEMENT)
+        ob.analytic_bump.material = mat
+        ob.data.materials[0] = mat
+        error = sync.sync(ob)
+        if error:
+            raise _bootstrap.ScriptError(error)
+        adaptive.use_adaptive_subdivision(scene, ob, m.pixel_size)
+        # 4.2-4.5 have one dicing rate per scene: set this method's before each of its renders
+        m.before_render = lambda ob=ob, px=m.pixel_size: adaptive.use_adaptive_subdivision(scene, ob, px)
+        m.ob = m.owner = ob
+    bpy.context.view_layer.update()
+    seconds = time.perf_counter() - t0
+    _mod(addon, "compare.scene").no_terminator_tricks(m.ob, m.ob.data.materials[0] if m.ob.data.materials else None)
+    return seconds
+
+
+def warm_groups(addon, scene, pattern, amplitude, keep_tag) -> float:
+    """Build the pattern's shader and Geometry Nodes groups once (a throw-away teapot and twin),
+    so that no method's prep time carries that one-time cost; returns its seconds."""
+    import bpy
+
+    t0 = time.perf_counter()
+    _teapot(1)
+    _bump_material(pattern, amplitude)
+    if bpy.ops.analytic_bump.add_displaced_twin(resolution=1, spacing=0.0) != {"FINISHED"}:
+        raise _bootstrap.ScriptError("add_displaced_twin failed")
+    seconds = time.perf_counter() - t0
+    clear_scene(scene, keep_tag)
+    return seconds
+
+
+def clear_scene(scene, keep_tag):
+    """Remove every object but the studio's (camera, light), then the meshes and materials left
+    without users (node groups stay: they are reused by content hash)."""
+    import bpy
+
+    for ob in list(scene.objects):
+        if not ob.get(keep_tag):
+            bpy.data.objects.remove(ob)
+    for mesh in list(bpy.data.meshes):
+        if mesh.users == 0:
+            bpy.data.meshes.remove(mesh)
+    for mat in list(bpy.data.materials):
+        if mat.users == 0:
+            bpy.data.materials.remove(mat)
+
+
+# ---------------------------------------------------------------- rendering and measuring
+
+
+class Renderer:
+    """Renders one object alone (the others hidden) and reads back what the render reports."""
+
+    def __init__(self, addon, scene, folder):
+        self.scene, self.path = scene, os.path.join(folder, "timing.png")
+        self.stage, self.stats, self.views = _mod(addon, "studio.stage"), _mod(addon, "studio.render_stats"), _mod(addon, "compare.views")
+        self.stats.enable(scene)
+
+    def render(self, objects: list, ob, before=None) -> tuple[float, dict]:
+        others = [o for o in objects if o is not ob]
+        with self.views.hide_render(others):
+            ob.hide_render = False
+            if before is not None:
+                before()
+            t0 = time.perf_counter()
+            self.stage.render_still(self.scene, self.path)
+            seconds = time.perf_counter() - t0
+        return seconds, self.stats.read(self.path)
+
+
+def _all_objects(scene, studio_tag):
+    return [ob for ob in scene.objects if not ob.get(studio_tag) and ob.type == "MESH"]
+
+
+def time_methods(methods, renderer, scene, studio_tag, repeat, progress, label, engine="CYCLES") -> dict:
+    """Round-robin renders: a warm-up pass, then ``repeat`` passes; {id: {first_s, times, stats}}."""
+    objects = _all_objects(scene, studio_tag)
+    out = {m.id: {"first_s": None, "times": [], "stats": []} for m in methods}
+    for rep in range(repeat + 1):
+        for m in methods:
+            what = "first render" if rep == 0 else f"render {rep}/{repeat}"
+            progress(f"{label} · {m.id}{' (EEVEE)' if engine != 'CYCLES' else ''} · {what}")
+            seconds, stats = renderer.render(objects, m.ob, m.before_render)
+            if rep == 0:
+                out[m.id]["first_s"] = seconds
+            else:
+                out[m.id]["times"].append(seconds)
+                out[m.id]["stats"].append(stats)
+    return out
+
+
+def _median(values):
+    values = [v for v in values if v is not None and math.isfinite(v)]
+    return statistics.median(values) if values else None
+
+
+def _geometry_key(m: Method):
+    """Methods with the same key have the same geometry, hence the same id view: the uniform
+    twins of one resolution, shaded by the mesh or analytically (one Geometry Nodes displacement)."""
+    if m.family == "twin" and "resolution" in m.extra:
+        return ("twin", m.extra["resolution"])
+    return ("own", m.id)
+
+
+def measure_method(addon, m: Method, scene, studio_tag, size, id_views: dict):
+    """(angle stats, nan pixels, coverage alpha) of ``m`` from its data views; ``id_views``
+    caches the id view per geometry key."""
+    views, run, sync = _mod(addon, "compare.views"), _mod(addon, "compare.run"), _mod(addon, "bump.sync")
+    if m.before_render is not None:
+        m.before_render()
+    hidden = [o for o in _all_objects(scene, studio_tag) if o is not m.ob]
+    objects, ids = {m.id: m.ob}, (m.id,)
+    key = _geometry_key(m)
+    if key not in id_views:
+        id_views[key] = views.render_view(scene, objects, "id", hidden=hidden, methods=ids)
+    id_view = id_views[key]
+    normal_view = views.render_view(scene, objects, "normal", hidden=hidden, methods=ids)
+    hs = sync.height_settings(m.owner)
+    measured = run.measure(hs, objects, id_view, normal_view, size, methods=ids)
+    entry = measured["methods"][m.id]
+    return entry["angle_deg"], entry["nan_pixels"], id_view[..., 3]
+
+
+# ---------------------------------------------------------------- the run
 
 
 def main(argv=None) -> int:
     args = parser().parse_args(_bootstrap.script_args() if argv is None else argv)
+    o = _options(args)
+    _need_matplotlib()
+    out_dir = _bootstrap.output_dir(args.out)
+    started = time.perf_counter()
     addon = _bootstrap.enable_addon()
     import bpy
-    import numpy as np
 
-    core = addon.core
-    hs = core.height.HeightSettings(pattern=args.pattern, amplitude=args.amplitude)
+    core_tm = _mod(addon, "core.trade_measures")
+    stage, engines = _mod(addon, "studio.stage"), _mod(addon, "studio.engines")
     bpy.ops.wm.read_homefile(use_empty=True)
-    bpy.ops.mesh.primitive_bezier_teapot_add(resolution=8)
-    source = bpy.context.active_object
-    bpy.ops.analytic_bump.add_bump_material(pattern=args.pattern, amplitude=args.amplitude)
-    # Random surface points away from seams and poles (where mesh normals are one-sided by
-    # construction), the same for every method; the twin's smooth normals are interpolated
-    # there bilinearly within the grid cell, as shading does (to second order).
-    rng = np.random.default_rng(1)
-    pk = rng.integers(0, 32, 20000)
-    pu, pv = rng.uniform(0.02, 0.98, (2, 20000))
-    exact = core.normal_error.exact_normals(hs, pk, pu, pv)
-    rows = []
-    for n in args.resolutions:
-        builds, evals = [], []
-        for _ in range(args.repeat):
-            t0 = time.perf_counter()
-            bpy.context.view_layer.objects.active = source
-            bpy.ops.analytic_bump.add_displaced_twin(resolution=n)
-            builds.append(time.perf_counter() - t0)
-            twin = next(o for o in bpy.data.objects if o.analytic_bump.source == source)
-            dg = bpy.context.evaluated_depsgraph_get()
-            twin.update_tag(refresh={"DATA"})  # re-run the modifier alone: the Geometry Nodes displacement
-            t0 = time.perf_counter()
-            dg.update()
-            evals.append(time.perf_counter() - t0)
-        ev = twin.evaluated_get(dg)
-        mesh = ev.to_mesh()
-        count = len(mesh.vertices)
-        normals = np.empty(count * 3, np.float32)
-        mesh.vertex_normals.foreach_get("vector", normals) if hasattr(mesh, "vertex_normals") else \
-            mesh.vertices.foreach_get("normal", normals)
-        mesh.calc_loop_triangles()
-        triangles = len(mesh.loop_triangles)
-        ev.to_mesh_clear()
-        grid = normals.reshape(32, n + 1, n + 1, 3).astype(np.float64)
-        got = _bilinear(grid, pk, pu, pv, n, np)
-        err = core.bump.angle_deg(got / np.linalg.norm(got, axis=-1, keepdims=True), exact)
-        # float data of the evaluated mesh: positions, dp_du, dp_dv, patch_normal, pole_axis,
-        # patch_uv, vertex normals (3+3+3+3+3+2+3 floats a vertex) and corner indices
-        floats = count * 20 + triangles * 3
-        rows.append((f"displacement {n}", statistics.median(builds), statistics.median(evals), triangles,
-                     4 * floats / 2**20, np.median(err), np.percentile(err, 95)))
-    # the analytic bump: the first-order formula at the same points
-    d = core.teapot.evaluate_points(pk, pu, pv)
-    pole = np.array([core.teapot.pole_axis(k) for k in range(32)])[pk]
-    h, hu, hv = core.height.evaluate(hs, np.stack([pu, pv], -1), pole)
-    nb = core.bump.first_order_normal(d["dp_du"], d["dp_dv"], d["normal"], hu, hv)
-    err = core.bump.angle_deg(nb, exact)
-    bump_tris = len(source.data.polygons) * 2
-    rows.insert(0, ("analytic bump", float("nan"), 0.0, bump_tris, float("nan"), np.median(err), np.percentile(err, 95)))
-    print(f"pattern {args.pattern}, amplitude {args.amplitude}, Blender {bpy.app.version_string}")
-    head = f"{'method':<18}{'build s':>9}{'GN eval s':>11}{'triangles':>12}{'MiB':>8}{'median°':>10}{'p95°':>9}"
-    print(head)
-    for name, b, e, t, mib, med, p95 in rows:
-        bs = "—" if b != b else f"{b:.3f}"
-        ms = "—" if mib != mib else f"{mib:.1f}"
-        print(f"{name:<18}{bs:>9}{e:>11.3f}{t:>12,}{ms:>8}{med:>10.4f}{p95:>9.4f}")
+    scene = bpy.context.scene
+    stage.set_output(scene, o["width"], o["height"])
+    engines.use_cycles_cpu(scene, samples=o["samples"])
+    engines.use_standard_view(scene)
+    probe = _teapot(2)
+    stage.add_camera(scene, [probe], azimuth_deg=AZIMUTH_DEG, elevation_deg=ELEVATION_DEG, margin=1.12)
+    stage.add_lights(scene)
+    size = _mod(addon, "bump.twin").teapot_parameters(probe.data)["size"]
+    bpy.data.objects.remove(probe)
+
+    methods_plan = plan_methods(o)
+    avail = [m for m in methods_plan if m.available]
+    bump_methods = [m for m in avail if m.family == "bump"]
+    per_scene = len(avail) * (1 + (o["repeat"] + 1) + 1) + 1
+    total = len(o["scenes"]) * per_scene + (len(bump_methods) * (o["repeat"] + 1) if o["eevee"] else 0) \
+        + len(o["shading_patterns"]) * (1 + 3 * (o["repeat"] + 1)) + 2
+    progress = Progress(total)
+    rows, unavailable, scenes_meta, eevee_note = [], [], [], ""
+    tmp = tempfile.mkdtemp(prefix="analytic_bump_trade_")
+    renderer = Renderer(addon, scene, tmp)
+    for si, (pattern, amplitude) in enumerate(o["scenes"]):
+        label = f"{pattern.title()} {amplitude:g}"
+        methods = plan_methods(o)
+        for m in methods:
+            if not m.available:
+                unavailable.append({"method": m.id, "pattern": pattern, "amplitude": amplitude, "reason": m.reason})
+        methods = [m for m in methods if m.available]
+        progress(f"{label} · building the height groups (once per pattern)")
+        groups_s = warm_groups(addon, scene, pattern, amplitude, stage.STUDIO_TAG)
+        builds = {}
+        for m in methods:
+            progress(f"{label} · {m.id} · building")
+            builds[m.id] = build_method(addon, m, scene, pattern, amplitude, o)
+        timed = time_methods(methods, renderer, scene, stage.STUDIO_TAG, o["repeat"], progress, label)
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        run = _mod(addon, "compare.run")
+        measured, id_views = {}, {}
+        for m in methods:
+            progress(f"{label} · {m.id} · data views (ids, normals)")
+            measured[m.id] = measure_method(addon, m, scene, stage.STUDIO_TAG, size, id_views)
+        twins = [m for m in methods if m.family == "twin" and m.id.startswith("twin_uniform_") and not m.id.endswith("_analytic")]
+        reference = max(twins, key=lambda m: m.extra["resolution"]) if twins else None
+        ref_alpha = measured[reference.id][2] if reference else None
+        scene_rows = []
+        for m in methods:
+            t = timed[m.id]
+            render_s = _median(t["times"])
+            angles, nan_px, alpha = measured[m.id]
+            tris = run.triangle_count(m.ob, depsgraph)
+            row = {
+                "method": m.id, "engine": "CYCLES", "pattern": pattern, "amplitude": amplitude,
+                "render_s": render_s,
+                "prep_s": builds[m.id] + max(t["first_s"] - render_s, 0.0),
+                "build_s": builds[m.id], "first_render_s": t["first_s"],
+                "peak_mib": _median([s["peak_mib"] for s in t["stats"]]),
+                "sync_s": _median([s["sync_s"] for s in t["stats"]]),
+                "triangles": tris,
+                "triangles_source": "base mesh (Cycles dices at render time; it does not report the diced count)"
+                if m.family == "cycles" else "evaluated mesh",
+                "angle_deg": angles, "nan_pixels": nan_px,
+                "silhouette_px": core_tm.silhouette_px(alpha, ref_alpha) if ref_alpha is not None else None,
+                "teapot_px": int(core_tm.coverage_mask(alpha).sum()),
+            }
+            scene_rows.append(row)
+        _mark_pareto(core_tm, scene_rows)
+        rows += scene_rows
+        scenes_meta.append({"pattern": pattern, "amplitude": amplitude, "reference": reference.id if reference else None,
+                            "groups_s": groups_s})
+        if o["eevee"] and si == 0 and bump_methods:
+            eevee_rows, eevee_note = _eevee_rows(engines, renderer, scene, stage.STUDIO_TAG, methods, builds, o,
+                                                 progress, label, pattern, amplitude, depsgraph, run)
+            rows += eevee_rows
+        clear_scene(scene, stage.STUDIO_TAG)
+
+    shading_rows = []
+    if o["shading_patterns"]:
+        objects_now = []
+
+        def render_variant(objects, key):
+            nonlocal objects_now
+            objects_now = list(objects.values())
+            seconds, _ = renderer.render(objects_now, objects[key])
+            return seconds
+
+        shading_rows = _shading.shading_cost(addon, o["shading_patterns"], o["repeat"], o["bump_resolution"],
+                                             progress, render_variant, lambda: clear_scene(scene, stage.STUDIO_TAG))
+    duration = time.perf_counter() - started
+    progress("writing trade.json, trade.md, trade.png")
+    meta = {
+        "blender": bpy.app.version_string, "machine": _machine(), "duration_s": duration,
+        "image": {"width": o["width"], "height": o["height"], "samples": o["samples"], "engine": "CYCLES (CPU)",
+                  "threads": scene.render.threads},
+        "repeat": o["repeat"], "quick": o["quick"], "bump_resolution": o["bump_resolution"],
+        "cycles_base_resolution": o["cycles_base"], "scenes": scenes_meta, "eevee_note": eevee_note,
+    }
+    result = {**meta, "rows": rows, "unavailable": unavailable, "shading_cost": shading_rows}
+    with open(os.path.join(out_dir, "trade.json"), "w") as fh:
+        json.dump(_finite(result), fh, indent=2)
+    with open(os.path.join(out_dir, "trade.md"), "w") as fh:
+        fh.write(markdown(result))
+    plot(os.path.join(out_dir, "trade.png"), rows, core_tm)
+    progress(f"done in {_mmss(duration)} ({duration:.0f} s)")
+    print(markdown(result))
     return 0
+
+
+def _eevee_rows(engines, renderer, scene, studio_tag, methods, builds, o, progress, label, pattern, amplitude,
+                depsgraph, run):
+    """The bump methods on EEVEE (render time only: the shading normal is the same node graph,
+    measured in the Cycles rows).  Returns (rows, note)."""
+    bump = [m for m in methods if m.family == "bump"]
+    engines.use_eevee(scene, samples=o["samples"])
+    try:
+        timed = time_methods(bump, renderer, scene, studio_tag, o["repeat"], progress, label, engine="EEVEE")
+    except RuntimeError as exc:
+        return [], f"EEVEE could not render here: {str(exc).strip().splitlines()[0]}"
+    finally:
+        engines.use_cycles_cpu(scene, samples=o["samples"])
+    rows = []
+    for m in bump:
+        t = timed[m.id]
+        render_s = _median(t["times"])
+        rows.append({
+            "method": m.id, "engine": "EEVEE", "pattern": pattern, "amplitude": amplitude, "render_s": render_s,
+            "prep_s": builds[m.id] + max(t["first_s"] - render_s, 0.0), "build_s": builds[m.id],
+            # EEVEE's Memory stamp is not its GPU memory (it read 1 MiB for any teapot): not reported
+            "first_render_s": t["first_s"], "peak_mib": None,
+            "triangles": run.triangle_count(m.ob, depsgraph), "triangles_source": "evaluated mesh",
+            "angle_deg": {"median": None, "p95": None, "max": None}, "silhouette_px": None,
+        })
+    return rows, (f"EEVEE ({engines.eevee_id()}): the bump rows of {label} only -- its first render compiles the "
+                  "shaders (tens of seconds each here), so it is left out of --quick and of the other scenes; "
+                  "the shading normal is the same node graph as in the Cycles rows (angles measured there); "
+                  "EEVEE reports no peak memory of its own.")
+
+
+def _mark_pareto(core_tm, rows):
+    for r in rows:
+        r["pareto_time"] = r["pareto_memory"] = False
+    p95 = [r["angle_deg"]["p95"] if r["angle_deg"]["p95"] is not None else math.nan for r in rows]
+    for key, flag in (("render_s", "pareto_time"), ("peak_mib", "pareto_memory")):
+        cost = [r[key] if r[key] is not None else math.nan for r in rows]
+        for i in core_tm.pareto_front(cost, p95):
+            rows[i][flag] = True
+
+
+def _machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            cpu = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), cpu)
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}"
+
+
+def _finite(obj):
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def _f(x, fmt):
+    return "—" if x is None else format(x, fmt)
+
+
+def markdown(result) -> str:
+    img = result["image"]
+    lines = [
+        "# The trade: every method side by side",
+        "",
+        f"Blender {result['blender']}, {img['engine']}, {img['width']}×{img['height']}, {img['samples']} samples; "
+        f"{result['machine']}. Renders interleaved round-robin over the methods of a scene, median of "
+        f"{result['repeat']} after a warm-up pass. Bump teapots at {result['bump_resolution']} segments, Cycles' "
+        f"adaptive displacement diced from a {result['cycles_base_resolution']}-segment base. "
+        f"{'Quick run' if result['quick'] else 'Full run'}: {result['duration_s'] / 60:.1f} min.",
+        "",
+        "Angles: between the rendered shading normal and the float64 exact normal of p + d·n at each teapot "
+        "pixel. silhouette px: pixels whose coverage differs from the reference (the finest uniform twin). "
+        "peak MiB: Cycles' reported peak render memory (the render's Memory metadata, whole MiB). "
+        "prep s: build + (first render − median render). * on the Pareto front of time and p95.",
+    ]
+    for sc in result["scenes"]:
+        rows = [r for r in result["rows"] if r["pattern"] == sc["pattern"] and r["amplitude"] == sc["amplitude"]]
+        lines += ["", f"## {sc['pattern'].title()}, amplitude {sc['amplitude']:g}", "",
+                  f"Reference silhouette: {sc['reference']}. The pattern's node groups took {sc['groups_s']:.1f} s to "
+                  "build once (reused by every method, so not in their prep s).", "",
+                  "| method | engine | render s | prep s | peak MiB | triangles | median° | p95° | max° | silhouette px |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            a = r["angle_deg"]
+            tri = f"{r['triangles']:,}" + (" (base)" if r["method"].startswith("cycles_") else "")
+            star = " *" if r.get("pareto_time") else ""
+            lines.append(f"| {r['method']}{star} | {r['engine']} | {_f(r['render_s'], '.2f')} | {_f(r['prep_s'], '.2f')} | "
+                         f"{_f(r['peak_mib'], '.0f')} | {tri} | {_f(a['median'], '.3f')} | {_f(a['p95'], '.2f')} | "
+                         f"{_f(a['max'], '.1f')} | {_f(r['silhouette_px'], ',')} |")
+        missing = [u for u in result["unavailable"] if u["pattern"] == sc["pattern"] and u["amplitude"] == sc["amplitude"]]
+        for u in missing:
+            lines.append(f"| {u['method']} | — | not available in this build ({u['reason']}) | | | | | | | |")
+    lines += ["", result["eevee_note"] or (
+        "EEVEE: not in this run (--quick leaves it out: its first render compiles the shaders, tens of seconds "
+        "per material here). The full run, or --eevee, adds the bump rows on EEVEE for the first scene.")]
+    if result["shading_cost"]:
+        lines += ["", "## Shading cost per pattern", "",
+                  "Render time of one teapot with no bump, the analytic bump (first order, mesh frame) and the Bump "
+                  "node on the same height group; overhead over no bump. Interleaved, medians.", "",
+                  "| pattern | no bump s | analytic s | Bump node s | analytic overhead | Bump node overhead | ratio |",
+                  "|---|---|---|---|---|---|---|"]
+        for r in result["shading_cost"]:
+            lines.append(f"| {r['pattern'].title()} | {r['none_s']:.2f} | {r['analytic_s']:.2f} | {r['bump_node_s']:.2f} | "
+                         f"{r['analytic_overhead_pct']:+.0f}% | {r['bump_node_overhead_pct']:+.0f}% | "
+                         f"{_f(r['ratio_to_bump_node'], '.2f')} |")
+    lines += ["", "Cycles' adaptive displacement: triangles are the base mesh's; Cycles dices at render time and "
+              "reports no diced count. Its dicing time is inside its render s (every render re-syncs the scene).", ""]
+    return "\n".join(lines)
+
+
+def plot(path, rows, core_tm):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in rows if r["engine"] == "CYCLES" and r["angle_deg"]["p95"] is not None and r["render_s"]]
+    fig, axes = plt.subplots(1, 2, figsize=(15, 6.5))
+    scenes = sorted({(r["pattern"], r["amplitude"]) for r in rows})
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, key, xlabel in ((axes[0], "render_s", "render time, s (median)"),
+                            (axes[1], "peak_mib", "peak render memory, MiB (Cycles)")):
+        for k, sc in enumerate(scenes):
+            pts = [r for r in rows if (r["pattern"], r["amplitude"]) == sc and r[key]]
+            if not pts:
+                continue
+            col = colours[k % len(colours)]
+            x = [r[key] for r in pts]
+            y = [max(r["angle_deg"]["p95"], 1e-3) for r in pts]
+            ax.scatter(x, y, color=col, s=22, label=f"{sc[0].title()} {sc[1]:g}", zorder=3)
+            for r, xi, yi in zip(pts, x, y):
+                ax.annotate(r["method"].replace("twin_uniform_", "twin ").replace("analytic_", "a_"),
+                            (xi, yi), fontsize=6, xytext=(3, 2), textcoords="offset points", color=col)
+            front = core_tm.pareto_front(x, y)
+            ax.step([x[i] for i in front], [y[i] for i in front], where="post", color=col, lw=1.2, alpha=0.8, zorder=2)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("p95 normal error, degrees (below 0.001° drawn at 0.001°)")
+        ax.grid(True, which="both", alpha=0.25)
+        ax.legend(fontsize=8)
+    axes[0].set_title("time against error (lines: Pareto front per scene)")
+    axes[1].set_title("memory against error")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -2,15 +2,26 @@
 # Shared by run.sh, tools/test.sh and .ci/run: find Python interpreters and make virtual
 # environments with Blender as a Python module (bpy from PyPI), one per Blender version.
 #
-# Pinned versions (one bpy wheel per Python version on PyPI):
-#   Blender 5.2 LTS -> bpy 5.2.4 on Python 3.13;  Blender 4.5 LTS -> bpy 4.5.17 on Python 3.11.
+# Pinned versions (the newest bpy wheel of each supported series on PyPI, checked with
+# `pip index versions bpy` on 2026-12-16; bpy ships one wheel per series for one Python):
+#   Blender 4.2 LTS -> bpy 4.2.23 on Python 3.11     Blender 4.5 LTS -> bpy 4.5.17 on Python 3.11
+#   Blender 5.0     -> bpy 5.0.1  on Python 3.11     Blender 5.2 LTS -> bpy 5.2.4  on Python 3.13
+#   newest (smoke run only, allowed to fail) -> bpy 5.3.1 on Python 3.13
+# Wheels are cached in $AB_VENVS/pip-cache (PIP_CACHE_DIR), shared by every venv and CI run.
 set -euo pipefail
 
 AB_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 AB_VENVS="${AB_VENVS:-$AB_ROOT/.venvs}"
+export PIP_CACHE_DIR="${PIP_CACHE_DIR:-$AB_VENVS/pip-cache}"
 
-declare -A AB_BPY_PIN=([5.2]=5.2.4 [4.5]=4.5.17)
-declare -A AB_PYTHON_FOR=([5.2]=3.13 [4.5]=3.11)
+# The versions CI tests (tools/test.sh with no arguments); keep in sync with the README and
+# blender_manifest.toml's blender_version_min (the oldest one here).
+AB_SUPPORTED=(5.2 5.0 4.5 4.2)
+declare -A AB_BPY_PIN=([5.2]=5.2.4 [5.0]=5.0.1 [4.5]=4.5.17 [4.2]=4.2.23 [5.3]=5.3.1)
+declare -A AB_PYTHON_FOR=([5.2]=3.13 [5.0]=3.11 [4.5]=3.11 [4.2]=3.11 [5.3]=3.13)
+# What the tests and scripts import besides bpy (hypothesis: the parser fuzz tests;
+# matplotlib: scripts/trade.py's plot).  Module names, then pip requirement names.
+AB_EXTRA_MODULES=(numpy pytest hypothesis matplotlib)
 
 ab_find_python() {  # ab_find_python 3.13 -> path of a python3.13 that runs, or nothing
     local want="$1" c
@@ -24,18 +35,42 @@ ab_find_python() {  # ab_find_python 3.13 -> path of a python3.13 that runs, or 
     return 1
 }
 
-ab_venv() {  # ab_venv 5.2 -> prints the venv's python, creating it (quietly) when missing
+ab_bpy_version() {  # ab_bpy_version PYTHON -> "4.2.23" (bpy.app.version), or fails with bpy's error on stderr
+    "$1" -c 'import bpy; print("%d.%d.%d" % bpy.app.version)' | tail -n 1
+}
+
+ab_venv() {  # ab_venv 5.2 -> prints the venv's python, creating or completing it when needed
     local blender="$1"
-    local pin="${AB_BPY_PIN[$blender]:?unknown Blender version $blender (known: ${!AB_BPY_PIN[*]})}"
+    local pin="${AB_BPY_PIN[$blender]:-}"
+    if [ -z "$pin" ]; then
+        echo "error: unknown Blender version $blender (known: ${!AB_BPY_PIN[*]})" >&2; return 1
+    fi
     local pyver="${AB_PYTHON_FOR[$blender]}"
     local dir="$AB_VENVS/bpy-$pin"
-    if [ ! -x "$dir/bin/python" ] || ! "$dir/bin/python" -c 'import bpy, numpy, pytest' >/dev/null 2>&1; then
+    local pip=(-m pip install --quiet --disable-pip-version-check)
+    if [ ! -x "$dir/bin/python" ]; then
         local py
         py="$(ab_find_python "$pyver")" || { echo "error: Blender $blender needs Python $pyver (for bpy $pin); none found" >&2; return 1; }
         echo "setting up $dir (Python $pyver, bpy $pin) ..." >&2
-        rm -rf "$dir"
-        "$py" -m venv "$dir" >&2
-        "$dir/bin/python" -m pip install --quiet --disable-pip-version-check "bpy==$pin" numpy pytest >&2
+        "$py" -m venv "$dir" >&2 || { echo "error: could not create $dir" >&2; return 1; }
+    fi
+    if ! "$dir/bin/python" -c 'import importlib.util, sys; sys.exit(importlib.util.find_spec("bpy") is None)' >/dev/null 2>&1; then
+        echo "installing bpy $pin into $dir ..." >&2
+        "$dir/bin/python" "${pip[@]}" "bpy==$pin" >&2 || { echo "error: pip could not install bpy==$pin into $dir" >&2; return 1; }
+    fi
+    local missing=() m
+    for m in "${AB_EXTRA_MODULES[@]}"; do
+        "$dir/bin/python" -c "import importlib.util, sys; sys.exit(importlib.util.find_spec('$m') is None)" >/dev/null 2>&1 || missing+=("$m")
+    done
+    if [ ${#missing[@]} -gt 0 ]; then
+        echo "installing ${missing[*]} into $dir ..." >&2
+        "$dir/bin/python" "${pip[@]}" "${missing[@]}" >&2 || { echo "error: pip could not install ${missing[*]} into $dir" >&2; return 1; }
+    fi
+    # bpy installed is not bpy working: import it (errors shown, not hidden) and check the version.
+    local got
+    got="$(ab_bpy_version "$dir/bin/python")" || { echo "error: bpy $pin is installed in $dir but does not import (see above)" >&2; return 1; }
+    if [ "$got" != "$pin" ]; then
+        echo "error: $dir has bpy $got, expected $pin" >&2; return 1
     fi
     echo "$dir/bin/python"
 }

@@ -3,9 +3,30 @@
 
 import bpy
 
+from .. import icons
+from ..bump import mapping as bump_mapping
 from ..bump import properties
+from ..mesh import checksum
 from ..selection import active_mesh
-from . import seam_cache
+from . import jobs, presets, report_cache
+
+
+# What frame='PATCH' costs over 'MESH' in render time (same scene, same run, interleaved; median
+# of the per-pass ratios): ``python scripts/shading_bench.py --frame-cost --repeat 15 --size 200
+# 150`` printed 1.26-1.28x on Waves and 1.17-1.19x on Rough (first order; 1.31-1.36x / 1.19-1.21x exact), Blender
+# 5.2.4, Cycles CPU, 1 thread, teapot at 16 segments.
+PATCH_FRAME_COST = "Patch: about +25% render time (Waves), +20% (Rough)"
+
+
+def frame_note(ob, frame: str) -> str:
+    """The panel's note on the frame: with 'PATCH' on a mesh whose vertices were moved since it
+    was built, that the bump shades the patches, not the edited mesh ('' otherwise).  Cheap: the
+    checksum comparison is cached (``mesh.checksum``)."""
+    if frame != "PATCH" or ob is None or ob.type != "MESH":
+        return ""
+    if checksum.is_edited(ob.data):
+        return "Mesh edited: Patch shades the patches, not the edited mesh"
+    return ""
 
 
 class _SidebarPanel:
@@ -28,7 +49,11 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
 
     def draw(self, context):
         layout = self.layout
-        layout.operator("mesh.primitive_bezier_teapot_add", icon="MESH_DATA")
+        layout.operator("mesh.primitive_bezier_teapot_add", icon=icons.TEAPOT)
+        job = jobs.current()
+        if job is not None:
+            box = layout.box()
+            box.label(text=f"{job.title}: {job.stage} (Esc cancels)", icon="TIME")
         ob = active_mesh(context)
         if ob is None:
             layout.label(text="Select a teapot to shade it", icon="INFO")
@@ -41,22 +66,73 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
             box = layout.box()
             box.alert = True
             box.label(text=s.error, icon="ERROR")
+        layout.row(align=True).prop(s, "bump_model", expand=True)
+        report = report_cache.fold_report_for(source)
+        if report is not None and report.warning():
+            box = layout.box()
+            box.alert = True
+            box.label(text=f"Folds {100 * report.folded:.2g}%, grazing {100 * report.grazing:.2g}% of the surface",
+                      icon="ERROR")
+            box.label(text="No normal is right there: lower the amplitude")
+        col = layout.column(align=True)
+        col.row(align=True).prop(s, "frame", expand=True)
+        col.label(text=PATCH_FRAME_COST)
+        note = frame_note(source, s.frame)
+        if note:
+            layout.box().label(text=note, icon="INFO")
         col = layout.column()
-        col.operator("analytic_bump.add_bump_material", icon="MATERIAL")
-        col.operator("analytic_bump.add_displaced_twin", icon="MOD_DISPLACE")
-        col.operator("analytic_bump.compare", icon="IMAGE_REFERENCE")
+        col.operator("analytic_bump.add_bump_material", icon=icons.BUMP_MATERIAL)
+        col.operator("analytic_bump.add_displaced_twin", icon=icons.TWIN)
+        col.operator("analytic_bump.compare", icon=icons.COMPARE)
+        summary = comparison_lines(context)
+        if summary:
+            box = layout.box()
+            for line in summary:
+                box.label(text=line)
+
+
+def comparison_lines(context) -> list[str]:
+    """The last comparison's metrics, one line per method (empty before any comparison)."""
+    text = getattr(context.window_manager, "analytic_bump_compare", "")
+    return [line for line in text.splitlines() if line.strip()]
 
 
 class AB_PT_height(_MeshSubPanel, bpy.types.Panel):
     bl_label = "Height Pattern"
     bl_idname = "AB_PT_height"
 
+    def draw_header_preset(self, context):
+        presets.draw_header_preset(self.layout)
+
     def draw(self, context):
         ob = context.active_object
         source = ob.analytic_bump.source or ob
         layout = self.layout
         layout.use_property_split = True
-        properties.draw_height_properties(layout, source.analytic_bump)
+        properties.draw_pattern_properties(layout, source.analytic_bump)
+        bump_mapping.draw(layout, source.analytic_bump)
+
+
+class AB_PT_mapping(_SidebarPanel, bpy.types.Panel):
+    """t, B and the pole fade: what most users leave alone."""
+
+    bl_label = "Mapping"
+    bl_idname = "AB_PT_mapping"
+    bl_parent_id = "AB_PT_height"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return active_mesh(context) is not None
+
+    def draw(self, context):
+        ob = context.active_object
+        s = (ob.analytic_bump.source or ob).analytic_bump
+        layout = self.layout
+        layout.use_property_split = True
+        properties.draw_period_properties(layout, s)
+        layout.label(text="t is wrapped into one period when edited", icon="INFO")
+        layout.prop(s, "use_raw_matrix")
 
 
 class AB_PT_seams(_MeshSubPanel, bpy.types.Panel):
@@ -69,7 +145,7 @@ class AB_PT_seams(_MeshSubPanel, bpy.types.Panel):
     def draw(self, context):
         ob = context.active_object
         source = ob.analytic_bump.source or ob
-        report = seam_cache.report_for(source)
+        report = report_cache.seam_report_for(source)
         if report is None:
             self.layout.label(text="No valid settings", icon="ERROR")
             return
@@ -77,4 +153,4 @@ class AB_PT_seams(_MeshSubPanel, bpy.types.Panel):
             self.layout.label(text=line.strip())
 
 
-CLASSES = (AB_PT_main, AB_PT_height, AB_PT_seams)
+CLASSES = (AB_PT_main, AB_PT_height, AB_PT_mapping, AB_PT_seams)

@@ -27,7 +27,7 @@ from . import graph as g
 from .graph import Node, stage
 
 # ops whose derivative is identically zero (piecewise constant): nothing flows through them
-_ZERO_DERIVATIVE = frozenset({"const", "floor", "sign", "lt"})
+_ZERO_DERIVATIVE = frozenset({"const", "floor", "sign", "lt", "hash3"})
 
 # ops that switch branch, with the function whose zero set is the switching surface
 NON_SMOOTH = frozenset({"floor", "fract", "abs", "sign", "min", "max", "lt"})
@@ -86,6 +86,17 @@ def _local(n: Node, adj: Node, active: set[int]):
             out.append((a, g.mul(adj, sel), False))
         if b.id in active:
             out.append((b, g.mul(adj, g.sub(1.0, sel)), False))
+        return out
+    if op == "call":  # through the function's own derivative outputs
+        fn, k = g.function_of(n)
+        out = []
+        for j, a in enumerate(args):
+            if a.id in active:
+                index = fn.derivatives.get((k, j))
+                if index is None:
+                    raise ValueError(f"{fn.label}: output {fn.names[k]!r} has no derivative "
+                                     f"with respect to {fn.params[j]!r}")
+                out.append((a, g.mul(adj, g.call(fn, index, args)), False))
         return out
     a = args[0] if args else None
     if op == "neg":
@@ -151,6 +162,28 @@ def gradient(node: Node, names) -> tuple[Node, ...]:
     return tuple(out)
 
 
+def function(label: str, params, build, differentiable=(), names=None) -> g.Function:
+    """A ``graph.Function`` of ``build(*vars)`` (one node or a tuple) over ``params`` (names),
+    with the derivatives of every output with respect to ``differentiable`` (a subset of
+    ``params``) appended as further outputs, named "d<name>/d<param>", so that
+    ``gradient`` can differentiate through a call.  A call whose other arguments depend on the
+    differentiation variables raises ValueError in ``gradient``."""
+    params = tuple(params)
+    differentiable = tuple(differentiable)
+    if not set(differentiable) <= set(params):
+        raise ValueError("differentiable parameters must be parameters")
+    outs = build(*(g.var(p) for p in params))
+    outs = tuple(outs) if isinstance(outs, (tuple, list)) else (outs,)
+    names = tuple(names) if names is not None else tuple(f"Out {k}" for k in range(len(outs)))
+    all_outputs, all_names, derivatives = list(outs), list(names), {}
+    for k, out in enumerate(outs):
+        for p, d in zip(differentiable, gradient(out, differentiable)):
+            derivatives[(k, params.index(p))] = len(all_outputs)
+            all_outputs.append(d)
+            all_names.append(f"d{names[k]}/d{p}")
+    return g.define_function(label, params, all_outputs, all_names, derivatives)
+
+
 # -- crease detection for numeric checks ---------------------------------------------------
 
 def switching_functions(outputs, singular: bool = True) -> list[tuple[Node, tuple]]:
@@ -163,7 +196,7 @@ def switching_functions(outputs, singular: bool = True) -> list[tuple[Node, tupl
     pow with a non-integer or negative exponent (base).  No graph nodes are created.
     """
     out = []
-    for n in g.topological(outputs):
+    for n in g.topological(g.inline(outputs)):  # creases inside functions count too
         if n.op in ("floor", "fract", "abs", "sign"):
             out.append((n, (n.args[0],)))
         elif n.op in ("min", "max", "lt"):
@@ -235,4 +268,4 @@ def switching_distance(outputs, env: dict, names, singular: bool = True) -> np.n
     return best
 
 
-__all__ = ["gradient", "switching_functions", "switching_distance", "NON_SMOOTH"]
+__all__ = ["gradient", "function", "switching_functions", "switching_distance", "NON_SMOOTH"]

@@ -43,6 +43,8 @@ ARITY = {
     "floor": 1,
     "fract": 1,  # x - floor(x)
     "sign": 1,
+    "hash3": 3,  # Blender's White Noise Texture, 3D Value: a hash of the float bits, in [0, 1]
+    "call": None,  # output ``k`` of a Function (any number of arguments; see ``call``)
 }
 
 # Graph stages, used to frame the emitted node trees (q, f, pattern, gradient, ...).
@@ -85,7 +87,7 @@ class Node:
     def __new__(cls, op: str, args: tuple = (), value: float | None = None, name: str | None = None):
         if op not in ARITY:
             raise ValueError(f"unknown op {op!r}")
-        if len(args) != ARITY[op]:
+        if ARITY[op] is not None and len(args) != ARITY[op]:
             raise ValueError(f"{op} takes {ARITY[op]} arguments, got {len(args)}")
         if op == "const":
             value = float(value)
@@ -97,6 +99,8 @@ class Node:
             key = (op, value)
         elif op == "var":
             key = (op, name)
+        elif op == "call":
+            key = (op, name, tuple(a.id for a in args))
         else:
             key = (op, tuple(a.id for a in args))
         with cls._lock:
@@ -126,6 +130,9 @@ class Node:
             return f"{self.value!r}"
         if self.op == "var":
             return self.name
+        if self.op == "call":
+            fn, k = function_of(self)
+            return f"{fn.label}[{k}]({', '.join(map(repr, self.args))})"
         return f"{self.op}({', '.join(map(repr, self.args))})"
 
     # -- operator sugar, so patterns read like formulas -------------------------------------
@@ -205,6 +212,8 @@ def sub(a, b) -> Node:
         return a
     if a is b:
         return const(0.0)
+    if a.op == "add" and b in a.args:  # (p + b) - b = p,  (b + p) - b = p
+        return a.args[1] if a.args[0] is b else a.args[0]
     return Node("sub", (a, b))
 
 
@@ -218,6 +227,12 @@ def mul(a, b) -> Node:
         return b
     if is_const(b, 1.0):
         return a
+    c, x = (a, b) if is_const(a) else (b, a) if is_const(b) else (None, None)
+    if c is not None and x.op == "mul":  # c1 (c2 x) = (c1 c2) x: one node, not two
+        if is_const(x.args[0]):
+            return mul(c.value * x.args[0].value, x.args[1])
+        if is_const(x.args[1]):
+            return mul(x.args[0], c.value * x.args[1].value)
     return Node("mul", (a, b))
 
 
@@ -310,6 +325,100 @@ def less_than(a, b) -> Node:
     return Node("lt", (a, b))
 
 
+def hash3(a, b, c) -> Node:
+    """Blender's White Noise Texture (3D, Value) at (a, b, c): a deterministic value in [0, 1]
+    hashed from the float32 bits (``white_noise``).  Meant for integer-valued lattice
+    coordinates (exact in float32 on every backend); piecewise constant, derivative 0."""
+    a, b, c = as_node(a), as_node(b), as_node(c)
+    if is_const(a) and is_const(b) and is_const(c):
+        from .white_noise import white_noise3  # local: numpy only when folding
+
+        return const(float(white_noise3(a.value, b.value, c.value)))
+    return Node("hash3", (a, b, c))
+
+
+# -- functions: a sub-graph emitted once (a node group) and called with arguments -----------
+
+class Function:
+    """A graph with named parameters, called from other graphs by ``call``: the node emitters
+    build it once as its own node group and instance it per call (so a repeated structure,
+    e.g. one noise octave, is built once, not six times), numpy evaluates it per call.
+
+    ``outputs`` are graph nodes over the variables ``params`` only; ``names`` their socket
+    names; ``derivatives`` maps (output k, parameter j) to the output index holding
+    d output_k / d param_j (``diff.function`` fills it in), which is how ``diff.gradient``
+    differentiates through a call.  ``key`` is a content hash of all of it.
+    """
+
+    __slots__ = ("label", "params", "outputs", "names", "derivatives", "key")
+
+    def __init__(self, label, params, outputs, names, derivatives, key):
+        self.label, self.params, self.outputs = label, params, outputs
+        self.names, self.derivatives, self.key = names, derivatives, key
+
+    def __repr__(self):
+        return f"Function({self.label!r}, {self.params})"
+
+
+_FUNCTIONS: dict[str, Function] = {}
+
+
+def define_function(label: str, params, outputs, names=None, derivatives=None) -> Function:
+    """The Function of ``outputs`` (graph nodes) over the variables ``params`` (names)."""
+    import hashlib
+
+    params = tuple(params)
+    outputs = tuple(as_node(o) for o in outputs)
+    names = tuple(names) if names is not None else tuple(f"Out {k}" for k in range(len(outputs)))
+    derivatives = dict(derivatives or {})
+    if len(names) != len(outputs) or len(set(names)) != len(names):
+        raise ValueError("a function needs one unique name per output")
+    free = variables(outputs) - set(params)
+    if free:
+        raise ValueError(f"function {label!r} reads undeclared inputs {sorted(free)}")
+    text = "\n".join([label, repr(params), repr(names), repr(sorted(derivatives.items())),
+                      structural_key(outputs)])
+    key = hashlib.sha1(text.encode()).hexdigest()[:16]
+    fn = _FUNCTIONS.get(key)
+    if fn is None:
+        fn = _FUNCTIONS[key] = Function(label, params, outputs, names, derivatives, key)
+    return fn
+
+
+def call(fn: Function, k: int, args) -> Node:
+    """Output ``k`` of ``fn`` at ``args`` (one graph node per output; the emitters make one
+    group node per (fn, args) and take each output from it)."""
+    args = tuple(as_node(a) for a in args)
+    if len(args) != len(fn.params):
+        raise ValueError(f"{fn.label} takes {len(fn.params)} arguments, got {len(args)}")
+    if not 0 <= k < len(fn.outputs):
+        raise ValueError(f"{fn.label} has no output {k}")
+    return Node("call", args, name=f"{fn.key}:{k}")
+
+
+def function_of(node: Node) -> tuple[Function, int]:
+    """(Function, output index) of a 'call' node."""
+    key, k = node.name.rsplit(":", 1)
+    return _FUNCTIONS[key], int(k)
+
+
+def inline(outputs) -> list[Node]:
+    """``outputs`` with every call replaced by the function's graph at its arguments."""
+    memo: dict[int, Node] = {}
+    for n in topological(outputs):
+        if n.op in ("const", "var"):
+            memo[n.id] = n
+            continue
+        args = tuple(memo[a.id] for a in n.args)
+        if n.op == "call":
+            fn, k = function_of(n)
+            body = inline([fn.outputs[k]])[0]
+            memo[n.id] = substitute(body, dict(zip(fn.params, args)))
+        else:
+            memo[n.id] = n if args == n.args else _rebuild(n, args)
+    return [memo[o.id] for o in outputs]
+
+
 # -- derived helpers (expanded into the core ops, so differentiation needs no new rules) ----
 
 def clamp(x, lo=0.0, hi=1.0) -> Node:
@@ -368,19 +477,21 @@ def substitute(node: Node, mapping: dict[str, Node]) -> Node:
             memo[n.id] = n
         else:
             args = tuple(memo[a.id] for a in n.args)
-            memo[n.id] = n if args == n.args else _rebuild(n.op, args)
+            memo[n.id] = n if args == n.args else _rebuild(n, args)
     return memo[node.id]
 
 
 _BUILDERS = {
     "add": add, "sub": sub, "mul": mul, "div": div, "pow": power, "min": minimum,
     "max": maximum, "lt": less_than, "neg": neg, "sin": sin, "cos": cos, "exp": exp,
-    "sqrt": sqrt, "abs": abs_, "floor": floor, "fract": fract, "sign": sign,
+    "sqrt": sqrt, "abs": abs_, "floor": floor, "fract": fract, "sign": sign, "hash3": hash3,
 }
 
 
-def _rebuild(op: str, args: tuple) -> Node:
-    return _BUILDERS[op](*args)
+def _rebuild(n: Node, args: tuple) -> Node:
+    if n.op == "call":
+        return Node("call", args, name=n.name)
+    return _BUILDERS[n.op](*args)
 
 
 def structural_key(outputs) -> str:
@@ -393,6 +504,8 @@ def structural_key(outputs) -> str:
             lines.append(f"c {n.value!r}")
         elif n.op == "var":
             lines.append(f"v {n.name}")
+        elif n.op == "call":  # the name carries the function's content hash
+            lines.append(f"call {n.name} " + " ".join(str(index[a.id]) for a in n.args))
         else:
             lines.append(n.op + " " + " ".join(str(index[a.id]) for a in n.args))
     lines.append("out " + " ".join(str(index[o.id]) for o in outputs))

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .graph import topological
+from .graph import function_of, topological
+from .white_noise import white_noise3
 
 
 def _safe_div(a, b):
@@ -41,6 +42,7 @@ _OPS = {
     "floor": np.floor,
     "fract": lambda a: a - np.floor(a),
     "sign": np.sign,
+    "hash3": white_noise3,
 }
 
 
@@ -52,6 +54,7 @@ def evaluate(outputs, env: dict) -> list[np.ndarray]:
     """
     outputs = list(outputs)
     values: dict[int, np.ndarray] = {}
+    calls: dict[tuple, list] = {}  # (function, arguments) -> all its outputs, evaluated once
     shape = np.broadcast_shapes(*(np.shape(v) for v in env.values())) if env else ()
     with np.errstate(over="ignore", invalid="ignore"):
         for n in topological(outputs):
@@ -61,6 +64,13 @@ def evaluate(outputs, env: dict) -> list[np.ndarray]:
                 if n.name not in env:
                     raise KeyError(f"no value for input {n.name!r}")
                 values[n.id] = np.asarray(env[n.name], dtype=np.float64)
+            elif n.op == "call":
+                fn, k = function_of(n)
+                site = (fn.key, tuple(a.id for a in n.args))
+                if site not in calls:
+                    inner = dict(zip(fn.params, (values[a.id] for a in n.args)))
+                    calls[site] = evaluate(fn.outputs, inner)
+                values[n.id] = calls[site][k]
             else:
                 values[n.id] = _OPS[n.op](*(values[a.id] for a in n.args))
     return [np.broadcast_to(values[o.id], shape).astype(np.float64) for o in outputs]

@@ -23,6 +23,7 @@ from __future__ import annotations
 import ast
 import keyword
 import math
+import warnings
 
 from . import graph as g
 
@@ -170,7 +171,11 @@ def _parse_ast(text: str) -> ast.expr:
     # A newline would end the expression; parse the text as one logical line.
     src = " ".join(text.splitlines())
     try:
-        tree = ast.parse(src, mode="eval")
+        # Python warns about some malformed literals ("1if", "0x1for") on stderr before
+        # parsing them: the user gets this function's answer, not a warning on the console.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SyntaxWarning)
+            tree = ast.parse(src, mode="eval")
     except SyntaxError as err:
         msg = err.msg or "invalid syntax"
         _fail(f"syntax error: {msg}", column=err.offset)

@@ -14,9 +14,14 @@ import pytest
 _HOME = tempfile.mkdtemp(prefix="analytic_bump_home_")
 os.environ["HOME"] = _HOME
 
-bpy = pytest.importorskip("bpy", reason="tests/blender needs the bpy module (pip install bpy)")
+from ..conftest import REPO, STRICT  # noqa: E402
 
-from ..conftest import REPO  # noqa: E402
+if STRICT:
+    # tools/test.sh and CI: no bpy, or a bpy that does not import, is an error of the run
+    # (pytest reports the ImportError and exits non-zero), never a silent skip.
+    import bpy
+else:
+    bpy = pytest.importorskip("bpy", reason="tests/blender needs the bpy module (pip install bpy)")
 
 
 def extension_cli() -> str:

@@ -121,6 +121,9 @@ def test_bump_group_equals_first_order_formula(clean_scene, ab, pattern, amplitu
     assert angles[poles].max() <= 0.5
 
 
+POLE_ROW_96_BOUND = 0.3  # deg; measured 0.22 (bpy 5.2.4); the README says 0.25
+
+
 def test_without_the_fade_the_pole_row_is_the_only_exception(clean_scene, ab):
     """Without the fade, d varies along the collapsed edge, |m| -> 0 there and the first-order
     normal tilts towards 90 deg; in the first row of triangles at a pole a single pole vertex
@@ -133,9 +136,12 @@ def test_without_the_fade_the_pole_row_is_the_only_exception(clean_scene, ab):
     hs = shade(ob, ab, pattern="DIMPLES", amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0), pole_fade=0.0)
     angles, patch, v = measured_angles(ab, ob, hs)
     first_row = np.isin(patch, POLES) & (v < 1.0 / N)
+    print(f"[measured] no fade, N={N}: median {np.median(angles):.4f}, max off the pole row "
+          f"{angles[~first_row].max():.4f}, pole row max {angles[first_row].max():.4f}")
     assert np.median(angles) <= 0.05
     assert angles[~first_row].max() <= 0.5
-    assert angles[first_row].max() <= 10.0
+    # README: "0.25 deg at 96" in the first row of triangles at a pole
+    assert angles[first_row].max() <= POLE_ROW_96_BOUND, angles[first_row].max()
 
 
 def test_zero_amplitude_gives_the_unperturbed_normal(clean_scene, ab):
@@ -171,6 +177,9 @@ def test_bump_normal_is_right_under_object_transforms(clean_scene, ab, scale):
     assert angles.max() <= 0.5 * cond, (angles.max(), cond)
 
 
+TILT_CAP_MARGIN_DEG = 0.5  # deg over the 85 deg cap: the shader's interpolated n vs the exact n
+
+
 def test_pole_stays_finite_and_outward_at_any_amplitude(clean_scene, ab):
     """Knob top and bottom centre: no NaN, no normal into the surface, even for a huge bump."""
     ob = add_teapot(32, parts={"LID", "BOTTOM"})
@@ -183,7 +192,14 @@ def test_pole_stays_finite_and_outward_at_any_amplitude(clean_scene, ab):
         got = rgb[inside]
         assert np.isfinite(got).all()
         n = ab.teapot.evaluate_points(patch[inside], u[inside], np.clip(v[inside], 0, 1))["normal"]
-        assert (np.einsum("ij,ij->i", got, n) > 0).all(), amplitude
+        # README: the tilt from n is capped at 85 deg (core.bump.MAX_TILT_DEG), float32 included.
+        # The baked normal is compared with the exact n, not the interpolated attribute the
+        # shader saw: measured worst tilt 85.01 deg at amplitude 0.04, 85.23 at 5 (bpy 5.2.4).
+        tilt = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", got, n) / np.linalg.norm(got, axis=-1), -1, 1)))
+        print(f"[measured] amplitude {amplitude}: pole tilt max {tilt.max():.4f} deg")
+        assert tilt.max() <= ab.bump.MAX_TILT_DEG + TILT_CAP_MARGIN_DEG, (amplitude, tilt.max())
+        if amplitude == 5.0:
+            assert tilt.max() >= ab.bump.MAX_TILT_DEG - 1.0  # the cap is what acts here
         assert np.allclose(np.linalg.norm(got, axis=-1), 1.0, atol=1e-4)
         del hs
 
@@ -240,15 +256,26 @@ def test_expression_pattern_in_the_material(clean_scene, ab):
     assert np.median(angles) <= 0.05
 
 
+# Strength/Distance/Invert: the baked normal against core.bump, every texel (the pole row left
+# out, see above), at 64 segments on Waves at L = 6 I (no flat areas: the gradient vanishes
+# only on the crest lines).  Measured (bpy 5.2.4): p95 0.049-0.069 deg, max 0.72-0.96 deg (the
+# interpolated frame at the spout); each setting moves the normal from the defaults' by a
+# median of 18-74 deg, far above the bound.
+SDI_P95_BOUND = 0.1  # deg
+SDI_MAX_BOUND = 1.5  # deg
+
+
 def test_strength_distance_invert_follow_the_bump_node_conventions(clean_scene, ab):
     """AB Bump's Strength/Distance/Invert act as the Bump node's: invert = negated height,
-    distance scales it, strength 0 gives the surface normal -- checked against core.bump."""
+    distance scales it, strength 0 gives the surface normal -- checked against core.bump at
+    every texel, and each setting changes the result by far more than the tolerance."""
     ob = add_teapot(64)
     add_atlas(ob)
-    hs = shade(ob, ab, pattern="DIMPLES", amplitude=0.02)
+    hs = shade(ob, ab, pattern="WAVES", amplitude=0.01, matrix=(6.0, 0.0, 0.0, 6.0))
     node = ob.data.materials[0].node_tree.nodes["AB Bump"]
     patch, u, v = atlas_texels()
-    for strength, distance, invert in ((1.0, 1.0, 1.0), (1.0, 2.5, 0.0), (0.0, 1.0, 0.0), (0.4, 1.0, 0.0)):
+    default_ref = None
+    for strength, distance, invert in ((1.0, 1.0, 0.0), (1.0, 1.0, 1.0), (1.0, 2.5, 0.0), (0.0, 1.0, 0.0), (0.4, 1.0, 0.0)):
         node.inputs["Strength"].default_value = strength
         node.inputs["Distance"].default_value = distance
         node.inputs["Invert"].default_value = invert
@@ -262,4 +289,16 @@ def test_strength_distance_invert_follow_the_bump_node_conventions(clean_scene, 
         ref = ab.bump.first_order_normal(d["dp_du"], d["dp_dv"], d["normal"], gu, gv,
                                          distance=distance, strength=strength, invert=bool(invert))
         away = ~(np.isin(P, POLES) & (V < 1.0 / 64))  # the pole row: see the test above
-        assert np.median(ab.bump.angle_deg(got, ref)[away]) <= 0.05, (strength, distance, invert)
+        err = ab.bump.angle_deg(got, ref)[away]
+        if default_ref is None:
+            default_ref = ref
+            moved = None
+        else:
+            moved = np.median(ab.bump.angle_deg(ref, default_ref)[away])
+        print(f"[measured] S={strength} D={distance} I={invert}: p95 {np.percentile(err, 95):.4f} "
+              f"max {err.max():.4f} moved median {moved}")
+        assert np.percentile(err, 95) <= SDI_P95_BOUND, (strength, distance, invert, np.percentile(err, 95))
+        assert err.max() <= SDI_MAX_BOUND, (strength, distance, invert, err.max())
+        if moved is not None:
+            # the setting changes the normal by far more than the tolerance
+            assert moved >= 20 * SDI_P95_BOUND, (strength, distance, invert, moved)

@@ -23,7 +23,8 @@ def ab(addon):
 def comparison(addon, ab, tmp_path_factory):
     bpy.ops.wm.read_homefile(use_empty=True)
     out = str(tmp_path_factory.mktemp("compare"))
-    hs = ab.height.HeightSettings(pattern="DIMPLES", amplitude=0.02)
+    # The README's pattern and amplitude (Scales, 0.01, L = I): no flat areas, creases.
+    hs = ab.height.HeightSettings(pattern="SCALES", amplitude=0.01)
     metrics = ab.run.run(ab.run.Options(out_dir=out, settings=hs, resolution=16, twin_resolution=64,
                                         width=480, height=180, samples=4), progress=lambda f, m: None)
     return out, metrics
@@ -35,7 +36,8 @@ def test_files_and_metric_keys(comparison):
         assert os.path.getsize(os.path.join(out, name)) > 1000, name
     with open(os.path.join(out, "metrics.json")) as fh:
         saved = json.load(fh)
-    assert set(saved["methods"]) == {"bump", "displacement", "bump_node"}
+    assert set(saved["methods"]) == {"bump", "bump_exact", "displacement", "displacement_analytic", "bump_node",
+                                     "twin_adaptive"}
     for method, entry in saved["methods"].items():
         assert set(entry) >= {"angle_deg", "render_s", "triangles", "nan_pixels"}
         assert set(entry["angle_deg"]) == {"median", "p95", "max"}
@@ -48,10 +50,43 @@ def test_files_and_metric_keys(comparison):
     assert "summary" in saved["seams"]
 
 
-def test_analytic_bump_beats_the_bump_node(comparison):
+def test_the_readmes_ordering_on_scales(comparison):
+    """The README's table (Scales): the analytic bump is the closest to the exact normal of
+    p + d n, in median and p95, ahead of the Bump node and of the twin's mesh normals."""
     _, metrics = comparison
-    m = metrics["methods"]
-    assert m["bump"]["angle_deg"]["median"] < m["bump_node"]["angle_deg"]["median"]
+    m = {k: v["angle_deg"] for k, v in metrics["methods"].items()}
+    print("[measured]", {k: {s: round(x, 3) for s, x in v.items()} for k, v in m.items()})
+    for stat in ("median", "p95"):
+        assert m["bump"][stat] < m["bump_node"][stat], (stat, m)
+        assert m["bump"][stat] < m["displacement"][stat], (stat, m)
+    # and by a wide margin in the median (README: 0.019 deg against 0.50 and 1.13)
+    assert 5 * m["bump"]["median"] < min(m["bump_node"]["median"], m["displacement"]["median"]), m
+
+
+def test_cycles_terminator_corrections_are_off_on_every_teapot(comparison, ab, addon):
+    """compare/scene.py switches off Cycles' shadow-terminator offsets and the bump-map
+    correction; a renamed property must not make that a silent no-op on any version.  Read
+    back independently: every RNA property named shadow_terminator* on the object and on its
+    Cycles settings is 0, and every material of a bumped teapot has the correction off."""
+    engines = importlib.import_module(f"{addon.__name__}.studio.engines")
+    scene = bpy.data.scenes[ab.run.SCENE_NAME]
+    objects = [ob for ob in scene.objects if ob.get(ab.scene.COMPARE_TAG) in ab.scene.METHODS]
+    assert {"bump", "displacement", "bump_node"} <= {ob[ab.scene.COMPARE_TAG] for ob in objects}
+    for ob in objects:
+        found = {}
+        for label, owner in (("object", ob), ("cycles", ob.cycles)):
+            for prop in owner.bl_rna.properties:
+                if prop.identifier.startswith("shadow_terminator"):
+                    found[f"{label}.{prop.identifier}"] = getattr(owner, prop.identifier)
+        # geometry and shading offsets at least (4.2: on ob.cycles; 4.5+: on the object)
+        assert len(found) >= 2 and any(k.endswith(".shadow_terminator_geometry_offset") for k in found), found
+        assert all(v == 0.0 for v in found.values()), (ob.name, found)
+        assert len(engines.shadow_terminator_offsets(ob)) == len(found)
+        for slot in ob.material_slots:
+            if slot.material is not None and slot.material.use_nodes:
+                assert slot.material.cycles.use_bump_map_correction is False, (ob.name, slot.material.name)
+    bumped = [ob for ob in objects if ob[ab.scene.COMPARE_TAG] in ("bump", "bump_node")]
+    assert len(bumped) == 2 and all(ob.material_slots and ob.material_slots[0].material for ob in bumped)
 
 
 def test_renders_have_no_black_or_nan_pixels_on_the_teapots(comparison, ab):
@@ -63,7 +98,7 @@ def test_renders_have_no_black_or_nan_pixels_on_the_teapots(comparison, ab):
     ids = ab.views.render_view(scene, objects, "id", hidden=labels)
     normals = ab.views.render_view(scene, objects, "normal", hidden=labels)
     on_teapot = ids[..., 3] > 0.5
-    assert on_teapot.mean() > 0.1
+    assert on_teapot.mean() > 0.05  # measured: 0.088 with the six default methods at 480x180
     assert np.isfinite(normals[on_teapot]).all()
     # The pot's inside, seen through the gap under the lid, is back-facing and rightly dark:
     # judge the outside.
@@ -97,12 +132,54 @@ def test_compare_operator_uses_the_active_teapots_settings(clean_scene, ab, addo
 
 
 def test_panel_seam_report_for_the_active_teapot(clean_scene, addon):
-    seam_cache = importlib.import_module(f"{addon.__name__}.ui.seam_cache")
+    report_cache = importlib.import_module(f"{addon.__name__}.ui.report_cache")
     assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=4) == {"FINISHED"}
     ob = bpy.context.active_object
     assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES") == {"FINISHED"}
-    report = seam_cache.report_for(ob)
+    report = report_cache.seam_report_for(ob)
     assert report.open_seams(1e-6) == 4  # the bottom meets the body reversed (core test)
-    assert seam_cache.report_for(ob) is report  # cached
+    assert report_cache.seam_report_for(ob) is report  # cached
     ob.analytic_bump.pattern = "DIMPLES"
-    assert seam_cache.report_for(ob).open_seams(1e-6) == 0
+    assert report_cache.seam_report_for(ob).open_seams(1e-6) == 0
+
+
+def test_error_poster_shows_the_angles_on_its_scale(clean_scene, addon, tmp_path):
+    """compare/poster.py with a synthetic angle image whose colours are known: the left half
+    at the scale's bottom (0.01 deg), the right half at its top (10 deg), a masked-out block
+    in the background colour, upside up; the legend bar below runs from dark to light; and
+    nothing the poster made is left in the file."""
+    poster = importlib.import_module(f"{addon.__name__}.compare.poster")
+    heatmap = importlib.import_module(f"{addon.__name__}.core.heatmap")
+    views = importlib.import_module(f"{addon.__name__}.compare.views")
+    h, w = 60, 120
+    angles = np.full((h, w), 0.01)
+    angles[:, w // 2:] = 10.0
+    mask = np.ones((h, w), bool)
+    mask[: h // 4, : w // 4] = False  # top-left corner: no teapot there
+    kinds = ("objects", "meshes", "materials", "images", "scenes", "curves", "cameras")
+
+    def blocks():  # Blender's own "Render Result" image appears with any render
+        return {k: sorted(b.name for b in getattr(bpy.data, k) if b.name != "Render Result") for k in kinds}
+
+    before = blocks()
+    path = str(tmp_path / "error.png")
+    poster.write(path, angles, mask, [(0.25, "A"), (0.75, "B")], lo=0.01, hi=10.0, title="t")
+    assert blocks() == before
+    img = views.read_image(path)[..., :3]
+    top = int(round(0.16 * h))  # the title band above the heat map (poster.write's layout)
+    assert img.shape[:2] == (int(round(h + 0.16 * h + 0.28 * h)), w)
+    heat = img[top:top + h]
+
+    def at(rows, cols):
+        return np.median(heat[rows, cols].reshape(-1, 3), axis=0)
+
+    # 8-bit PNG and the render's filter at edges: compare block centres, 0.02 of full scale
+    # (measured: <= 0.004, one 8-bit step)
+    np.testing.assert_allclose(at(slice(h // 2, h - 4), slice(4, w // 2 - 4)), heatmap.ANCHORS[0], atol=0.02)
+    np.testing.assert_allclose(at(slice(4, h - 4), slice(w // 2 + 4, w - 4)), heatmap.ANCHORS[-1], atol=0.02)
+    np.testing.assert_allclose(at(slice(2, h // 4 - 2), slice(2, w // 4 - 2)), heatmap.BACKGROUND, atol=0.02)
+    # the legend: a bar centred 0.35 of the way down the band below the map, spanning 0.6 of
+    # the width, the scale's colours from left to right
+    bar = img[top + h + int(round(0.28 * h * 0.35))]
+    np.testing.assert_allclose(bar[int(0.21 * w)], heatmap.ANCHORS[0], atol=0.06)
+    np.testing.assert_allclose(bar[int(0.79 * w)], heatmap.ANCHORS[-1], atol=0.06)

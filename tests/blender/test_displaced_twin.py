@@ -14,7 +14,8 @@ from .conftest import addon_modules  # noqa: E402
 
 @pytest.fixture(scope="module")
 def ab(addon):
-    return addon_modules(addon, height="core.height", bump="core.bump", teapot="core.teapot", sync="bump.sync", material="bump.material")
+    return addon_modules(addon, height="core.height", bump="core.bump", teapot="core.teapot", sync="bump.sync", material="bump.material",
+                         normal_error="core.normal_error")
 
 
 def teapot_with_twin(resolution=16, twin_resolution=24, size=1.0, **settings):
@@ -129,3 +130,104 @@ def test_undo_of_material_and_twin(clean_scene, ab):
     assert ob.analytic_bump.material is None and len(ob.data.materials) == 0
     assert bpy.ops.ed.redo() == {"FINISHED"}
     assert bpy.data.objects["Teapot"].analytic_bump.material is not None
+
+
+# The twin's own (vertex) normals against the exact normal of p + d n at the vertex's (u, v):
+# a mesh's normal is an average over its neighbouring faces, so the error is O(1/N) (a margin
+# over what was measured).  Measured (bpy 5.2.4; Waves 2 x 0, sharpness 0, amplitude 0.01,
+# L = I, pole fade 0.1): N = 32: median 0.138, p95 1.42, max 11.1 deg; N = 64: median 0.032,
+# p95 0.349, max 5.79 deg -- p95 x N = 45 and 22, max x N = 355 and 370 (the max falls as 1/N,
+# the p95 as 1/N^2).
+TWIN_NORMAL_C = {"p95": 60.0, "max": 480.0}  # deg x N
+
+
+def _twin_normal_errors(ab, ob, twin, N):
+    """Angles at the twin's vertices, leaving out the pole rows (one loose vertex stands for a
+    whole collapsed edge) and where the displaced surface nearly folds (|d| kappa > 0.3: the
+    spout's tip, where p + d n itself is not a smooth surface to approximate)."""
+    _, uv, _, _ = evaluated(twin)
+    # the normals the renderer shades with: per corner (custom normals, if any, included),
+    # averaged per vertex (smooth shading: all corners of a vertex agree)
+    dg = bpy.context.evaluated_depsgraph_get()
+    ev = twin.evaluated_get(dg)
+    mesh = ev.to_mesh()
+    corner_vert = np.empty(len(mesh.loops), np.int32)
+    mesh.loops.foreach_get("vertex_index", corner_vert)
+    corner = np.empty(len(mesh.loops) * 3, np.float32)
+    mesh.corner_normals.foreach_get("vector", corner)
+    ev.to_mesh_clear()
+    got = np.zeros((len(uv), 3))
+    np.add.at(got, corner_vert, corner.reshape(-1, 3).astype(np.float64))
+    # (the loose pole vertex has no corners: a zero sum, left out below with the pole rows)
+    got /= np.maximum(np.linalg.norm(got, axis=-1, keepdims=True), 1e-30)
+    k = vertex_patches(N)
+    hs = ab.sync.height_settings(ob)
+    exact = ab.normal_error.exact_normals(hs, k, uv[:, 0], uv[:, 1])
+    pole_row = np.isin(k, [i for i in range(32) if ab.teapot.collapsed_edges()[i]]) & (uv[:, 1] < 1.5 / N)
+    d = ab.teapot.evaluate_points(k, uv[:, 0], uv[:, 1])
+    pole = np.array([ab.teapot.pole_axis(i) for i in range(32)])[k]
+    h = ab.height.evaluate(hs, uv, pole)[0]
+    folding = np.abs(h) * ab.bump.curvature_bound(d) > 0.3
+    keep = ~pole_row & ~folding
+    assert keep.mean() > 0.95
+    err = ab.bump.angle_deg(got, exact)[keep]
+    assert np.isfinite(err).all()
+    return err
+
+
+def test_twin_vertex_normals_converge_to_the_displaced_surfaces_normal(clean_scene, ab):
+    errors = {}
+    ob = None
+    for N in (32, 64):
+        if ob is None:
+            ob, twin = teapot_with_twin(twin_resolution=N, pattern="WAVES", amplitude=0.01, pole_fade=0.1,
+                                        waves_sharpness=0.0, waves_waves_x=2, waves_waves_y=0)
+        else:
+            bpy.context.view_layer.objects.active = ob
+            assert bpy.ops.analytic_bump.add_displaced_twin(resolution=N) == {"FINISHED"}
+        err = _twin_normal_errors(ab, ob, twin, N)
+        errors[N] = (float(np.percentile(err, 95)), float(err.max()))
+        print(f"[measured] twin N={N}: median {np.median(err):.3f} p95 {errors[N][0]:.3f} max {errors[N][1]:.3f} deg")
+        assert errors[N][0] * N <= TWIN_NORMAL_C["p95"], (N, errors[N])
+        assert errors[N][1] * N <= TWIN_NORMAL_C["max"], (N, errors[N])
+    # and it falls with N: twice the segments, at most 0.4 of the p95 (measured 0.25)
+    assert errors[64][0] <= 0.4 * errors[32][0], errors
+
+
+def test_an_open_seam_shows_as_a_crack_of_the_predicted_width(clean_scene, ab):
+    """README: where d∘q is not continuous across a patch seam the twin cracks.  Waves at L = I
+    (sin(2 pi 4 x), odd in x) opens exactly the 4 seams where the bottom meets the body
+    reversed; the twin's gap there is (p + d_a n_a) - (p + d_b n_b) vertex by vertex, and
+    every other seam stays closed."""
+    N = 16
+    amplitude = 0.05
+    ob, twin = teapot_with_twin(twin_resolution=N, pattern="WAVES", amplitude=amplitude)
+    pos, uv, _, _ = evaluated(twin)
+    grid = pos.reshape(32, N + 1, N + 1, 3)
+    uvg = uv.reshape(32, N + 1, N + 1, 2)
+    hs = ab.sync.height_settings(ob)
+    edge = {"u0": lambda g: g[:, 0], "u1": lambda g: g[:, -1], "v0": lambda g: g[0, :], "v1": lambda g: g[-1, :]}
+    open_edges = []
+    for ka, ea, kb, eb, rev in ab.teapot.shared_edges():
+        a, b = edge[ea](grid[ka]), edge[eb](grid[kb])
+        b = b[::-1] if rev else b
+        gap = np.linalg.norm(a - b, axis=-1)
+        # the predicted gap, from numpy at both sides' own (u, v)
+        sides = []
+        for kk, ee, flip in ((ka, ea, False), (kb, eb, rev)):
+            t = edge[ee](uvg[kk])
+            t = t[::-1] if flip else t
+            kv = np.full(len(t), kk)
+            d = ab.teapot.evaluate_points(kv, t[:, 0], t[:, 1])
+            pole = np.array([ab.teapot.pole_axis(kk)] * len(t))
+            h = ab.height.evaluate(hs, t, pole)[0]
+            sides.append(ab.bump.displaced_position(d, h))
+        predicted = np.linalg.norm(sides[0] - sides[1], axis=-1)
+        assert np.abs(gap - predicted).max() <= 1e-5 * ab.teapot.size(), (ka, ea, kb, eb)
+        if gap.max() > 1e-3 * amplitude:
+            open_edges.append((ka, kb, gap.max()))
+    bottom = set(ab.teapot.patch_ids(["BOTTOM"]).tolist())
+    assert len(open_edges) == 4, open_edges
+    assert all((ka in bottom) != (kb in bottom) for ka, kb, _ in open_edges), open_edges
+    # sin(2 pi 4 x) and its mirror image: the gap reaches 2 amplitude (sampled at N + 1 points)
+    assert max(g for _, _, g in open_edges) >= 1.8 * amplitude, open_edges

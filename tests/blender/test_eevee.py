@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import importlib
 import os
+import re
 
 import numpy as np
 import pytest
 
 bpy = pytest.importorskip("bpy")
+
+# What Blender says when it cannot create a GPU context headless (no EGL, no GPU backend).
+NO_GPU = re.compile(r"GPU context|GPU backend|no GPU|EGL|OpenGL|unable to open (a )?display", re.IGNORECASE)
 
 
 def test_bump_material_renders_in_eevee(clean_scene, addon, tmp_path):
@@ -27,8 +31,13 @@ def test_bump_material_renders_in_eevee(clean_scene, addon, tmp_path):
     path = str(tmp_path / "eevee.png")
     try:
         studio.stage.render_still(scene, path)
-    except RuntimeError as exc:  # no GPU context at all on this machine
-        pytest.skip(f"EEVEE cannot render here: {exc}")
+    except RuntimeError as exc:
+        # Only a machine without any GPU context (no EGL display, no GPU backend) may skip;
+        # every other render error is a failure.  The allow-list in tests/conftest.py expects
+        # exactly this reason.
+        if not NO_GPU.search(str(exc)):
+            raise
+        pytest.skip(f"EEVEE cannot render here: no GPU/EGL ({exc})")
     assert scene.render.engine == studio.engines.eevee_id()
     img = views.read_image(path)
     teapot = img[..., 3] > 0.99

@@ -690,3 +690,150 @@ def test_set_inputs_by_name(ab, clean_scene):
     row1 = items["Pattern Matrix Row 1"]
     assert tuple(row1.default_value) == (1.0, 0.0, 0.0) and row1.description == "First row of L"
     assert items["Pole Fade"].max_value == 1.0
+
+
+# -- issue 10: Blender's hash, function groups, sizes, the no-fade variant ----------------------
+
+def _hash_outputs(g):
+    """hash3 of exact float32 inputs: the raw UV (any bits), and integer lattice corners."""
+    u, v = g.var("u"), g.var("v")
+    return {"raw": g.hash3(u, v, 7.0),
+            "lattice": g.hash3(g.floor(u * 64.0), g.floor(v * 64.0), 289.0 * 5.0),
+            "negative": g.hash3(g.floor(u * 8.0) - 4.0, v, -3.0)}
+
+
+def test_white_noise_hash_matches_numpy_exactly(ab, clean_scene):
+    """The White Noise node (hash3) gives bit for bit the float32 value numpy's lookup3 gives,
+    in Cycles (bake) and in Geometry Nodes, for raw float bits and for lattice integers."""
+    outputs = _hash_outputs(ab.graph)
+    names = list(outputs)
+    res = 64
+    obj = bake.grid_object(quads=4)
+    uvb, covered = bake.bake_emission(obj, uv_source, res)
+
+    def source(tree):
+        sep = tree.nodes.new("ShaderNodeSeparateXYZ")
+        tree.links.new(uv_source(tree), sep.inputs["Vector"])
+        sockets = ab.emit.emit_graph(tree, outputs, {"u": sep.outputs["X"], "v": sep.outputs["Y"]})
+        comb = tree.nodes.new("ShaderNodeCombineXYZ")
+        for axis, n in zip("XYZ", names):
+            tree.links.new(sockets[n], comb.inputs[axis])
+        return comb.outputs["Vector"]
+
+    rgb, _ = bake.bake_emission(obj, source, res)
+    u, v = uvb[..., 0][covered], uvb[..., 1][covered]
+    ref = ab.npe.evaluate([outputs[n] for n in names], {"u": u, "v": v})
+    for ch, (name, r) in enumerate(zip(names, ref)):
+        got = rgb[..., ch][covered]
+        # the lattice cases: floor(64 u) may round differently only within an ulp of a cell edge
+        far = np.abs(u * 64.0 - np.round(u * 64.0)) > 1e-4
+        mask = far if name != "raw" else np.ones_like(far)
+        assert (got[mask] == r[mask]).all(), (name, np.abs(got - r)[mask].max())
+        assert len(np.unique(got)) > 0.5 * (len(np.unique(np.floor(u * 64))) if name == "lattice" else 16)
+
+    grid = bake.grid_object("AB Hash Grid", quads=48)
+
+    def build(tree, _):
+        sep = tree.nodes.new("ShaderNodeSeparateXYZ")
+        uv = named_uv(tree)
+        tree.links.new(uv, sep.inputs["Vector"])
+        sockets = ab.emit.emit_graph(tree, outputs, {"u": sep.outputs["X"], "v": sep.outputs["Y"]})
+        fields = {f"h_{k}": (s, "FLOAT") for k, s in sockets.items()}
+        fields["uv"] = (uv, "FLOAT_VECTOR")
+        return fields
+
+    got = run_geometry_nodes(grid, build)
+    gu, gv = got["uv"][:, 0], got["uv"][:, 1]
+    ref = dict(zip(names, ab.npe.evaluate([outputs[n] for n in names], {"u": gu, "v": gv})))
+    for name in names:
+        assert (got[f"h_{name}"] == ref[name]).all(), name
+
+
+def _built_nodes(tree, seen=None):
+    """Nodes of ``tree`` and of every group it uses, each tree counted once (frames left out)."""
+    seen = set() if seen is None else seen
+    if tree.name in seen:
+        return 0
+    seen.add(tree.name)
+    count = 0
+    for node in tree.nodes:
+        if node.bl_idname == "NodeFrame":
+            continue
+        count += 1
+        if getattr(node, "node_tree", None) is not None:
+            count += _built_nodes(node.node_tree, seen)
+    return count
+
+
+ROUGH_NODE_LIMIT = 300  # issue 10's target for Rough's shader group
+
+
+def test_rough_groups_are_small_and_share_one_octave_group(ab, clean_scene):
+    """Rough's shader group, counted with the octave group it uses (built once, instanced per
+    octave): within the issue's 300 nodes (node counts are deterministic; measured: 257 without
+    the fade stage, 296 with it); its geometry group uses its own, value-only octave group."""
+    faded = ab.hgroup.height_group(ab.height.height_graph("ROUGH", fade=True), "SHADER")
+    assert _built_nodes(faded) <= ROUGH_NODE_LIMIT, _built_nodes(faded)
+    hg = ab.height.height_graph("ROUGH", fade=False)
+    shader = ab.hgroup.height_group(hg, "SHADER")
+    assert _built_nodes(shader) <= ROUGH_NODE_LIMIT - 40, _built_nodes(shader)
+    calls = [n for n in shader.nodes if n.bl_idname == "ShaderNodeGroup"]
+    assert len(calls) == ab.patterns.MAX_OCTAVES and len({n.node_tree.name for n in calls}) == 1
+    octave = calls[0].node_tree
+    assert octave.name == "AB Function · Rough Octave"
+    assert sum(n.bl_idname == "ShaderNodeTexWhiteNoise" for n in octave.nodes) == 4
+    assert [i.name for i in octave.interface.items_tree if i.in_out == "OUTPUT"] == \
+        ["Noise", "dNoise/dX", "dNoise/dY"]
+    geo = ab.hgroup.height_group(hg, "GEOMETRY")
+    inner = {n.node_tree.name for n in geo.nodes if n.bl_idname == "GeometryNodeGroup"}
+    assert inner == {"AB Function · Rough Octave (Geometry)"}
+    geo_octave = bpy.data.node_groups["AB Function · Rough Octave (Geometry)"]
+    assert [i.name for i in geo_octave.interface.items_tree if i.in_out == "OUTPUT"] == ["Noise"]
+    # asked again: the same groups, nothing new
+    before = _group_names()
+    assert ab.hgroup.height_group(hg, "SHADER") == shader and _group_names() == before
+
+
+def test_an_edited_function_group_is_not_reused(ab, clean_scene):
+    hg = ab.height.height_graph("ROUGH", fade=False)
+    first = ab.hgroup.height_group(hg, "SHADER")
+    octave = next(n for n in first.nodes if n.bl_idname == "ShaderNodeGroup").node_tree
+    node = next(n for n in octave.nodes if n.bl_idname == "ShaderNodeMath"
+                and any(not s.is_linked and s.enabled for s in n.inputs))
+    sock = next(s for s in node.inputs if not s.is_linked and s.enabled)
+    sock.default_value += 1.0
+    second = ab.hgroup.height_group(hg, "SHADER")
+    assert second != first
+    octave2 = next(n for n in second.nodes if n.bl_idname == "ShaderNodeGroup").node_tree
+    assert octave2 != octave  # a fresh octave group; the edited one keeps the user's edit
+    assert ab.hgroup.height_group(hg, "SHADER") == second
+
+
+def test_the_pole_fade_picks_the_group_variant(ab, clean_scene):
+    """A fade of 0 gets the group without fade nodes; turning the fade on switches to the
+    variant with them (same sockets, values kept), and back."""
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=2) == {"FINISHED"}
+    ob = bpy.context.active_object
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES", amplitude=0.02) == {"FINISHED"}
+    mat = ob.data.materials[0]
+
+    def group():
+        return mat.node_tree.nodes["AB Height"].node_tree
+
+    def frames(tree):
+        return {n.name for n in tree.nodes if n.bl_idname == "NodeFrame"}
+
+    lean = group()
+    assert lean.name == "AB Height · Waves" and "AB Frame fade" not in frames(lean)
+    ob.analytic_bump.pole_fade = 0.1
+    faded = group()
+    assert faded.name == "AB Height · Waves · Pole Fade" and "AB Frame fade" in frames(faded)
+    node = mat.node_tree.nodes["AB Height"]
+    assert node.inputs["Pole Fade"].default_value == pytest.approx(0.1)
+    assert node.inputs["Amplitude"].default_value == pytest.approx(0.02)
+    assert node.inputs["Pole Axis"].is_linked and node.inputs["UV"].is_linked
+    ob.analytic_bump.pole_fade = 0.0
+    assert group() == lean
+    n_lean = sum(1 for n in lean.nodes if n.bl_idname == "ShaderNodeMath")
+    n_faded = sum(1 for n in faded.nodes if n.bl_idname == "ShaderNodeMath")
+    assert n_lean <= n_faded - 15  # measured: 16 fade nodes and 6 of its gradient dropped

@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from ..conftest import REPO
@@ -46,7 +47,7 @@ def test_compare_writes_the_three_files(tmp_path):
                    "--width", "160", "--height", "64", "--samples", "2", "--pattern", "waves")
     assert r.returncode == 0, r.stdout + r.stderr
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert set(metrics["methods"]) == {"bump", "displacement", "bump_node"}
+    assert set(metrics["methods"]) >= {"bump", "displacement", "bump_node"}  # (more by --methods)
     assert (tmp_path / "compare.png").stat().st_size > 500
     assert (tmp_path / "error.png").stat().st_size > 500
     assert "median" in r.stdout
@@ -64,3 +65,26 @@ def test_compare_bad_arguments(args, status, tmp_path):
     r = run_script("compare.py", *args)
     assert r.returncode == status, r.stdout + r.stderr
     assert "error" in one_line_error(r)
+
+
+def test_gallery_renders_every_library_pattern(tmp_path):
+    """scripts/gallery.py (the README's pattern pictures), small: one picture per library
+    pattern, each showing a lit teapot (not blank, not one flat colour)."""
+    import bpy
+
+    r = run_script("gallery.py", "--out", str(tmp_path), "--size", "48x32", "--samples", "1", "--resolution", "4")
+    assert r.returncode == 0, r.stdout + r.stderr
+    names = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert names == sorted(f"pattern_{p}.png" for p in ("waves", "dimples", "scales", "tiles", "scratches", "rough"))
+    assert r.stdout.count("wrote ") == 6
+    for name in names:
+        img = bpy.data.images.load(str(tmp_path / name))
+        try:
+            px = np.array(img.pixels[:]).reshape(-1, 4)
+        finally:
+            bpy.data.images.remove(img)
+        assert px.shape[0] == 48 * 32
+        assert np.isfinite(px).all()
+        assert px[:, :3].std() > 0.02, name  # a teapot against the background, not a blank
+    bad = run_script("gallery.py", "--out", str(tmp_path), "--size", "8x8")
+    assert bad.returncode == 2 and "error" in one_line_error(bad)

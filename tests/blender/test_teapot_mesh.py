@@ -179,8 +179,11 @@ def test_shared_edges_coincide(clean_scene, build, teapot):
 
     ref_sides = [s for k in range(32) for s in sides(ref[k])]
     mesh_sides = [s for k in range(32) for s in sides(pos[k])]
+    point = [np.ptp(s, axis=0).max() < 1e-9 * teapot.size() for s in ref_sides]  # collapsed sides
     shared = 0
     for a in range(len(ref_sides)):
+        if point[a]:
+            continue
         for b in range(a + 4 - a % 4, len(ref_sides)):  # sides of other patches only
             for flip in (False, True):
                 rb = ref_sides[b][::-1] if flip else ref_sides[b]
@@ -188,7 +191,9 @@ def test_shared_edges_coincide(clean_scene, build, teapot):
                     mb = mesh_sides[b][::-1] if flip else mesh_sides[b]
                     assert np.abs(mesh_sides[a] - mb).max() <= 1e-6 * teapot.size(), (a, b)
                     shared += 1
-    assert shared >= 40  # rim, body, lid, bottom rings and the handle and spout halves
+    # exactly the core's 52 shared patch edges (tests/core/test_teapot.py counts them): the rings
+    # of rim, body, lid and bottom and the seams of the handle and spout tubes
+    assert shared == 52
 
 
 def test_build_parameters_recorded_on_the_mesh(clean_scene, build):
@@ -359,14 +364,21 @@ def test_small_mesh_is_not_refused_under_a_tight_limit(clean_scene, memory, monk
 
 def test_bench_script_prints_its_table():
     """scripts/bench.py as users run it (its own process, the add-on from a built zip)."""
-    r = subprocess.run([sys.executable, str(REPO / "scripts" / "bench.py"), "--resolutions", "2", "3", "--repeat", "1"],
+    # N = 15 has a target (the README's table; the script says ok or SLOW against it: a test
+    # never judges a timing, the benchmark's table does); N = 3 has none.
+    r = subprocess.run([sys.executable, str(REPO / "scripts" / "bench.py"), "--resolutions", "3", "15", "--repeat", "1"],
                        capture_output=True, text=True, timeout=300, cwd=str(REPO))
     assert r.returncode == 0, r.stdout + r.stderr
     lines = [ln.split() for ln in r.stdout.splitlines()]
     head = next(ln for ln in lines if ln[:2] == ["N", "vertices"])
     assert head[2:7] == ["evaluation", "topology", "attributes", "normals", "build"]
-    rows = [ln for ln in lines if ln and ln[0] in ("2", "3")]
-    assert [(row[0], row[1]) for row in rows] == [("2", "288"), ("3", "512")]
+    assert head[-1] == "target"
+    rows = {ln[0]: ln for ln in lines if ln and ln[0] in ("3", "15")}
+    assert [(n, rows[n][1]) for n in ("3", "15")] == [("3", "512"), ("15", "8,192")]
+    assert rows["15"][-2:] in (["ok", "<=15"], ["SLOW", "<=15"]), rows["15"]
+    assert rows["3"][-1] != "<=15" and not rows["3"][-1].startswith("<=")  # no target, no verdict
+    for cell in rows["15"][2:-2]:
+        assert float(cell) >= 0.0
     bad = subprocess.run([sys.executable, str(REPO / "scripts" / "bench.py"), "--resolutions", "0"],
                          capture_output=True, text=True, timeout=300, cwd=str(REPO))
     assert bad.returncode == 2 and "Traceback" not in bad.stderr

@@ -107,8 +107,9 @@ def test_random_expressions_are_deterministic_and_varied():
     nodes = [parse_expression(t, ["k", "a"]) for t in EXPRESSIONS]
     grads = [d for n in nodes for d in diff.gradient(n, ["x", "y"])]
     ops = {n.op for n in g.topological(nodes + grads)}
-    # the set (with its gradients) exercises every operation kind of the graph
-    assert set(g.ARITY) <= ops, set(g.ARITY) - ops
+    # the set (with its gradients) exercises every operation kind of the graph an expression
+    # can use (hash3 and call are the library's own: tests/core/test_functions.py)
+    assert set(g.ARITY) - {"hash3", "call"} <= ops, set(g.ARITY) - ops
 
 
 # -- rules --------------------------------------------------------------------------------

@@ -114,6 +114,13 @@ def test_gradient_is_pattern_gradient_times_L(pid):
     np.testing.assert_allclose(gv, A * (gx * L[0, 1] + gy * L[1, 1]), atol=1e-9 * scale)
 
 
+# Relative gradient error allowed in (u, v) (fd_check's measure, step 1e-6), about 20x what was
+# measured (bpy 5.2.4 venv): WAVES 4.1e-10, DIMPLES 4.3e-10, SCALES 9.1e-9, TILES 4.5e-10,
+# SCRATCHES 1.5e-9, ROUGH 5.5e-10, EXPRESSION 4.5e-10.
+UV_FD_TOL = {"WAVES": 1e-8, "DIMPLES": 1e-8, "SCALES": 2e-7, "TILES": 1e-8, "SCRATCHES": 3e-8,
+             "ROUGH": 1e-8, "EXPRESSION": 1e-8}
+
+
 @pytest.mark.parametrize("pid", ALL)
 def test_gradient_in_uv_matches_finite_differences(pid):
     s = settings_for(pid, pole_fade=0.15, **ODD)
@@ -123,7 +130,7 @@ def test_gradient_in_uv_matches_finite_differences(pid):
     uv = rng.uniform(-0.2, 1.2, (n, 2))
     pole = np.stack([np.zeros(n), np.ones(n), np.zeros(n)], -1)  # e = v: a pole along v = 0
     env = height.environment(hg, s.socket_values(), uv, pole)
-    fd_check(hg.height, ("u", "v"), env, 1e-6)
+    fd_check(hg.height, ("u", "v"), env, 1e-6, tol=UV_FD_TOL[pid])
 
 
 # -- pole fade ------------------------------------------------------------------------------
@@ -191,12 +198,13 @@ def test_huge_offsets_are_periodic(pid):
     for k in (1, -1, 37, -1000, 10**5, 10**6):
         t = (0.37 + k * w[0], -1.21 - 3 * k * w[1])
         got = height.evaluate(height.HeightSettings(pattern=pid, **dict(base, offset=t)), uv)
-        # a point within float64 rounding of a jump may land on the other side
-        ok = np.abs(got[0] - ref[0]) <= 1e-7 * s.amplitude
-        assert ok.mean() > 0.995
+        # Every point (none of 3000 random ones lies within rounding of a jump).  Measured, worst
+        # at k = 1e6 (the reduced offset's float64 rounding grows with k): |h - h_ref| <= 1.6e-8
+        # of the amplitude (SCRATCHES), gradients <= 4.5e-8 of the largest (SCALES, SCRATCHES).
+        np.testing.assert_allclose(got[0], ref[0], rtol=0, atol=1e-7 * s.amplitude)
         tol = 1e-6 * gscale
-        np.testing.assert_allclose(got[1][ok], ref[1][ok], atol=tol)
-        np.testing.assert_allclose(got[2][ok], ref[2][ok], atol=tol)
+        np.testing.assert_allclose(got[1], ref[1], rtol=0, atol=tol)
+        np.testing.assert_allclose(got[2], ref[2], rtol=0, atol=tol)
     vals = s.socket_values()
     assert vals["Pattern Offset"][0] < 1.75 and vals["Pattern Offset"][1] < 1.25
 
@@ -209,10 +217,11 @@ def test_negative_coordinates_and_whole_periods(pid):
     uv = np.random.default_rng(6).uniform(-5, -4, (3000, 2))
     a = height.evaluate(s, uv)
     b = height.evaluate(s, uv + (5.0, 7.0))
-    ok = np.abs(a[0] - b[0]) <= 1e-9
-    assert ok.mean() > 0.995
+    # Every point; measured: |h| differences <= 5.3e-15, gradients <= 1.5e-12 of the largest
+    # (SCRATCHES); the bounds are about 20x that.
+    np.testing.assert_allclose(a[0], b[0], rtol=0, atol=1e-13)
     for x, y in zip(a[1:], b[1:]):
-        np.testing.assert_allclose(x[ok], y[ok], atol=1e-7 * np.abs(x).max())
+        np.testing.assert_allclose(x, y, rtol=0, atol=3e-11 * np.abs(x).max())
 
 
 def test_periodicity_jump_of_expressions():

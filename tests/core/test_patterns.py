@@ -42,8 +42,9 @@ def random_params(pattern, seed):
 def evaluate32(outputs, env):
     """numpy_eval's ops, every value rounded to float32: what a float32 node tree computes."""
     values = {}
+    outputs = g.inline(list(outputs))  # function calls expanded: every op rounded alike
     with np.errstate(all="ignore"):
-        for n in g.topological(list(outputs)):
+        for n in g.topological(outputs):
             if n.op == "const":
                 values[n.id] = np.float32(n.value)
             elif n.op == "var":
@@ -81,6 +82,13 @@ CASES = {
 }
 
 
+# Relative gradient error allowed against 4th-order finite differences (fd_check's measure),
+# about 20x (SCALES: 7x) the worst of the two cases measured (bpy 5.2.4 venv, numpy float64): WAVES 8.0e-11,
+# DIMPLES 4.2e-11, SCALES 1.4e-7 (the stencil's truncation next to its creases), TILES 4.8e-11,
+# SCRATCHES 7.8e-11, ROUGH 4.9e-11.  A wrong derivative rule gives errors of order 1.
+FD_TOL = {"WAVES": 2e-9, "DIMPLES": 1e-9, "SCALES": 1e-6, "TILES": 1e-9, "SCRATCHES": 2e-9, "ROUGH": 1e-9}
+
+
 @pytest.mark.parametrize("case", list(CASES))
 @pytest.mark.parametrize("pid", IDS)
 def test_gradient_matches_finite_differences(pid, case):
@@ -89,7 +97,7 @@ def test_gradient_matches_finite_differences(pid, case):
     params = random_params(pattern, 11) if c["random"] else None
     env = pattern_env(pattern, 14_000, lo=c["lo"], hi=c["hi"], params=params, seed=3, margin=0.3)
     step = 1e-5 * min(c["hi"][0] - c["lo"][0], c["hi"][1] - c["lo"][1])
-    fd_check(height.pattern_node(pattern), ("x", "y"), env, step)
+    fd_check(height.pattern_node(pattern), ("x", "y"), env, step, tol=FD_TOL[pid])
 
 
 # -- periodicity ----------------------------------------------------------------------------
@@ -188,15 +196,20 @@ def test_float32_evaluation_agrees_with_float64(pid):
         assert np.max(np.abs(a - b)[far]) <= 1e-2 * gscale
 
 
-def test_noise_hash_is_exact_in_float32():
-    t = g.var("t")
-    node = patterns._permute(t)
-    vals = np.arange(0.0, 2600.0)
-    (h64,) = evaluate([node], {"t": vals})
-    (h32,) = evaluate32([node], {"t": vals})
-    np.testing.assert_array_equal(h32, h64)
-    np.testing.assert_array_equal(h64, ((34 * vals + 1) * vals) % 289)
-    assert len(np.unique(h64[:289])) == 289  # a permutation of 0..288
+def test_noise_lattice_hash_is_exact_in_float32():
+    """Rough's octave hashes integer lattice corners: the float32 evaluation (what the node
+    trees compute) hashes exactly the same bits as float64, so the values agree exactly."""
+    fn = patterns._octave()
+    rng = np.random.default_rng(3)
+    env = dict(X=rng.uniform(0.0, 1.0, 4000), Y=rng.uniform(0.0, 1.0, 4000), n=64.0 * 32,
+               salt=5.0 + 289.0 * 5)
+    corners = [n for n in g.topological(list(fn.outputs)) if n.op == "hash3"]
+    assert len(corners) == 4
+    h64 = evaluate(corners, env)
+    h32 = evaluate32(corners, env)
+    for a, b in zip(h64, h32):
+        np.testing.assert_array_equal(a, b)
+        assert 0.0 <= a.min() and a.max() <= 1.0 and np.std(a) > 0.2
 
 
 def test_noise_is_periodic_per_octave_and_seeded():

@@ -17,11 +17,26 @@ def test_data_shape_and_parts():
         teapot.patch_ids(["KNOB"])
 
 
-def test_project_copy_of_the_data_matches_the_canonical_file(repo_root):
+# sha256 of the canonical data file (Newell's teapot as given in ../shared/data/newell_teapot.txt
+# beside the project's first checkout), recorded so that every clone checks its bundled copy.
+CANONICAL_SHA256 = "d6ab553d5f876627106c3e87db014fb7022cf7442742f5ce1a06c5491fdc9e09"
+
+
+def test_bundled_data_is_the_canonical_file():
+    """Everywhere (no ../shared needed): the bundled copy's bytes are the canonical file's."""
+    import hashlib
+
+    assert hashlib.sha256(teapot.DATA_FILE.read_bytes()).hexdigest() == CANONICAL_SHA256
+
+
+def test_canonical_file_beside_the_checkout_has_the_recorded_hash(repo_root):
+    """Where ../shared exists (the project's own machines), it is still the file recorded."""
+    import hashlib
+
     canonical = repo_root.parent / "shared" / "data" / "newell_teapot.txt"
-    if not canonical.exists():
-        pytest.skip("no ../shared beside this checkout")
-    assert np.array_equal(teapot.parse(canonical.read_text()), teapot.raw_patches())
+    if canonical.exists():
+        assert hashlib.sha256(canonical.read_bytes()).hexdigest() == CANONICAL_SHA256
+        assert np.array_equal(teapot.parse(canonical.read_text()), teapot.raw_patches())
 
 
 def test_parse_rejects_malformed_data():
@@ -66,6 +81,37 @@ def test_limit_normal_at_poles_is_the_limit_from_inside():
         # Rotational symmetry: at the pole the normal is the axis direction.
         expect = np.array([0, 0, 1.0]) if k < 28 else np.array([0, 0, -1.0])
         assert np.abs(at - expect).max() < 1e-9
+
+
+def test_fast_grid_equals_the_point_evaluator_at_the_grid_points():
+    """evaluate_grid (per-axis basis products, its own normal code) against evaluate_points
+    (bezier.evaluate) at the grid's own (u, v), every patch, poles included.  N = 7 and 5: an
+    odd N and a u/v mix-up cannot hide behind a symmetric grid."""
+    for N in (7, 5):
+        g = teapot.evaluate_grid(N, second=True)
+        u, v = g["uv"][..., 0].ravel(), g["uv"][..., 1].ravel()
+        for k in range(32):
+            ref = teapot.evaluate_points(np.full(u.size, k), u, v)
+            for name in ("position", "dp_du", "dp_dv", "d2p_du2", "d2p_dudv", "d2p_dv2", "normal"):
+                got = g[name][k].reshape(-1, 3)
+                # measured: <= 8.9e-15 (rounding of a different summation order)
+                assert np.abs(got - ref[name]).max() <= 1e-12, (N, k, name)
+        # the grid's u runs along its last axis, v along the one before
+        assert np.array_equal(g["uv"][0, :, 0], np.linspace(0, 1, N + 1))
+        assert np.array_equal(g["uv"][:, 0, 1], np.linspace(0, 1, N + 1))
+
+
+def test_grid_pole_normals_are_the_axis():
+    """The fast grid's limit normals at the collapsed row: +z at the lid's knob top, -z at the
+    bottom centre (the teapot is rotationally symmetric about z there), for any resolution."""
+    for N in (1, 4, 16):
+        g = teapot.evaluate_grid(N)
+        for k, edges in enumerate(teapot.collapsed_edges()):
+            if not edges:
+                continue
+            expect = np.array([0.0, 0.0, 1.0]) if teapot.PATCH_PART[k] == "LID" else np.array([0.0, 0.0, -1.0])
+            row = g["normal"][k, 0]  # v = 0 is the collapsed edge of every pole patch
+            assert np.abs(row - expect).max() < 1e-9, (N, k, row)
 
 
 def _triangles(res=24):

@@ -1,0 +1,333 @@
+"""Crack-free variable-rate meshing of Bezier patches (pure numpy, no bpy).
+
+Each patch k has an interior rate (n_u, n_v) >= 2 and one rate per edge ('u0', 'u1', 'v0',
+'v1'; 'v0' is the edge v = 0, along u).  Its vertices are
+* a boundary loop, counter-clockwise in (u, v): edge v0 at u = i / e_v0 (v = 0), then u1 at
+  v = i / e_u1, v1 at u = (e_v1 - i) / e_v1, u0 at v = (e_u0 - i) / e_u0 (each edge starts at
+  its first corner; corners are stored once);
+* an inner grid at (i / n_u, j / n_v), 1 <= i <= n_u - 1, 1 <= j <= n_v - 1, meshed as quads.
+Between the loop and the inner grid's outer ring, each side has a transition strip: the two
+polylines are zipped by merging their segment midpoints (ties: boundary first), which makes
+the triangles (A_k, A_k+1, B_j) and (A_k, B_j+1, B_j), counter-clockwise like the quads.
+
+Two patches sharing an edge give it the same edge rate, so both place vertices at the same
+parameters i / e (the set is symmetric under t -> 1 - t, so a reversed neighbour matches too):
+no T-junctions.  With the edge rate >= the patch's interior rate along it, no strip triangle
+is wider along the edge than an interior cell (the midpoint merge keeps every triangle within
+max(1/e, 1/n)); that is what ``core.planner``'s bound assumes.
+
+A collapsed edge (the teapot's knob top and bottom centre) gets the interior rate; the strip's
+triangles with two vertices on it (zero area in space) are dropped, so its points stay as in
+``mesh_topology`` (one per u, some loose).
+
+Local vertex order: boundary loop, then inner grid row by row (u fastest); patches follow
+each other.  Arrays are int32 like ``mesh_topology``'s.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from .mesh_topology import ElementCounts
+
+INDEX = np.int32
+EDGES = ("u0", "u1", "v0", "v1")  # column order of edge-rate arrays
+MIN_RATE = 2  # interior rate floor: the inner grid needs one row and column of its own
+# Boundary sides in loop order, with the interior rate they run along ('u' or 'v').
+_SIDES = (("v0", 0), ("u1", 1), ("v1", 0), ("u0", 1))
+
+
+@dataclass(frozen=True)
+class AdaptiveTopology(ElementCounts):
+    """All patches' faces; the interface ``mesh.build`` writes from (like MeshTopology's;
+    ``edge_count`` needs edges built: ``build(edges=True)``)."""
+
+    rates: np.ndarray  # (K, 2) interior (n_u, n_v)
+    edge_rates: np.ndarray  # (K, 4) per EDGES
+    collapsed: tuple  # per patch: its collapsed edge or None
+    vertex_uv: np.ndarray  # (V, 2) float64 (u, v) of every vertex
+    vertex_patch: np.ndarray  # (V,) position of the vertex's patch in the patch list
+    corner_verts: np.ndarray  # (C,) int32
+    corner_edges: np.ndarray  # (C,) int32
+    edge_verts: np.ndarray  # (E, 2) int32
+    loop_starts: np.ndarray  # (F,) int32
+    face_patch: np.ndarray  # (F,) int32
+    patch_vertex_starts: np.ndarray  # (K+1,)
+
+    @property
+    def vertex_count(self) -> int:
+        return len(self.vertex_uv)
+
+    @property
+    def triangle_count(self) -> int:
+        return self.corner_count - 2 * self.face_count
+
+    def corner_values(self, vertex_values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Per-corner copy of a per-vertex array (V, ...) (``MeshTopology.corner_values``'s role;
+        here the UV map is per vertex, not per shared grid point)."""
+        values = np.asarray(vertex_values)[self.corner_verts]
+        if out is not None:
+            out[...] = values
+            return out
+        return values
+
+
+def check_rates(rates, edge_rates, collapsed) -> tuple[np.ndarray, np.ndarray, tuple]:
+    rates = np.asarray(rates, dtype=np.int64).reshape(-1, 2)
+    edge_rates = np.asarray(edge_rates, dtype=np.int64).reshape(-1, 4)
+    collapsed = tuple(collapsed)
+    if len(rates) != len(edge_rates) or len(rates) != len(collapsed) or not len(rates):
+        raise ValueError("rates, edge rates and collapsed edges need one entry per patch")
+    if rates.min() < MIN_RATE:
+        raise ValueError(f"interior rates must be at least {MIN_RATE}")
+    if edge_rates.min() < 1:
+        raise ValueError("edge rates must be at least 1")
+    for edge in collapsed:
+        if edge is not None and edge not in EDGES:
+            raise ValueError(f"unknown collapsed edge {edge!r}")
+    return rates, edge_rates, collapsed
+
+
+def patch_counts(nu: int, nv: int, edges, collapsed: str | None = None) -> tuple[int, int, int]:
+    """(vertices, faces, triangles) of one patch without building it; ``edges`` per EDGES."""
+    e = dict(zip(EDGES, (int(x) for x in edges)))
+    inner = (nu - 1) * (nv - 1)
+    quads = (nu - 2) * (nv - 2)
+    strip = 0
+    for side, axis in _SIDES:
+        n = (nu, nv)[axis]
+        strip += (n - 2) + (0 if side == collapsed else e[side])
+    return sum(e.values()) + inner, quads + strip, 2 * quads + strip
+
+
+def counts(rates, edge_rates, collapsed) -> tuple[int, int, int]:
+    """(vertices, faces, triangles) of the whole mesh."""
+    rates, edge_rates, collapsed = check_rates(rates, edge_rates, collapsed)
+    total = np.zeros(3, dtype=np.int64)
+    for (nu, nv), e, c in zip(rates, edge_rates, collapsed):
+        total += patch_counts(int(nu), int(nv), e, c)
+    return tuple(int(x) for x in total)
+
+
+def _patch(nu: int, nv: int, e: dict, collapsed):
+    """One patch: (uv (v, 2), triangles (t, 3), quads (q, 4)) in local vertex indices."""
+    # Boundary loop.
+    uv_parts, side_start = [], {}
+    start = 0
+    for side, _ in _SIDES:
+        m = e[side]
+        t = np.arange(m, dtype=np.float64) / m
+        r = (m - np.arange(m, dtype=np.float64)) / m  # the same floats as i / m, reversed
+        side_uv = {"v0": (t, 0.0), "u1": (1.0, t), "v1": (r, 1.0), "u0": (0.0, r)}[side]
+        uv_parts.append(np.stack(np.broadcast_arrays(*side_uv), axis=-1))
+        side_start[side] = start
+        start += m
+    nb = start
+    # Inner grid.
+    iu = np.arange(1, nu)
+    jv = np.arange(1, nv)
+    gu, gv = np.meshgrid(iu / nu, jv / nv)
+    uv_parts.append(np.stack([gu.ravel(), gv.ravel()], axis=-1))
+    uv = np.concatenate(uv_parts)
+
+    def inner(i, j):
+        return nb + (j - 1) * (nu - 1) + (i - 1)
+
+    # Interior quads (i, j)-(i+1, j)-(i+1, j+1)-(i, j+1), i, j in 1..n-2.
+    qj, qi = np.meshgrid(np.arange(1, nv - 1), np.arange(1, nu - 1), indexing="ij")
+    qi, qj = qi.ravel(), qj.ravel()
+    quads = np.stack([inner(qi, qj), inner(qi + 1, qj), inner(qi + 1, qj + 1), inner(qi, qj + 1)], axis=1)
+
+    # Inner ring sides, in the boundary's direction of travel.
+    ring = {
+        "v0": inner(iu, np.ones_like(iu)),
+        "u1": inner(np.full_like(jv, nu - 1), jv),
+        "v1": inner(iu[::-1], np.full_like(iu, nv - 1)),
+        "u0": inner(np.ones_like(jv), jv[::-1]),
+    }
+    tris = []
+    order = [s for s, _ in _SIDES]
+    for idx, (side, axis) in enumerate(_SIDES):
+        m, n = e[side], (nu, nv)[axis]
+        nxt = order[(idx + 1) % 4]
+        outer = np.concatenate([side_start[side] + np.arange(m), [side_start[nxt]]])  # m + 1
+        b = ring[side]  # n - 1 vertices
+        mid_a = (np.arange(m) + 0.5) / m
+        mid_b = (np.arange(n - 2) + 1.5) / n
+        events = np.argsort(np.concatenate([mid_a, mid_b]), kind="stable")
+        is_a = events < m
+        i_before = np.cumsum(is_a) - is_a  # A steps taken before each event
+        j_before = np.cumsum(~is_a) - (~is_a)
+        a_tri = np.stack([outer[i_before], outer[i_before + 1], b[j_before]], axis=1)
+        b_tri = np.stack([outer[i_before], b[np.minimum(j_before + 1, n - 2)], b[j_before]], axis=1)
+        tri = np.where(is_a[:, None], a_tri, b_tri)
+        if side == collapsed:
+            tri = tri[~is_a]  # two corners at the pole: zero area in space
+        tris.append(tri)
+    return uv, np.concatenate(tris), quads
+
+
+def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None,
+          edges: bool = True) -> AdaptiveTopology:
+    """The mesh topology of len(rates) cells: interior rates (C, 2), edge rates (C, 4) per
+    EDGES, and per cell its collapsed edge or None.  A cell is a patch (the default) or the
+    rectangle ``origin + scale [0, 1]^2`` of patch position ``cell_patch``: its vertices get
+    the patch's (u, v), and vertices of one patch at the same (u, v) (where its cells meet)
+    are welded, so a patch stays one connected grid.
+
+    Fast path: one cached template per distinct (rates, edge rates, collapsed edge), tiled
+    with offsets; only boundary-loop vertices and edges (the few that cells can share) are
+    searched for duplicates.  ``edges=False`` leaves edge_verts and corner_edges None (for a
+    consumer that derives them itself, as Blender's ``Mesh.update(calc_edges=True)`` does)."""
+    rates, edge_rates, collapsed = check_rates(rates, edge_rates, collapsed)
+    C = len(rates)
+    cell_patch = np.arange(C) if cell_patch is None else np.asarray(cell_patch, dtype=np.int64)
+    origin = np.zeros((C, 2)) if origin is None else np.asarray(origin, dtype=np.float64)
+    scale = np.ones(C) if scale is None else np.broadcast_to(np.asarray(scale, dtype=np.float64), (C,))
+    keys = []
+    for (nu, nv), er, col in zip(rates.tolist(), edge_rates.tolist(), collapsed):
+        e = dict(zip(EDGES, er))
+        if col is not None:
+            e[col] = nv if col[0] == "u" else nu
+        keys.append((nu, nv, tuple(e[x] for x in EDGES), col))
+    unique_keys = list(dict.fromkeys(keys))
+    tid = np.array([unique_keys.index(k) for k in keys]) if len(unique_keys) < 64 else \
+        np.array([{k: i for i, k in enumerate(unique_keys)}[k] for k in keys])
+    bank = [_template(*k) for k in unique_keys]
+
+    gathers = {}
+
+    def tiled(field, per_cell_offset=None, kind=None):
+        """Concatenate each cell's template array ``field`` (plus a per-cell offset); fields of
+        one ``kind`` (same lengths per template) share their gather index."""
+        arrays = [t[field] for t in bank]
+        kind = kind or field
+        if kind not in gathers:
+            lengths = np.array([len(a) for a in arrays], dtype=np.int64)
+            starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+            n = lengths[tid]
+            cell = np.repeat(np.arange(C, dtype=np.int32), n)
+            first = np.concatenate([[0], np.cumsum(n)[:-1]])
+            index = np.repeat(starts[tid] - first, n) + np.arange(int(n.sum()))
+            gathers[kind] = (cell, index, n)
+        cell, index, n = gathers[kind]
+        out = np.concatenate(arrays)[index]
+        if per_cell_offset is not None:
+            offset = np.repeat(per_cell_offset, n)
+            out = out + (offset[:, None] if out.ndim == 2 else offset)
+        return out, cell, n
+
+    nv_c = np.array([len(t["uv"]) for t in bank], dtype=np.int64)[tid]
+    v_off = np.concatenate([[0], np.cumsum(nv_c)])
+    ne_c = np.array([len(t["edges"]) for t in bank], dtype=np.int64)[tid]
+    e_off = np.concatenate([[0], np.cumsum(ne_c)])
+    uv, vcell, _ = tiled("uv", kind="vertex")
+    V = len(uv)
+    if V > np.iinfo(INDEX).max // 4:
+        raise ValueError("mesh too large for 32-bit indices")
+    uv = uv * scale[vcell][:, None] + origin[vcell]
+    vp = cell_patch[vcell]
+    nb = np.array([t["nb"] for t in bank], dtype=np.int64)[tid]
+    boundary = (np.arange(V) - v_off[vcell]) < nb[vcell]
+    corner_verts, _, _ = tiled("corners", v_off[:-1], kind="corner")
+    if len(corner_verts) > np.iinfo(INDEX).max:
+        raise ValueError("mesh too large for 32-bit indices")
+    if edges:
+        corner_edges, _, _ = tiled("corner_edges", e_off[:-1], kind="corner")
+        edge_list, _, _ = tiled("edges", v_off[:-1], kind="edge")
+        shareable, _, _ = tiled("shareable", kind="edge")
+    sizes, fcell, _ = tiled("sizes")
+    fpatch = cell_patch[fcell]
+    # Weld boundary vertices of one patch at the same (u, v) (cells place them identically).
+    remap = np.arange(V)
+    bidx = np.flatnonzero(boundary)
+    order = bidx[np.lexsort((uv[bidx, 1], uv[bidx, 0], vp[bidx]))]
+    same = (vp[order[1:]] == vp[order[:-1]]) & (uv[order[1:], 0] == uv[order[:-1], 0]) & \
+        (uv[order[1:], 1] == uv[order[:-1], 1])
+    if same.any():
+        target = np.minimum.reduceat(order, np.flatnonzero(np.concatenate([[True], ~same])))
+        runs = np.cumsum(np.concatenate([[0], ~same]))
+        remap[order] = target[runs]
+    keep = remap == np.arange(V)
+    new_index = np.cumsum(keep) - 1
+    remap = new_index[remap]
+    corner_verts = remap[corner_verts]
+    uv, vp = uv[keep], vp[keep]
+    edge_verts = corner_edge_index = None
+    if edges:
+        # Edges: those between two boundary-loop vertices may be shared by two cells.
+        edge_list = remap[edge_list]
+        e_remap = np.arange(len(edge_list))
+        sidx = np.flatnonzero(shareable)
+        if len(sidx):
+            a, b = edge_list[sidx, 0], edge_list[sidx, 1]
+            key = np.minimum(a, b) * len(uv) + np.maximum(a, b)
+            _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+            e_remap[sidx] = sidx[first][inverse.reshape(-1)]
+        e_keep = e_remap == np.arange(len(edge_list))
+        e_new = np.cumsum(e_keep) - 1
+        corner_edge_index = e_new[e_remap[corner_edges]].astype(INDEX)
+        edge_verts = edge_list[e_keep].astype(INDEX)
+    loop_starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    starts = np.searchsorted(vp, np.arange(int(vp.max()) + 2)) if len(vp) else np.zeros(1, np.int64)
+    return AdaptiveTopology(
+        rates=rates, edge_rates=edge_rates, collapsed=collapsed, vertex_uv=uv, vertex_patch=vp.astype(INDEX),
+        corner_verts=corner_verts.astype(INDEX), corner_edges=corner_edge_index,
+        edge_verts=edge_verts, loop_starts=loop_starts.astype(INDEX), face_patch=fpatch.astype(INDEX),
+        patch_vertex_starts=starts)
+
+
+@functools.lru_cache(maxsize=4096)
+def _template(nu, nv, edges, collapsed) -> dict:
+    """One cell's faces and edges in local indices, cached (re-plans reuse most templates):
+    uv, corners, sizes, edges, corner_edges, shareable (edges between boundary-loop vertices),
+    nb (boundary-loop vertex count: they come first)."""
+    uv, tri, quad = _patch(nu, nv, dict(zip(EDGES, edges)), collapsed)
+    corners = np.concatenate([quad.ravel(), tri.ravel()]).astype(np.int64)
+    sizes = np.concatenate([np.full(len(quad), 4), np.full(len(tri), 3)]).astype(np.int64)
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    nxt = np.arange(len(corners)) + 1
+    nxt[starts + sizes - 1] = starts
+    a, b = corners, corners[nxt]
+    n = len(uv)
+    key = np.minimum(a, b) * n + np.maximum(a, b)
+    unique, corner_edges = np.unique(key, return_inverse=True)
+    edge_verts = np.stack(np.divmod(unique, n), axis=1)
+    nb = sum(edges)
+    out = {"uv": uv, "corners": corners, "sizes": sizes, "edges": edge_verts, "corner_edges": corner_edges.reshape(-1),
+           "shareable": (edge_verts < nb).all(axis=1), "nb": nb}
+    for x in out.values():
+        if isinstance(x, np.ndarray):
+            x.setflags(write=False)
+    return out
+
+
+def edge_rates_for(rates, shared_edges, collapsed=None) -> np.ndarray:
+    """Edge rates (K, 4) agreed across shared edges: each edge takes the larger of the two
+    sides' interior rates along it.  ``shared_edges``: (position a, edge a, position b, edge b)
+    tuples in patch-list positions (like ``teapot.shared_edges()``, remapped)."""
+    rates = np.asarray(rates, dtype=np.int64).reshape(-1, 2)
+    along = {"u0": 1, "u1": 1, "v0": 0, "v1": 0}
+    out = np.stack([rates[:, along[e]] for e in EDGES], axis=1)
+    for ka, ea, kb, eb, *_ in shared_edges:
+        r = max(rates[ka, along[ea]], rates[kb, along[eb]])
+        out[ka, EDGES.index(ea)] = r
+        out[kb, EDGES.index(eb)] = r
+    if collapsed is not None:
+        for k, c in enumerate(collapsed):
+            if c is not None:
+                out[k, EDGES.index(c)] = rates[k, along[c]]
+    return out
+
+
+def edge_vertices(topo: AdaptiveTopology, k: int, edge: str) -> np.ndarray:
+    """Vertex indices of patch position k's boundary edge ``edge``, ordered by increasing
+    parameter along it (u for v0/v1, v for u0/u1), both corners included."""
+    v0, v1 = topo.patch_vertex_starts[k], topo.patch_vertex_starts[k + 1]
+    uv = topo.vertex_uv[v0:v1]
+    col = 0 if edge[0] == "u" else 1
+    on = np.flatnonzero(uv[:, col] == (0.0 if edge[1] == "0" else 1.0))
+    return v0 + on[np.argsort(uv[on, 1 - col], kind="stable")]

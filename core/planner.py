@@ -1,0 +1,525 @@
+"""Per-patch resolutions of the displaced twin, from the camera (pure numpy, no bpy).
+
+Each patch is planned as SPLIT x SPLIT cells, each with its own rates along u and v (a patch's
+part at a silhouette needs more than its part facing the camera); cells meet crack-free
+(``core.adaptive_topology``), within a patch and across the teapot's 52 shared edges.
+
+The twin is p^ = p + h n sampled at its vertices and interpolated linearly over its triangles.
+For a triangle of parameter widths (du, dv) (the widest extent of its three vertices) the
+linear interpolant of the screen position X(u, v) = pi(T p^(u, v)) is off by at most
+
+    E = 1/8 (A_uu du^2 + 2 A_uv du dv + A_vv dv^2),   A_ab >= max |X_ab| over the triangle
+
+(the interpolation error is -1/2 sum_i lambda_i D^2X[x_i - x, x_i - x]; the lambda-weighted
+variance of u over three points within a width du is at most du^2 / 4).  With interior rates
+(n_u, n_v) every interior triangle has du = 1/n_u, dv = 1/n_v, and so has every transition-strip
+triangle of ``core.adaptive_topology`` (its edge rates are never below the interior rate), so
+E(1/n_u, 1/n_v) <= tolerance is the plan's guarantee.
+
+The A_ab are bounded per cell from
+* the patch's own derivatives, sampled on an S x S grid per cell (they are polynomials of low degree,
+  so a grid's maximum with a margin is their maximum);
+* the pattern's, which may be far finer than the grid: |d~|, |grad d~| and |hess d~| over B are
+  measured once per pattern and settings (``pattern_bounds``, per component) and composed with
+  L, the pole fade and the amplitude: |h_uu| <= |A| sum |l_ui l_uj| max |hess_ij d~| and so on,
+  l_u, l_v the columns of L;
+* the projection: |X_ab| <= |D pi| |T| |p^_ab - h_ab n| + |D pi T n| |h_ab| + |D^2 pi| |T|^2 |p^_a| |p^_b|
+  (the displacement along n is foreshortened by |D pi T n|: to nothing where the surface faces
+  the camera, not at all at a silhouette), with the perspective |D pi| = f/z sqrt(1 + r^2), |D^2 pi| <= 2 f/z^2 sqrt(1 + r^2), r = |(x, y)|/z.
+
+A pattern whose whole screen-space height is under the tolerance is not resolved (its
+interpolation error is at most twice that height; the shading shows it): the plan takes the
+cheaper of "resolve it" and "leave it to the shading" that meets the tolerance.
+
+Cells with no sample in the frame (with a margin of the samples' own spacing) or facing away
+are planned for ``offscreen_scale`` times the tolerance, with a distance-based pixel size
+(f / distance, as Cycles dices off-screen geometry), never below the minimum rate: they still
+cast shadows and show in reflections.  Rates above ``max_rate`` are clamped (reported in
+``saturated``).  The total is capped before anything is built (``PlanTooLarge``).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import adaptive_topology, height, mesh_topology, teapot
+
+# Each patch is planned as SPLIT x SPLIT cells, each with its own rates (so a patch's part at a
+# silhouette can be finer than its part facing the camera).
+SPLIT = 4
+# Samples per cell edge for the patch's own derivatives (bicubic: degree <= 3 per axis).
+SAMPLES = 5
+# Margin on the sampled maxima (SAMPLES^2 points per cell; the projection's factors and the
+# patch's derivatives vary smoothly across a cell).  With 1.1 (and PATTERN_MARGIN 1.05) the
+# measured screen error stays within 0.71 of the tolerance on tests/core/test_planner.py's
+# cameras (max 1.42 px at 2 px, inside the pot's bounding box).
+SAMPLE_MARGIN = 1.1
+# Finite-difference step (parameter units) for the normal's derivatives n_u, n_v.
+NORMAL_STEP = 1e-4
+# Pattern statistics: samples per side of B, and the margin on their maxima.  The Hessian is
+# the forward difference of the analytic gradient over one grid step (so a crease counts as
+# its gradient jump over that step: conservative for any coarser mesh).
+PATTERN_GRID = 256
+PATTERN_MARGIN = 1.05
+OFFSCREEN_SCALE = 4.0  # like Cycles' offscreen_dicing_scale default
+MAX_RATE = 512  # = mesh.build.MAX_RESOLUTION
+MAX_TRIANGLES = 8_000_000  # default cap on the whole twin (about 0.5 GiB in Blender)
+FRONT_MARGIN = 0.25  # radians added to the displaced normal's tilt bound (the samples' spacing)
+
+
+class PlanTooLarge(ValueError):
+    """The plan needs more triangles than allowed; raised before anything is allocated."""
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A camera at the render size: world_to_camera (4 x 4, the camera looking down -Z, +Y up
+    as in Blender), the frame in pixels, and the projection: 'PERSP' with the focal length in
+    pixels, or 'ORTHO' with pixels per world unit.  (cx, cy) is the frame's centre in pixels
+    relative to the optical axis (lens shift)."""
+
+    world_to_camera: np.ndarray
+    width: int
+    height: int
+    kind: str = "PERSP"
+    focal_px: float = 1000.0
+    ortho_px_per_unit: float = 100.0
+    shift_px: tuple = (0.0, 0.0)
+    clip_start: float = 0.1
+
+    def project(self, world_points: np.ndarray):
+        """(pixel x, pixel y, depth) of world points; depth > 0 in front of the camera."""
+        c = np.asarray(world_points, dtype=np.float64) @ self.world_to_camera[:3, :3].T + self.world_to_camera[:3, 3]
+        depth = -c[..., 2]
+        if self.kind == "ORTHO":
+            s = self.ortho_px_per_unit
+            x, y = s * c[..., 0], s * c[..., 1]
+        else:
+            safe = np.where(depth > 1e-12, depth, 1e-12)
+            x, y = self.focal_px * c[..., 0] / safe, self.focal_px * c[..., 1] / safe
+        return x - self.shift_px[0] + self.width / 2, y - self.shift_px[1] + self.height / 2, depth
+
+    def position(self) -> np.ndarray:
+        return np.linalg.inv(self.world_to_camera)[:3, 3]
+
+    def view_direction(self) -> np.ndarray:
+        """Unit direction the camera looks along, world space."""
+        d = np.linalg.inv(self.world_to_camera)[:3, :3] @ np.array([0.0, 0.0, -1.0])
+        return d / np.linalg.norm(d)
+
+
+@dataclass
+class Plan:
+    """Rates per cell (``split`` x ``split`` cells per patch, see ``cells``; patches in the
+    order of ``patches``) and what they promise.  A cell's rate n is n segments across the
+    cell, n split segments per patch edge at that density."""
+
+    patches: tuple  # teapot patch ids
+    split: int
+    rates: np.ndarray  # (C, 2) interior (n_u, n_v) per cell
+    edge_rates: np.ndarray  # (C, 4) per adaptive_topology.EDGES
+    visible: np.ndarray  # (C,) bool: planned at the full tolerance
+    bound_px: np.ndarray  # (C,) the error bound of the chosen rates (pixels; off-screen: scaled)
+    saturated: np.ndarray  # (C,) bool: clamped at max_rate (the bound may exceed the tolerance)
+    tolerance_px: float
+    offscreen_scale: float
+    triangles: int
+    vertices: int  # before the cells of a patch are welded: an upper bound (for the memory check)
+    faces: int
+    collapsed: tuple = field(default=())
+
+    def patch_rates(self) -> np.ndarray:
+        """(K, 2) segments per patch edge at each patch's densest cell (cell rate x split)."""
+        r = self.rates.reshape(len(self.patches), -1, 2).max(axis=1)
+        return r * self.split
+
+    def summary(self) -> dict:
+        """Rates in segments per patch edge (cell rate x split), over all cells."""
+        r = self.rates * self.split
+        return {"min": int(r.min()), "median": float(np.median(r)), "max": int(r.max()),
+                "triangles": int(self.triangles), "visible_cells": int(self.visible.sum()),
+                "cells": int(len(self.rates)), "saturated_cells": int(self.saturated.sum())}
+
+    def topology(self, edges: bool = True):
+        """The twin's ``adaptive_topology.AdaptiveTopology`` for this plan (``edges=False``:
+        without edge arrays, for Blender to derive)."""
+        cell_patch, origin, scale = cells(self.patches, self.split)
+        return adaptive_topology.build(self.rates, self.edge_rates, self.collapsed, cell_patch, origin,
+                                       np.full(len(cell_patch), scale), edges=edges)
+
+    def to_dict(self) -> dict:
+        """Plain lists and numbers (for a custom property or JSON)."""
+        return {"patches": [int(k) for k in self.patches], "split": int(self.split), "rates": self.rates.tolist(),
+                "edge_rates": self.edge_rates.tolist(), "visible": [bool(x) for x in self.visible],
+                "bound_px": [float(x) for x in self.bound_px], "saturated": [bool(x) for x in self.saturated],
+                "tolerance_px": float(self.tolerance_px), "offscreen_scale": float(self.offscreen_scale),
+                "triangles": int(self.triangles), "vertices": int(self.vertices), "faces": int(self.faces)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Plan":
+        patches = tuple(int(k) for k in d["patches"])
+        split = int(d["split"])
+        return cls(patches=patches, split=split, rates=np.array(d["rates"], dtype=np.int64).reshape(-1, 2),
+                   edge_rates=np.array(d["edge_rates"], dtype=np.int64).reshape(-1, 4),
+                   visible=np.array(d["visible"], dtype=bool), bound_px=np.array(d["bound_px"], dtype=np.float64),
+                   saturated=np.array(d["saturated"], dtype=bool), tolerance_px=float(d["tolerance_px"]),
+                   offscreen_scale=float(d["offscreen_scale"]), triangles=int(d["triangles"]),
+                   vertices=int(d["vertices"]), faces=int(d["faces"]), collapsed=cell_collapsed(patches, split))
+
+
+def collapsed_of(patches) -> tuple:
+    edges = teapot.collapsed_edges()
+    return tuple(mesh_topology.single_edge(edges[int(k)]) for k in patches)
+
+
+def shared_edges_of(patches) -> list:
+    """teapot.shared_edges() among ``patches``, as positions in that list."""
+    where = {int(k): i for i, k in enumerate(patches)}
+    return [(where[ka], ea, where[kb], eb, rev) for ka, ea, kb, eb, rev in teapot.shared_edges()
+            if ka in where and kb in where]
+
+
+# -- the pattern's own bounds -----------------------------------------------------------------
+
+def _pattern_key(settings: height.HeightSettings):
+    pattern = settings.pattern_obj()
+    return (pattern, tuple(sorted(settings.param_values(pattern).items())),
+            tuple(float(x) for x in settings.period_min), tuple(float(x) for x in settings.period_max))
+
+
+@functools.lru_cache(maxsize=32)
+def _pattern_bounds(key) -> dict:
+    pattern, params, lo, hi = key
+    unit = height.HeightSettings(pattern=pattern, amplitude=1.0, matrix=(1.0, 0.0, 0.0, 1.0), offset=(0.0, 0.0),
+                                 period_min=lo, period_max=hi, pole_fade=0.0, params=dict(params))
+    n = PATTERN_GRID
+    wx, wy = hi[0] - lo[0], hi[1] - lo[1]
+    # An irrational offset keeps the grid off the patterns' own lattices.
+    t = (np.arange(n) + 0.381966) / n
+    x, y = np.meshgrid(lo[0] + wx * t, lo[1] + wy * t)
+    step_x, step_y = wx / n, wy / n
+    uv = np.stack([np.concatenate([x, x + step_x, x]), np.concatenate([y, y, y + step_y])], axis=-1)
+    d, gx, gy = height.evaluate(unit, uv)  # with L = I, t = 0: d~ and its gradient in B
+    d0 = np.split(d, 3)[0]
+    gx0, gxx, gxy = np.split(gx, 3)
+    gy0, gyx, gyy = np.split(gy, 3)
+    hxx, hyy = (gxx - gx0) / step_x, (gyy - gy0) / step_y
+    hxy = 0.5 * ((gxy - gx0) / step_y + (gyx - gy0) / step_x)
+
+    def peak(a):
+        a = np.abs(a[np.isfinite(a)])
+        return PATTERN_MARGIN * float(a.max()) if a.size else 0.0
+
+    return {"d": peak(d0), "x": peak(gx0), "y": peak(gy0), "xx": peak(hxx), "xy": peak(hxy), "yy": peak(hyy)}
+
+
+def pattern_bounds(settings: height.HeightSettings) -> dict:
+    """Maxima over B of |d~| ('d'), of each gradient component ('x', 'y') and of each Hessian
+    entry ('xx', 'xy', 'yy'), with the settings' parameters (cached per pattern and B)."""
+    settings.validate()
+    return _pattern_bounds(_pattern_key(settings))
+
+
+def height_bounds(settings: height.HeightSettings, size: float = 1.0) -> dict:
+    """Bounds on h = amplitude d~(f(L (u, v) + t)) and its derivatives in (u, v) (without the
+    pole fade), in units of the size-1 teapot: keys 'h', 'u', 'v', 'uu', 'uv', 'vv'.
+    The chain rule with L's entries: h_uu = l_u^T hess l_u <= sum |l_ui l_uj| max |hess_ij|."""
+    b = pattern_bounds(settings)
+    amp = abs(float(settings.amplitude)) / float(size)
+    m00, m01, m10, m11 = (abs(float(x)) for x in settings.matrix)  # row-major L
+    lu, lv = (m00, m10), (m01, m11)  # columns: ds/du, ds/dv
+
+    def second(a, c):
+        return a[0] * c[0] * b["xx"] + (a[0] * c[1] + a[1] * c[0]) * b["xy"] + a[1] * c[1] * b["yy"]
+
+    return {"h": amp * b["d"], "u": amp * (lu[0] * b["x"] + lu[1] * b["y"]),
+            "v": amp * (lv[0] * b["x"] + lv[1] * b["y"]), "uu": amp * second(lu, lu),
+            "uv": amp * second(lu, lv), "vv": amp * second(lv, lv)}
+
+
+# -- samples of the patches --------------------------------------------------------------------
+
+def cells(patches, split: int):
+    """(cell_patch (C,), origin (C, 2), scale) of every patch cut into split x split cells:
+    cell c = k split^2 + j split + i covers u in [i, i+1]/split, v in [j, j+1]/split."""
+    k, j, i = np.meshgrid(np.arange(len(patches)), np.arange(split), np.arange(split), indexing="ij")
+    origin = np.stack([i.ravel(), j.ravel()], axis=1) / split
+    return k.ravel(), origin, 1.0 / split
+
+
+def cell_edges(patches, split: int):
+    """Shared cell edges (cell a, edge a, cell b, edge b): between the cells of a patch, and
+    across the teapot's shared patch edges (``shared_edges_of``), cell by cell."""
+    S = split
+    out = []
+
+    def cell(k, i, j):
+        return (k * S + j) * S + i
+
+    for k in range(len(patches)):
+        for j in range(S):
+            for i in range(S):
+                if i + 1 < S:
+                    out.append((cell(k, i, j), "u1", cell(k, i + 1, j), "u0"))
+                if j + 1 < S:
+                    out.append((cell(k, i, j), "v1", cell(k, i, j + 1), "v0"))
+    along = {"u0": lambda k, m: cell(k, 0, m), "u1": lambda k, m: cell(k, S - 1, m),
+             "v0": lambda k, m: cell(k, m, 0), "v1": lambda k, m: cell(k, m, S - 1)}
+    for ka, ea, kb, eb, rev in shared_edges_of(patches):
+        for m in range(S):
+            out.append((along[ea](ka, m), ea, along[eb](kb, S - 1 - m if rev else m), eb))
+    return out
+
+
+def cell_collapsed(patches, split: int) -> tuple:
+    """Per cell: the patch's collapsed edge where the cell lies on it, else None."""
+    S = split
+    out = []
+    for c in collapsed_of(patches):
+        for j in range(S):
+            for i in range(S):
+                on = {"u0": i == 0, "u1": i == S - 1, "v0": j == 0, "v1": j == S - 1}
+                out.append(c if c is not None and on[c] else None)
+    return tuple(out)
+
+
+@functools.lru_cache(maxsize=8)
+def _cell_samples(patches: tuple, split: int, samples: int):
+    """Per cell, samples x samples interior points: p, |p_a|, |p_ab|, n, |n_a| (object space,
+    size 1, derivatives in patch parameters)."""
+    t = (np.arange(samples) + 0.5) / samples  # interior: no sample exactly on a pole
+    tu, tv = np.meshgrid(t, t)
+    cell_patch, origin, scale = cells(patches, split)
+    k = np.repeat(np.asarray(patches)[cell_patch], samples * samples)
+    u = (origin[:, None, 0] + scale * tu.ravel()[None, :]).ravel()
+    v = (origin[:, None, 1] + scale * tv.ravel()[None, :]).ravel()
+    d = teapot.evaluate_points(k, u, v)
+    h = NORMAL_STEP
+    nu = (teapot.evaluate_points(k, u + h, v)["normal"] - teapot.evaluate_points(k, u - h, v)["normal"]) / (2 * h)
+    nv = (teapot.evaluate_points(k, u, v + h)["normal"] - teapot.evaluate_points(k, u, v - h)["normal"]) / (2 * h)
+    shape = (len(cell_patch), samples * samples)
+
+    def norm(a):
+        return np.linalg.norm(a, axis=-1).reshape(shape)
+
+    out = {"position": d["position"].reshape(shape + (3,)), "normal": d["normal"].reshape(shape + (3,)),
+           "pu": norm(d["dp_du"]), "pv": norm(d["dp_dv"]), "puu": norm(d["d2p_du2"]), "puv": norm(d["d2p_dudv"]),
+           "pvv": norm(d["d2p_dv2"]), "nu": norm(nu), "nv": norm(nv)}
+    for a in out.values():
+        a.setflags(write=False)
+    return out
+
+
+# -- the planner -------------------------------------------------------------------------------
+
+def _solve(A_uu, A_uv, A_vv, tol):
+    """Smallest n_u n_v (real) with 1/8 (A_uu/n_u^2 + 2 A_uv/(n_u n_v) + A_vv/n_v^2) <= tol:
+    n_u : n_v = sqrt(A_uu) : sqrt(A_vv) minimises the product."""
+    eps = 1e-30
+    a = np.sqrt(np.maximum(A_uu, eps))
+    b = np.sqrt(np.maximum(A_vv, eps))
+    k = A_uu / a ** 2 + 2 * A_uv / (a * b) + A_vv / b ** 2
+    s = np.sqrt(k / (8.0 * np.maximum(tol, eps)))
+    return s * a, s * b
+
+
+def _bound(A_uu, A_uv, A_vv, nu, nv):
+    return (A_uu / nu ** 2 + 2 * A_uv / (nu * nv) + A_vv / nv ** 2) / 8.0
+
+
+def _rates(A, cap, tol, max_rate):
+    """Integer rates meeting geometry + min(pattern, cap) <= tol, the cheaper of resolving the
+    pattern or not (where its whole height is under the tolerance); (rates (K, 2), bound)."""
+    (gu, guv, gv), (fu, fuv, fv) = A  # geometry-only and full second-derivative bounds
+    nu1, nv1 = _solve(fu, fuv, fv, tol)
+    slack = tol - cap
+    ok = slack > 0
+    nu2, nv2 = _solve(gu, guv, gv, np.where(ok, slack, 1.0))
+    use2 = ok & (nu2 * nv2 < nu1 * nv1)
+    nu = np.where(use2, nu2, nu1)
+    nv = np.where(use2, nv2, nv1)
+    rates = np.stack([nu, nv], axis=1)
+    rates = np.clip(np.ceil(rates - 1e-9), adaptive_topology.MIN_RATE, max_rate).astype(np.int64)
+    r_u, r_v = rates[:, 0].astype(np.float64), rates[:, 1].astype(np.float64)
+    bound = np.minimum(_bound(fu, fuv, fv, r_u, r_v), _bound(gu, guv, gv, r_u, r_v) + cap)
+    return rates, bound
+
+
+def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, size: float = 1.0,
+         tolerance_px: float = 1.0, patches=None, offscreen_scale: float = OFFSCREEN_SCALE,
+         max_rate: int = MAX_RATE, max_triangles: int = MAX_TRIANGLES, split: int = SPLIT) -> Plan:
+    """Rates for the twin of a teapot of ``size`` with ``object_matrix`` (object to world) seen
+    by ``camera``, so that its triangles stay within ``tolerance_px`` of p + h n on screen."""
+    tol = float(tolerance_px)
+    if not (math.isfinite(tol) and tol > 0):
+        raise ValueError(f"the pixel size must be a positive number, got {tolerance_px!r}")
+    if not (math.isfinite(offscreen_scale) and offscreen_scale >= 1):
+        raise ValueError(f"the off-screen scale must be at least 1, got {offscreen_scale!r}")
+    settings.validate()
+    patches = tuple(int(k) for k in (range(32) if patches is None else patches))
+    M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
+    if M.shape != (4, 4) or not np.isfinite(M).all():
+        raise ValueError("the object matrix must be a finite 4 x 4 matrix")
+    lin = M[:3, :3] * float(size)
+    if abs(np.linalg.det(lin)) < 1e-300:
+        raise ValueError("the object's transform is singular (zero scale)")
+    W = camera.world_to_camera
+    sigma = float(np.linalg.norm(W[:3, :3] @ lin, 2))  # |T| on object-space vectors (size 1 teapot)
+
+    split = int(split)
+    if not 1 <= split <= 16:
+        raise ValueError(f"split must be between 1 and 16, got {split!r}")
+    s = _cell_samples(patches, split, SAMPLES)
+    cell_patch, _, _ = cells(patches, split)
+    max_rate = max(adaptive_topology.MIN_RATE, int(max_rate) // split)
+    hb = height_bounds(settings, size)
+    amp, D = abs(float(settings.amplitude)) / float(size), pattern_bounds(settings)["d"]
+    fade = float(settings.pole_fade)
+    axes = np.array([teapot.pole_axis(k)[:2] for k in patches])[cell_patch]  # (C, 2)
+    # The pole fade w (a smoothstep of width ``fade``): |w'| <= 1.5 / fade, |w''| <= 6 / fade^2.
+    w1, w2 = (1.5 / fade, 6.0 / fade ** 2) if fade > 0 else (0.0, 0.0)
+    wu, wv = np.abs(axes[:, 0]) * w1, np.abs(axes[:, 1]) * w1
+    wuu, wuv, wvv = axes[:, 0] ** 2 * w2, np.abs(axes[:, 0] * axes[:, 1]) * w2, axes[:, 1] ** 2 * w2
+    hmax = hb["h"]
+    # h = amplitude w d: product rule on the bounds, per patch (broadcast over samples).
+    hu = (hb["u"] + amp * D * wu)[:, None]
+    hv = (hb["v"] + amp * D * wv)[:, None]
+    huu = (hb["uu"] + 2 * hb["u"] * wu + amp * D * wuu)[:, None]
+    huv = (hb["uv"] + hb["u"] * wv + hb["v"] * wu + amp * D * wuv)[:, None]
+    hvv = (hb["vv"] + 2 * hb["v"] * wv + amp * D * wvv)[:, None]
+    # |p^_a| bounds, and |p^_ab| less its h_ab n term (which is projected along n, below).
+    Pu = s["pu"] + hu + hmax * s["nu"]
+    Pv = s["pv"] + hv + hmax * s["nv"]
+    Ruu = s["puu"] + 2 * hu * s["nu"] + hmax * s["nu"] ** 2
+    Ruv = s["puv"] + hu * s["nv"] + hv * s["nu"] + hmax * s["nu"] * s["nv"]
+    Rvv = s["pvv"] + 2 * hv * s["nv"] + hmax * s["nv"] ** 2
+    Huu, Huv, Hvv = (np.broadcast_to(x, Pu.shape) for x in (huu, huv, hvv))
+
+    # Where the samples are on screen.
+    world = s["position"] @ lin.T + M[:3, 3]
+    px, py, depth = camera.project(world)
+    normal_w = s["normal"] @ np.linalg.inv(lin)  # inverse transpose, row vectors
+    normal_w /= np.linalg.norm(normal_w, axis=-1, keepdims=True)
+    if camera.kind == "ORTHO":
+        to_cam = np.broadcast_to(-camera.view_direction(), world.shape)
+        dist = np.full(depth.shape, np.inf)
+    else:
+        to_cam = camera.position() - world
+        dist = np.linalg.norm(to_cam, axis=-1)
+        to_cam = to_cam / np.maximum(dist, 1e-300)[..., None]
+    # The displaced surface's normal tilts from n by up to atan(|h_u|/|p_u| + |h_v|/|p_v|): a
+    # sample counts as facing the camera if some tilt that large (plus a margin) turns it so.
+    tilt = np.arctan((hu / np.maximum(s["pu"], 1e-12) + hv / np.maximum(s["pv"], 1e-12)))
+    facing = np.einsum("...i,...i->...", normal_w, to_cam) > -np.sin(np.minimum(tilt + FRONT_MARGIN, np.pi / 2))
+    near = max(float(camera.clip_start), 1e-9)
+    # Frame margin: the samples' own spacing on screen (a patch peeking in between samples).
+    grid = np.stack([px, py], axis=-1).reshape(len(cell_patch), SAMPLES, SAMPLES, 2)
+    spacing = np.maximum(np.linalg.norm(np.diff(grid, axis=1), axis=-1).max(axis=(1, 2)),
+                         np.linalg.norm(np.diff(grid, axis=2), axis=-1).max(axis=(1, 2)))
+    spacing = np.where(np.isfinite(spacing), spacing, 0.0)[:, None]
+    in_front = depth > near
+    in_frame = in_front & (px > -spacing) & (px < camera.width + spacing) & (py > -spacing) & (py < camera.height + spacing)
+    visible_sample = in_frame & facing
+    visible = visible_sample.any(axis=1)
+
+    # The displacement's direction in camera space, and how long it looks on screen: facing
+    # the camera it is foreshortened to nothing, at a silhouette it shows in full.
+    n_cam = (s["normal"] @ lin.T) @ W[:3, :3].T
+    cam = (world @ W[:3, :3].T) + W[:3, 3]
+    if camera.kind == "ORTHO":
+        c1 = np.full(depth.shape, camera.ortho_px_per_unit)
+        c2 = np.zeros(depth.shape)
+        cn = camera.ortho_px_per_unit * np.hypot(n_cam[..., 0], n_cam[..., 1])
+        c1_off = c1
+    else:
+        z = np.maximum(depth, near)
+        r = np.sqrt(cam[..., 0] ** 2 + cam[..., 1] ** 2) / z
+        c1 = camera.focal_px / z * np.sqrt(1 + r * r)
+        c2 = 2.0 * camera.focal_px / z ** 2 * np.sqrt(1 + r * r)
+        # D pi v = f/z (v_x - x v_z / z, v_y - y v_z / z) with z the depth (-z_camera).
+        cn = camera.focal_px / z * np.hypot(n_cam[..., 0] + cam[..., 0] * n_cam[..., 2] / z,
+                                            n_cam[..., 1] + cam[..., 1] * n_cam[..., 2] / z)
+        c1_off = camera.focal_px / np.maximum(dist, near)
+
+    def A(c1, c2, cn, mask, with_pattern=True):
+        """Per patch max over the masked samples of the three |X_ab| bounds."""
+        if with_pattern:
+            parts = ((Ruu, Huu, Pu, Pu), (Ruv, Huv, Pu, Pv), (Rvv, Hvv, Pv, Pv))
+        else:
+            parts = ((s["puu"], 0.0, s["pu"], s["pu"]), (s["puv"], 0.0, s["pu"], s["pv"]),
+                     (s["pvv"], 0.0, s["pv"], s["pv"]))
+        out = []
+        for rest, along_n, x, y in parts:
+            val = c1 * sigma * rest + cn * along_n + c2 * sigma * sigma * x * y
+            # per cell-local parameter (1/split of the patch's): A / split^2
+            out.append(SAMPLE_MARGIN * np.where(mask, val, 0.0).max(axis=1) / split ** 2)
+        return out
+
+    everywhere = np.ones(depth.shape, dtype=bool)
+    # Visible patches: the perspective bound over their in-frame samples, full tolerance.
+    vis_A = (A(c1, c2, cn, in_frame, False), A(c1, c2, cn, in_frame, True))
+    # Not resolving the pattern errs by at most twice its screen height (plus its tilt of n).
+    vis_cap = 2.2 * hmax * np.where(in_frame, cn + c1 * sigma * hmax * (s["nu"] + s["nv"]), 0.0).max(axis=1) * SAMPLE_MARGIN
+    rates_v, bound_v = _rates(vis_A, vis_cap, tol, max_rate)
+    # Every patch: the distance-based bound over all samples at the off-screen tolerance.
+    off_A = (A(c1_off, 0.0, c1_off * sigma, everywhere, False), A(c1_off, 0.0, c1_off * sigma, everywhere, True))
+    off_cap = 2.2 * sigma * hmax * c1_off.max(axis=1) * SAMPLE_MARGIN
+    rates_o, bound_o = _rates(off_A, off_cap, tol * offscreen_scale, max_rate)
+    rates = np.where(visible[:, None], np.maximum(rates_v, rates_o), rates_o)
+    bound = np.where(visible, bound_v, bound_o)
+    saturated = np.where(visible, _rates(vis_A, vis_cap, tol, 10 ** 9)[0].max(axis=1) > max_rate,
+                         _rates(off_A, off_cap, tol * offscreen_scale, 10 ** 9)[0].max(axis=1) > max_rate)
+    # Recompute the bound for the rates finally chosen (max of both plans).
+    ru, rv = rates[:, 0].astype(float), rates[:, 1].astype(float)
+    (gu, guv, gv), (fu, fuv, fv) = vis_A
+    vis_bound = np.minimum(_bound(fu, fuv, fv, ru, rv), _bound(gu, guv, gv, ru, rv) + vis_cap)
+    bound = np.where(visible, vis_bound, bound)
+    return _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles)
+
+
+def _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles) -> Plan:
+    collapsed = cell_collapsed(patches, split)
+    edge_rates = adaptive_topology.edge_rates_for(rates, cell_edges(patches, split), collapsed)
+    vertices, faces, triangles = adaptive_topology.counts(rates, edge_rates, collapsed)
+    if triangles > max_triangles:
+        raise PlanTooLarge(
+            f"the adaptive twin would need {triangles:,} triangles at this pixel size (limit "
+            f"{max_triangles:,}); raise the pixel size or move the camera back")
+    return Plan(patches=patches, split=split, rates=rates, edge_rates=edge_rates, visible=np.asarray(visible, dtype=bool),
+                bound_px=np.asarray(bound, dtype=np.float64), saturated=np.asarray(saturated, dtype=bool),
+                tolerance_px=tol, offscreen_scale=float(offscreen_scale), triangles=triangles,
+                vertices=vertices, faces=faces, collapsed=collapsed)
+
+
+def union(plans, max_triangles: int = MAX_TRIANGLES) -> Plan:
+    """One plan good for every frame of a range: per patch the largest rates of the plans."""
+    plans = list(plans)
+    if not plans:
+        raise ValueError("no plans to combine")
+    first = plans[0]
+    for p in plans[1:]:
+        if p.patches != first.patches or p.split != first.split:
+            raise ValueError("plans of different patch sets cannot be combined")
+    rates = np.max([p.rates for p in plans], axis=0)
+    visible = np.any([p.visible for p in plans], axis=0)
+    bound = np.max([p.bound_px for p in plans], axis=0)
+    saturated = np.any([p.saturated for p in plans], axis=0)
+    return _finish(first.patches, first.split, rates, visible, bound, saturated, first.tolerance_px,
+                   first.offscreen_scale, max_triangles)
+
+
+def uniform(resolution: int, patches=None) -> Plan:
+    """The plan of a uniform twin (every rate ``resolution``), for comparisons."""
+    patches = tuple(int(k) for k in (range(32) if patches is None else patches))
+    n = max(int(resolution), adaptive_topology.MIN_RATE)
+    rates = np.full((len(patches), 2), n, dtype=np.int64)
+    k = len(patches)
+    return _finish(patches, 1, rates, np.ones(k, bool), np.zeros(k), np.zeros(k, bool), 0.0, 1.0, 10 ** 12)
+
+
+__all__ = ["Camera", "Plan", "PlanTooLarge", "plan", "union", "uniform", "pattern_bounds", "OFFSCREEN_SCALE",
+           "MAX_RATE", "MAX_TRIANGLES"]

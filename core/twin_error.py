@@ -1,0 +1,81 @@
+"""How far a displaced twin's triangles are from the exact p^ = p + h n, on screen (numpy).
+
+The measurement behind the adaptive twin's targets and tests, independent of the planner's
+bound: points are taken inside every triangle (barycentric samples), the mesh's point there is
+the linear interpolation of its vertices' p^, the exact point is p^ at the interpolated (u, v),
+and both are projected with the camera.  Only samples inside the frame, in front of the camera
+and facing it (the exact displaced normal, not occlusion-tested: hidden front faces count too)
+are kept.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import bump, height, teapot
+
+# Barycentric samples per triangle: the centroid, the edge midpoints (where linear
+# interpolation errs most along an edge) and three points between.
+BARYCENTRIC = np.array([[1 / 3, 1 / 3, 1 / 3], [0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.5, 0.0, 0.5],
+                        [2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
+
+
+def triangles(topo) -> np.ndarray:
+    """(T, 3) vertex indices of the topology's faces, quads split along their 0-2 diagonal."""
+    sizes = np.diff(np.append(topo.loop_starts, len(topo.corner_verts)))
+    cv = topo.corner_verts
+    tri = topo.loop_starts[sizes == 3]
+    quad = topo.loop_starts[sizes == 4]
+    out = [np.stack([cv[tri], cv[tri + 1], cv[tri + 2]], axis=1),
+           np.stack([cv[quad], cv[quad + 1], cv[quad + 2]], axis=1),
+           np.stack([cv[quad], cv[quad + 2], cv[quad + 3]], axis=1)]
+    return np.concatenate(out)
+
+
+def _surface(settings, patch, uv, size):
+    d = teapot.evaluate_points(patch, uv[:, 0], uv[:, 1])
+    pole = np.array([teapot.pole_axis(k) for k in range(32)])[patch]
+    h, hu, hv = height.evaluate(settings, uv, pole)
+    for key in ("position", "dp_du", "dp_dv", "d2p_du2", "d2p_dudv", "d2p_dv2"):
+        d[key] = d[key] * size
+    return bump.displaced_position(d, h), d, h, hu, hv
+
+
+def screen_errors(settings, camera, topo, patch_ids, object_matrix=None, size: float = 1.0,
+                  max_triangles: int | None = None, seed: int = 0, where: bool = False):
+    """Screen distances (pixels) at the visible samples of the twin ``topo`` (an
+    ``adaptive_topology.AdaptiveTopology``) whose patch positions map to ``patch_ids``;
+    ``max_triangles`` takes a random subset of the triangles (None: all).  With ``where``,
+    also the (patch id, u, v) of every kept sample: (errors, patch, uv)."""
+    M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
+    patch_ids = np.asarray(patch_ids)
+    tri = triangles(topo)
+    if max_triangles is not None and len(tri) > max_triangles:
+        tri = tri[np.random.default_rng(seed).choice(len(tri), max_triangles, replace=False)]
+    vpatch = patch_ids[topo.vertex_patch]
+    used = np.unique(tri)
+    vert_p = np.full((topo.vertex_count, 3), np.nan)
+    vert_p[used] = _surface(settings, vpatch[used], topo.vertex_uv[used], size)[0]
+    out, at_patch, at_uv = [], [], []
+    for w in BARYCENTRIC:
+        uv = np.einsum("k,tkx->tx", w, topo.vertex_uv[tri])
+        mesh_p = np.einsum("k,tkx->tx", w, vert_p[tri])
+        patch = vpatch[tri[:, 0]]
+        exact, d, h, hu, hv = _surface(settings, patch, uv, size)
+        normal = bump.transform_normal(M, bump.displaced_normal(d, h, hu, hv))
+        world_e = exact @ M[:3, :3].T + M[:3, 3]
+        world_m = mesh_p @ M[:3, :3].T + M[:3, 3]
+        xe, ye, de = camera.project(world_e)
+        xm, ym, _ = camera.project(world_m)
+        if camera.kind == "ORTHO":
+            to_cam = -camera.view_direction()
+        else:
+            to_cam = camera.position() - world_e
+        facing = np.einsum("ti,ti->t", normal, np.broadcast_to(to_cam, normal.shape)) > 0
+        keep = facing & (de > camera.clip_start) & (xe >= 0) & (xe <= camera.width) & (ye >= 0) & (ye <= camera.height)
+        out.append(np.hypot(xe - xm, ye - ym)[keep])
+        at_patch.append(patch[keep])
+        at_uv.append(uv[keep])
+    if where:
+        return np.concatenate(out), np.concatenate(at_patch), np.concatenate(at_uv)
+    return np.concatenate(out)

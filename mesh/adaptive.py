@@ -1,0 +1,63 @@
+"""The adaptive twin's mesh: the cells and rates of a ``core.planner.Plan`` meshed crack-free
+(``core.adaptive_topology``), with exactly the uniform teapot's attributes, written by the same
+code (``build.point_arrays`` and ``build.write_mesh``)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import bpy
+import numpy as np
+
+from ..core import planner
+from . import build, memory
+
+# Mesh custom property: the plan (``Plan.to_dict()`` as JSON) the mesh was built from.
+PLAN_KEY = "analytic_bump_plan"
+
+
+def check_memory(plan: planner.Plan) -> int:
+    """Estimated bytes (MeshTooLarge if they do not fit), from the plan's counts alone."""
+    faces, triangles = plan.faces, plan.triangles
+    corners = triangles + 2 * faces  # quads q and triangles t: T = 2q + t, F = q + t
+    edges = plan.vertices + faces  # Euler's formula for a disc per patch, plus slack
+    return memory.check(plan.vertices, edges, corners, faces, what="The adaptive twin")
+
+
+def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Teapot · Adaptive",
+                  timings: dict | None = None) -> bpy.types.Mesh:
+    """A new Mesh datablock of the plan's patches at its rates, scaled by ``size``; the plan is
+    stored as ``PLAN_KEY`` and the teapot's parameters as ``build.PARAMETERS_KEY``.  Refused
+    before anything is allocated when it would not fit in memory."""
+    parts = build.part_names(parts)
+    size = float(size)
+    if not (math.isfinite(size) and size > 0.0):
+        raise ValueError(f"size must be a positive number, got {size!r}")
+    ids = np.asarray(plan.patches)
+    check_memory(plan)
+    clock = build._Clock(timings)
+    topo = plan.topology(edges=False)  # Blender derives the edges (faster than numpy here)
+    clock.lap("topology")
+    arrays = build.point_arrays(ids[topo.vertex_patch], topo.vertex_uv, size)
+    clock.lap("evaluation")
+    mesh = bpy.data.meshes.new(name)
+    try:
+        build.write_mesh(mesh, topo, arrays, ids, size, clock)
+        mesh[build.PARAMETERS_KEY] = {"resolution": int(plan.patch_rates().max()), "parts": parts, "size": size}
+        mesh[PLAN_KEY] = json.dumps(plan.to_dict())
+    except BaseException:
+        bpy.data.meshes.remove(mesh)
+        raise
+    return mesh
+
+
+def stored_plan(mesh) -> planner.Plan | None:
+    """The plan a twin's mesh was built from, or None (a uniform twin)."""
+    text = mesh.get(PLAN_KEY) if mesh is not None else None
+    if not text:
+        return None
+    try:
+        return planner.Plan.from_dict(json.loads(text))
+    except (ValueError, KeyError, TypeError):
+        return None

@@ -1,0 +1,63 @@
+"""Cycles' adaptive subdivision (dicing at render time), across Blender versions: the one place
+where the API difference lives.
+
+Cycles dices a mesh itself when a Subdivision Surface modifier is the *last* in the stack with
+adaptive subdivision on (a modifier after it silently turns adaptive off); the material's
+Displacement output then moves the diced vertices.
+* 4.2-4.5: an experimental feature.  ``scene.cycles.feature_set = 'EXPERIMENTAL'``,
+  ``object.cycles.use_adaptive_subdivision``, and the dicing rate in pixels is the scene's
+  ``cycles.dicing_rate`` (times the object's ``cycles.dicing_rate``, left at 1).
+* 5.0 on: no feature set; the modifier's own ``use_adaptive_subdivision``, ``adaptive_space``
+  ('PIXEL') and ``adaptive_pixel_size``.
+Baking turns adaptive subdivision off (Cycles' own rule), so it is tested by rendering.
+"""
+
+import bpy
+
+MODIFIER_NAME = "AB Adaptive Subdivision"
+MODIFIER_ON_MODIFIER = (5, 0, 0)  # first Blender with adaptive subdivision on the modifier
+
+
+def adaptive_on_modifier() -> bool:
+    return bpy.app.version >= MODIFIER_ON_MODIFIER
+
+
+def use_adaptive_subdivision(scene, ob, pixel_size: float = 1.0, subdivision_type: str = "SIMPLE"):
+    """Make Cycles dice ``ob`` at render time to about ``pixel_size`` pixels per micro-polygon
+    edge: a Subdivision Surface modifier (``subdivision_type``: 'SIMPLE' keeps the base shape,
+    'CATMULL_CLARK' dices the smoothed limit surface) last in ``ob``'s stack, adaptive.  Returns
+    the modifier.  On 4.2-4.5 this also switches the scene to the experimental feature set and
+    sets the scene's dicing rate (one rate for the scene there: the last call wins)."""
+    if not pixel_size > 0:
+        raise ValueError(f"the dicing rate must be a positive number of pixels, got {pixel_size!r}")
+    mod = ob.modifiers.get(MODIFIER_NAME)
+    if mod is None or mod.type != "SUBSURF":
+        mod = ob.modifiers.new(MODIFIER_NAME, "SUBSURF")
+    mod.subdivision_type = subdivision_type
+    mod.levels = 0  # the viewport shows the base mesh; Cycles dices for the render
+    mod.render_levels = 0
+    last = len(ob.modifiers) - 1
+    index = list(ob.modifiers).index(mod)
+    if index != last:
+        ob.modifiers.move(index, last)
+    if adaptive_on_modifier():
+        mod.use_adaptive_subdivision = True
+        mod.adaptive_space = "PIXEL"
+        mod.adaptive_pixel_size = pixel_size
+    else:
+        scene.cycles.feature_set = "EXPERIMENTAL"
+        ob.cycles.use_adaptive_subdivision = True
+        ob.cycles.dicing_rate = 1.0
+        scene.cycles.dicing_rate = pixel_size
+    return mod
+
+
+def is_adaptive(ob) -> bool:
+    """True when Cycles will dice ``ob`` adaptively (the modifier is last and switched on)."""
+    mod = ob.modifiers.get(MODIFIER_NAME)
+    if mod is None or not len(ob.modifiers) or ob.modifiers[-1] != mod:
+        return False
+    if adaptive_on_modifier():
+        return bool(mod.use_adaptive_subdivision)
+    scene_ok = all(s.cycles.feature_set == "EXPERIMENTAL" for s in ob.users_scene)
+    return bool(ob.cycles.use_adaptive_subdivision) and scene_ok

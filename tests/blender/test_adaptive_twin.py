@@ -1,0 +1,163 @@
+"""The camera-adaptive displaced twin (issue 8): crack-free across shared patch edges after
+displacement, as many triangles as planned, the same attributes as the uniform teapot, Re-plan
+after a camera move, and a message (not a traceback) without a camera."""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from .conftest import addon_modules  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def ab(addon):
+    return addon_modules(addon, teapot="core.teapot", topo="core.adaptive_topology", planner="core.planner",
+                         adaptive="mesh.adaptive", twin_plan="bump.twin_plan", twin="bump.twin",
+                         twin_panel="ui.twin_panel")
+
+
+def add_camera(scene, location=(0.0, -24.0, 9.0), target=(0.0, 0.0, 1.5)):
+    from mathutils import Vector
+
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(cam)
+    cam.location = location
+    cam.rotation_euler = (Vector(target) - Vector(location)).to_track_quat("-Z", "Y").to_euler()
+    scene.camera = cam
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 640, 360, 100
+    bpy.context.view_layer.update()
+    return cam
+
+
+def adaptive_twin(pixel_size=6.0, **settings):
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=4) == {"FINISHED"}
+    ob = bpy.context.active_object
+    assert bpy.ops.analytic_bump.add_bump_material(**settings) == {"FINISHED"}
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution_mode="ADAPTIVE", pixel_size=pixel_size,
+                                                    spacing=0.0) == {"FINISHED"}
+    twin = next(o for o in bpy.data.objects if o.analytic_bump.source == ob)
+    return ob, twin
+
+
+def evaluated_positions(ob):
+    ev = ob.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    mesh = ev.to_mesh()
+    try:
+        pos = np.empty(len(mesh.vertices) * 3, np.float32)
+        mesh.vertices.foreach_get("co", pos)
+        mesh.calc_loop_triangles()
+        return pos.reshape(-1, 3).astype(np.float64), len(mesh.loop_triangles)
+    finally:
+        ev.to_mesh_clear()
+
+
+def test_adaptive_twin_is_closed_across_every_shared_edge(clean_scene, ab):
+    """Dimples at L = 2 I join across every shared edge (seam report at 997 samples: 6e-16), so
+    after displacement both sides of each of the 52 shared edges must hold the same points,
+    even where the two patches' rates differ.  (Not Waves at L = 8 I: it opens the 4 body /
+    bottom seams between the seam report's 65 samples.)"""
+    add_camera(clean_scene)
+    ob, twin = adaptive_twin(pixel_size=4.0, pattern="DIMPLES", amplitude=0.05, matrix=(2.0, 0.0, 0.0, 2.0))
+    plan = ab.adaptive.stored_plan(twin.data)
+    topo = plan.topology()
+    pos, triangles = evaluated_positions(twin)
+    assert len(pos) == topo.vertex_count
+    where = {k: i for i, k in enumerate(plan.patches)}
+    differing = worst = 0.0
+    checked = 0
+    for ka, ea, kb, eb, rev in ab.teapot.shared_edges():
+        a = ab.topo.edge_vertices(topo, where[ka], ea)
+        b = ab.topo.edge_vertices(topo, where[kb], eb)
+        assert len(a) == len(b), (ka, ea, kb, eb)
+        b = b[::-1] if rev else b
+        worst = max(worst, float(np.abs(pos[a] - pos[b]).max()))
+        differing += len(np.unique(np.diff(topo.vertex_uv[a], axis=0).round(12), axis=0)) > 1
+        checked += 1
+    assert checked == 52
+    assert worst <= 1e-5 * ab.teapot.size(), worst  # float32 positions of one surface point
+    # the test means something only if rates change along and across edges:
+    assert differing > 0 and len(np.unique(plan.rates)) > 3, plan.summary()
+
+
+def test_triangle_count_and_attributes_match(clean_scene, ab):
+    add_camera(clean_scene)
+    ob, twin = adaptive_twin(pattern="SCALES", amplitude=0.02)
+    plan = ab.adaptive.stored_plan(twin.data)
+    _, triangles = evaluated_positions(twin)
+    assert triangles == plan.triangles
+    assert len(twin.data.polygons) == plan.faces
+    assert len(twin.data.vertices) == plan.topology().vertex_count <= plan.vertices  # welded cells
+
+    def attributes(mesh):
+        return {(a.name, a.data_type, a.domain) for a in mesh.attributes if not a.name.startswith(".")}
+
+    assert attributes(twin.data) == attributes(ob.data)
+    assert not [m for m in bpy.data.meshes if m.users == 0]
+
+
+def test_camera_move_and_replan_change_the_rates(clean_scene, ab):
+    cam = add_camera(clean_scene)
+    ob, twin = adaptive_twin(pixel_size=1.0, pattern="WAVES", amplitude=0.02)
+    before = ab.adaptive.stored_plan(twin.data)
+    lines = ab.twin_panel.summary_lines(ab.twin_plan.summary(twin))
+    assert any("Triangles" in line for line in lines)
+    cam.location = (0.0, -12.0, 4.5)  # twice as close
+    bpy.context.view_layer.update()
+    bpy.context.view_layer.objects.active = twin
+    assert bpy.ops.analytic_bump.replan_twin() == {"FINISHED"}
+    after = ab.adaptive.stored_plan(twin.data)
+    assert after.triangles > 1.5 * before.triangles, (before.summary(), after.summary())
+    assert evaluated_positions(twin)[1] == after.triangles
+    assert len([o for o in bpy.data.objects if o.analytic_bump.source == ob]) == 1
+
+
+def test_frame_range_plans_the_union(clean_scene, ab):
+    """A camera going round the pot: frame 1 sees its front, frame 3 its back, so the plan for
+    frames 1-3 is finer than either (per cell the larger rate of each frame's plan)."""
+    cam = add_camera(clean_scene)
+    cam.keyframe_insert("location", frame=1)
+    cam.keyframe_insert("rotation_euler", frame=1)
+    cam.location = (0.0, 24.0, 9.0)
+    from mathutils import Vector
+
+    cam.rotation_euler = (Vector((0.0, 0.0, 1.5)) - cam.location).to_track_quat("-Z", "Y").to_euler()
+    cam.keyframe_insert("location", frame=3)
+    cam.keyframe_insert("rotation_euler", frame=3)
+    ob, twin = adaptive_twin(pattern="WAVES", amplitude=0.02)
+    plans = []
+    for f in (1, 3):
+        clean_scene.frame_set(f)
+        plans.append(ab.twin_plan.replan(twin, clean_scene))
+    union = ab.twin_plan.replan(twin, clean_scene, frames=range(1, 4))
+    assert (union.rates >= np.maximum(plans[0].rates, plans[1].rates)).all()
+    assert union.triangles > 1.2 * max(p.triangles for p in plans), [p.triangles for p in (*plans, union)]
+    assert clean_scene.frame_current == 3  # restored
+    assert evaluated_positions(twin)[1] == union.triangles
+
+
+def test_no_camera_gives_the_message(clean_scene, ab):
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=4) == {"FINISHED"}
+    with pytest.raises(RuntimeError, match="has no camera") as info:
+        bpy.ops.analytic_bump.add_displaced_twin(resolution_mode="ADAPTIVE")
+    assert "Traceback" not in str(info.value)  # the operator's report, not an uncaught error
+    assert len(bpy.data.objects) == 1  # nothing half-made
+    assert not [m for m in bpy.data.meshes if m.users == 0]
+
+
+def test_the_comparison_shows_the_adaptive_twin(clean_scene, ab, addon, tmp_path):
+    """``twin_adaptive`` in the comparison (--methods): planned for its camera, measured like
+    the others (pixels seen, no NaN), its triangle count the plan's."""
+    run = importlib.import_module(addon.__name__ + ".compare.run")
+    height = importlib.import_module(addon.__name__ + ".core.height")
+    hs = height.HeightSettings(pattern="SCALES", amplitude=0.01)
+    metrics = run.run(run.Options(out_dir=str(tmp_path), settings=hs, resolution=8, width=320, height=120,
+                                  samples=2, methods=("bump", "twin_adaptive")), progress=lambda f, m: None)
+    entry = metrics["methods"]["twin_adaptive"]
+    assert entry["pixels"] > 500 and entry["nan_pixels"] == 0
+    twin = next(o for o in bpy.data.objects if o.get("analytic_bump_compare") == "twin_adaptive")
+    assert entry["triangles"] == ab.adaptive.stored_plan(twin.data).triangles

@@ -1,0 +1,78 @@
+"""scripts/trade.py as a user runs it (a subprocess), on a tiny frame: the three files, every
+method id, finite figures, and the uniform twins' triangles equal to the mesh's formula."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from analytic_bump.core import mesh_topology, teapot
+
+from .test_scripts import one_line_error, run_script
+
+pytest.importorskip("bpy")
+
+TWINS = (2, 3)
+EXPECTED = {"bump_node", "analytic_first_order", "analytic_exact", "analytic_first_order_patch", "analytic_exact_patch",
+            *(f"twin_uniform_{n}" for n in TWINS), *(f"twin_uniform_{n}_analytic" for n in TWINS),
+            "twin_adaptive", "cycles_adaptive_1px"}
+ALWAYS = {"bump_node", "analytic_first_order", *(f"twin_uniform_{n}" for n in TWINS), "cycles_adaptive_1px"}
+
+
+def _triangles(n: int) -> int:
+    """A teapot at n segments: every face of c corners gives c - 2 triangles."""
+    collapsed = [mesh_topology.single_edge(e) for e in teapot.collapsed_edges()]
+    _v, _e, corners, faces = mesh_topology.counts(n, collapsed)
+    return corners - 2 * faces
+
+
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def test_trade_quick_on_a_tiny_frame(tmp_path):
+    r = run_script("trade.py", "--quick", "--out", str(tmp_path), "--width", "48", "--height", "36", "--samples", "1",
+                   "--repeat", "1", "--resolutions", *map(str, TWINS), "--scenes", "WAVES:0.02",
+                   "--shading-patterns", "WAVES", "--bump-resolution", "4", "--cycles-base", "2")
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    data = json.loads((tmp_path / "trade.json").read_text())
+    assert (tmp_path / "trade.png").stat().st_size > 10_000
+    md = (tmp_path / "trade.md").read_text()
+    rows = data["rows"]
+    measured = {row["method"] for row in rows}
+    listed = {u["method"] for u in data["unavailable"]}
+    assert measured | listed == EXPECTED and not measured & listed
+    assert ALWAYS <= measured  # these need nothing beyond today's add-on
+    assert all(u["reason"] for u in data["unavailable"])
+    for mid in EXPECTED:
+        assert f"| {mid}" in md
+    for row in rows:
+        assert row["engine"] == "CYCLES" and row["pattern"] == "WAVES" and row["amplitude"] == 0.02
+        for key in ("render_s", "prep_s", "peak_mib", "triangles", "silhouette_px"):
+            assert _finite(row[key]) and row[key] >= 0, (row["method"], key, row[key])
+        assert row["render_s"] > 0 and row["triangles"] > 0
+        a = row["angle_deg"]
+        assert all(_finite(a[k]) for k in ("median", "p95", "max")), row
+        assert 0 <= a["median"] <= a["p95"] <= a["max"] <= 180
+    by_id = {row["method"]: row for row in rows}
+    for n in TWINS:
+        assert by_id[f"twin_uniform_{n}"]["triangles"] == _triangles(n)
+    reference = data["scenes"][0]["reference"]
+    assert reference == f"twin_uniform_{max(TWINS)}" and by_id[reference]["silhouette_px"] == 0
+    # a bump has no silhouette of its own: it differs from the coarse-but-displaced reference
+    assert by_id["analytic_first_order"]["silhouette_px"] > 0
+    cost = data["shading_cost"]
+    assert [c["pattern"] for c in cost] == ["WAVES"] and all(_finite(cost[0][k]) for k in ("none_s", "analytic_s", "bump_node_s"))
+    assert "ETA" in r.stdout
+
+
+@pytest.mark.parametrize("args", [["--quick"], ["--out", "OUT", "--scenes", "NOPE:0.01"],
+                                  ["--out", "OUT", "--scenes", "WAVES"], ["--out", "OUT", "--width", "3"],
+                                  ["--out", "OUT", "--pixel-sizes", "0"], ["--out", "OUT", "--bogus"]])
+def test_trade_bad_arguments(args, tmp_path):
+    args = [str(tmp_path / "o") if a == "OUT" else a for a in args]
+    r = run_script("trade.py", *args)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "error" in one_line_error(r)

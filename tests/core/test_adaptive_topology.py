@@ -1,0 +1,147 @@
+"""core.adaptive_topology: variable-rate patches (and cells of patches) stitched crack-free --
+counts, no T-junctions on the 52 shared edges, a manifold CCW mesh, no degenerate triangle.
+Pure numpy; every check recomputes what it needs from the faces and (u, v), not from the
+module's own bookkeeping."""
+
+import numpy as np
+import pytest
+
+from analytic_bump.core import adaptive_topology as at
+from analytic_bump.core import mesh_topology, planner, teapot
+
+COLLAPSED = tuple(mesh_topology.single_edge(e) for e in teapot.collapsed_edges())
+
+
+def random_plan(seed, split):
+    """Random cell rates on all 32 patches (as the planner would lay them out)."""
+    rng = np.random.default_rng(seed)
+    patches = tuple(range(32))
+    cells = 32 * split * split
+    rates = rng.integers(2, 12, size=(cells, 2))
+    return planner._finish(patches, split, rates, np.ones(cells, bool), np.zeros(cells), np.zeros(cells, bool),
+                           1.0, 4.0, 10 ** 9)
+
+
+def triangles(topo):
+    sizes = np.diff(np.append(topo.loop_starts, len(topo.corner_verts)))
+    cv = topo.corner_verts.astype(np.int64)
+    out = []
+    for s, n in zip(topo.loop_starts, sizes):
+        out += [(cv[s], cv[s + i], cv[s + i + 1]) for i in range(1, n - 1)]
+    return np.array(out)
+
+
+def directed_edges(topo):
+    sizes = np.diff(np.append(topo.loop_starts, len(topo.corner_verts)))
+    cv = topo.corner_verts.astype(np.int64)
+    out = []
+    for s, n in zip(topo.loop_starts, sizes):
+        ring = cv[s:s + n]
+        out += list(zip(ring, np.roll(ring, -1)))
+    return out
+
+
+@pytest.fixture(scope="module", params=[(1, 1), (2, 4)], ids=["patches", "cells4"])
+def built(request):
+    seed, split = request.param
+    plan = random_plan(seed, split)
+    return plan, plan.topology()
+
+
+def test_counts_match_the_plan(built):
+    plan, topo = built
+    assert topo.face_count == plan.faces
+    assert topo.triangle_count == plan.triangles == len(triangles(topo))
+    assert topo.vertex_count <= plan.vertices
+
+
+def test_every_shared_edge_is_sampled_identically_on_both_sides(built):
+    plan, topo = built
+    for ka, ea, kb, eb, rev in teapot.shared_edges():
+        a = at.edge_vertices(topo, ka, ea)
+        b = at.edge_vertices(topo, kb, eb)
+        col_a, col_b = (1 if ea[0] == "u" else 0), (1 if eb[0] == "u" else 0)
+        ta = np.unique(topo.vertex_uv[a, col_a])
+        tb = np.unique(topo.vertex_uv[b, col_b])
+        tb = np.sort(1.0 - tb) if rev else tb
+        assert len(ta) == len(tb) and np.abs(ta - tb).max() <= 1e-15, (ka, ea, kb, eb)
+        # and the points in space agree (same surface point from either patch)
+        pa = teapot.evaluate_points(np.full(len(ta), ka), *teapot.edge_uv(ea, ta).T)["position"]
+        tb_own = 1.0 - ta if rev else ta
+        pb = teapot.evaluate_points(np.full(len(ta), kb), *teapot.edge_uv(eb, tb_own).T)["position"]
+        assert np.abs(pa - pb).max() <= 1e-12 * teapot.size()
+
+
+def test_manifold_and_counter_clockwise(built):
+    plan, topo = built
+    uv = topo.vertex_uv
+    patch = topo.vertex_patch
+    count = {}
+    for a, b in directed_edges(topo):
+        assert (a, b) not in count, "an edge used twice in the same direction"
+        count[(a, b)] = 1
+    on_border = (uv == 0.0) | (uv == 1.0)
+    for (a, b) in count:
+        if (b, a) in count:
+            continue
+        # an edge with one face: on its patch's boundary, or at a pole (the dropped zero-area
+        # triangles leave coincident pole points unjoined, as in mesh_topology)
+        same_line = (on_border[a] & on_border[b] & (uv[a] == uv[b])).any()
+        k = int(plan.patches[patch[a]])
+        pole = COLLAPSED[k] is not None and any(on_pole(uv[x], COLLAPSED[k]) for x in (a, b))
+        assert same_line or pole, (a, b, uv[a], uv[b])
+    t = triangles(topo)
+    e1 = uv[t[:, 1]] - uv[t[:, 0]]
+    e2 = uv[t[:, 2]] - uv[t[:, 0]]
+    area = 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    assert (area > 0).all()  # counter-clockwise in (u, v): normals along p_u x p_v
+
+
+def on_pole(uv, edge):
+    return uv[0 if edge[0] == "u" else 1] == (0.0 if edge[1] == "0" else 1.0)
+
+
+def test_no_degenerate_triangles_in_space(built):
+    plan, topo = built
+    t = triangles(topo)
+    k = np.asarray(plan.patches)[topo.vertex_patch]
+    p = teapot.evaluate_points(k, topo.vertex_uv[:, 0], topo.vertex_uv[:, 1])["position"]
+    area = 0.5 * np.linalg.norm(np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]]), axis=-1)
+    # measured: the smallest is 6.4e-6 (patches) and 2.5e-7 (cells) of the teapot's size squared
+    assert area.min() > 2e-8 * teapot.size() ** 2, area.min()
+
+
+def test_uniform_rates_give_the_uniform_triangle_count():
+    for n in (2, 5, 16):
+        plan = planner.uniform(n)
+        topo = plan.topology()
+        quads = mesh_topology.counts(n, COLLAPSED)[3]
+        pole_triangles = n * sum(c is not None for c in COLLAPSED)
+        assert topo.triangle_count == 2 * quads - pole_triangles
+
+
+def test_edge_rates_agree_across_shared_edges(built):
+    plan, _ = built
+    for ca, ea, cb, eb in planner.cell_edges(plan.patches, plan.split):
+        assert plan.edge_rates[ca, at.EDGES.index(ea)] == plan.edge_rates[cb, at.EDGES.index(eb)]
+    along = {"u0": 1, "u1": 1, "v0": 0, "v1": 0}
+    for c in range(len(plan.rates)):
+        for i, e in enumerate(at.EDGES):
+            assert plan.edge_rates[c, i] >= plan.rates[c, along[e]]  # the strip bound's premise
+
+
+def test_bad_rates_are_refused():
+    with pytest.raises(ValueError, match="at least 2"):
+        at.build([[1, 3]], [[1, 1, 1, 1]], [None])
+    with pytest.raises(ValueError, match="one entry per patch"):
+        at.build([[2, 3]], [[1, 1, 1, 1]], [None, None])
+
+
+def test_edge_arrays_join_each_corner_to_the_next(built):
+    _, topo = built
+    sizes = np.diff(np.append(topo.loop_starts, len(topo.corner_verts)))
+    nxt = np.arange(1, len(topo.corner_verts) + 1)
+    nxt[topo.loop_starts + sizes - 1] = topo.loop_starts
+    ends = np.sort(np.stack([topo.corner_verts, topo.corner_verts[nxt]], axis=1), axis=1)
+    assert np.array_equal(np.sort(topo.edge_verts[topo.corner_edges], axis=1), ends)
+    assert len(np.unique(np.sort(topo.edge_verts, axis=1), axis=0)) == topo.edge_count  # no duplicates

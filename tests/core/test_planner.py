@@ -1,0 +1,131 @@
+"""core.planner: the screen-space guarantee of the adaptive twin, measured -- the twin's
+triangles (core.adaptive_topology at the planned rates) are sampled between their vertices and
+compared with the exact p^ = p + h n projected by the camera (core.twin_error, which knows
+nothing of the planner's bound) -- for cameras near, inside the pot's bounding box, very far,
+orthographic and looking away; plus the rules around it."""
+
+import math
+
+import numpy as np
+import pytest
+
+from analytic_bump.core import height, planner, twin_error
+
+SETTINGS = height.HeightSettings(pattern="WAVES", amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0),
+                                 params={"waves_x": 1.0, "waves_y": 1.0})
+W, H = 960, 540
+
+
+def look_at(eye, target=(0.0, 0.0, 1.5), kind="PERSP", lens_mm=50.0, ortho_scale=10.0, width=W, height=H):
+    eye, target = np.asarray(eye, float), np.asarray(target, float)
+    f = (target - eye) / np.linalg.norm(target - eye)
+    r = np.cross(f, (0.0, 0.0, 1.0))
+    r /= np.linalg.norm(r)
+    R = np.stack([r, np.cross(r, f), -f])  # camera axes (x right, y up, z back) in world rows
+    m = np.eye(4)
+    m[:3, :3], m[:3, 3] = R, -R @ eye
+    return planner.Camera(m, width, height, kind, focal_px=lens_mm / 36.0 * width,
+                          ortho_px_per_unit=width / ortho_scale, clip_start=0.05)
+
+
+def elevated(distance, elevation_deg=18.0, azimuth_deg=0.0):
+    el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
+    return (distance * math.cos(el) * math.sin(az), -distance * math.cos(el) * math.cos(az),
+            1.5 + distance * math.sin(el))
+
+
+CAMERAS = {
+    "front": look_at(elevated(30.0)),
+    "inside_bbox": look_at((2.7, -1.5, 1.4), (0.0, 0.0, 1.2)),  # |(x, y)| = 3.1 > the body's 2
+    "very_far": look_at(elevated(3000.0)),
+    "ortho": look_at(elevated(30.0, 35.0, 40.0), kind="ORTHO"),
+    "looking_away": look_at(elevated(30.0), target=(0.0, -60.0, 12.0)),
+}
+
+
+def cell_of(plan, patch, uv):
+    S = plan.split
+    where = {k: i for i, k in enumerate(plan.patches)}
+    k = np.array([where[int(p)] for p in patch])
+    i = np.minimum((uv[:, 0] * S).astype(int), S - 1)
+    j = np.minimum((uv[:, 1] * S).astype(int), S - 1)
+    return (k * S + j) * S + i
+
+
+@pytest.mark.parametrize("name", list(CAMERAS))
+def test_the_bound_holds_on_screen(name):
+    cam = CAMERAS[name]
+    tol = 2.0
+    plan = planner.plan(SETTINGS, cam, tolerance_px=tol)
+    topo = plan.topology()
+    err, patch, uv = twin_error.screen_errors(SETTINGS, cam, topo, plan.patches, max_triangles=20000, where=True)
+    if name == "looking_away":
+        assert len(err) == 0 and not plan.visible.any()
+        assert (plan.rates >= 2).all()  # never none: shadows and reflections still need it
+        return
+    assert len(err) > 1000, len(err)  # something was seen
+    cells = cell_of(plan, patch, uv)
+    ok = ~plan.saturated[cells]
+    assert ok.mean() > 0.9
+    # measured (seed 0, 20,000 triangles of each plan, 2 px): max 1.20 (front), 1.42 (inside the
+    # bounding box), 0.02 (very far), 1.22 (ortho) px
+    assert err[ok].max() <= tol, (name, err[ok].max())
+
+
+def test_a_far_camera_needs_few_triangles_and_looking_away_is_coarse():
+    near = planner.plan(SETTINGS, CAMERAS["front"], tolerance_px=2.0)
+    far = planner.plan(SETTINGS, CAMERAS["very_far"], tolerance_px=2.0)
+    away = planner.plan(SETTINGS, CAMERAS["looking_away"], tolerance_px=2.0)
+    assert far.triangles < near.triangles / 20
+    assert away.triangles < near.triangles / 4  # 4x the tolerance, pixel size by distance
+
+
+def test_back_facing_cells_are_planned_coarser():
+    """(Gentle slopes: a steep pattern tilts some bump of nearly every cell towards the camera.)"""
+    gentle = height.HeightSettings(pattern="WAVES", amplitude=0.004, matrix=(6.0, 0.0, 0.0, 6.0),
+                                   params={"waves_x": 1.0, "waves_y": 1.0})
+    front = planner.plan(gentle, look_at(elevated(30.0, 10.0, 0.0)), tolerance_px=0.5)
+    back = planner.plan(gentle, look_at(elevated(30.0, 10.0, 180.0)), tolerance_px=0.5)
+    # cells seen from the front in one plan and hidden (back-facing) in the other
+    swap = front.visible & ~back.visible
+    assert swap.sum() > 20
+    assert (back.rates[swap].prod(axis=1) < front.rates[swap].prod(axis=1)).mean() > 0.9
+
+
+def test_rates_agree_across_shared_edges():
+    plan = planner.plan(SETTINGS, CAMERAS["front"], tolerance_px=1.0)
+    from analytic_bump.core import adaptive_topology as at
+
+    for ca, ea, cb, eb in planner.cell_edges(plan.patches, plan.split):
+        assert plan.edge_rates[ca, at.EDGES.index(ea)] == plan.edge_rates[cb, at.EDGES.index(eb)]
+    assert len(np.unique(plan.rates)) > 5  # rates do vary
+
+
+def test_the_cap_is_refused_before_anything_is_built():
+    with pytest.raises(planner.PlanTooLarge, match="triangles at this pixel size"):
+        planner.plan(SETTINGS, CAMERAS["front"], tolerance_px=0.2, max_triangles=100_000)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf")])
+def test_bad_pixel_size_is_refused(bad):
+    with pytest.raises(ValueError, match="pixel size"):
+        planner.plan(SETTINGS, CAMERAS["front"], tolerance_px=bad)
+
+
+def test_union_takes_the_finer_rate_per_cell():
+    a = planner.plan(SETTINGS, look_at(elevated(30.0, 10.0, 0.0)), tolerance_px=1.0)
+    b = planner.plan(SETTINGS, look_at(elevated(30.0, 10.0, 180.0)), tolerance_px=1.0)
+    u = planner.union([a, b])
+    assert np.array_equal(u.rates, np.maximum(a.rates, b.rates))
+    assert u.triangles >= max(a.triangles, b.triangles)
+    round_trip = planner.Plan.from_dict(u.to_dict())
+    assert np.array_equal(round_trip.rates, u.rates) and round_trip.triangles == u.triangles
+
+
+def test_features_under_the_tolerance_are_left_to_the_shading():
+    """A pattern 100 times finer and lower than the default resolves to far fewer triangles
+    than the same pattern tall enough to see: its whole height is under a pixel."""
+    tiny = height.HeightSettings(pattern="WAVES", amplitude=1e-4, matrix=(60.0, 0.0, 0.0, 60.0))
+    tall = height.HeightSettings(pattern="WAVES", amplitude=2e-2, matrix=(60.0, 0.0, 0.0, 60.0))
+    cam = CAMERAS["front"]
+    assert planner.plan(tiny, cam).triangles * 10 < planner.plan(tall, cam, max_triangles=10 ** 9).triangles

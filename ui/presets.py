@@ -1,0 +1,75 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Height presets through Blender's preset system: a menu in the Height Pattern header with
+the shipped presets (``presets/height/``, one per library pattern) and the user's own, saved
+the standard way (``+``: scripts/presets/analytic_bump/height/<name>.py in the user folder)."""
+
+from __future__ import annotations
+
+import os
+
+import bpy
+from bl_operators.presets import AddPresetBase
+
+from ..bump import properties
+
+PRESET_SUBDIR = os.path.join("analytic_bump", "height")
+SHIPPED_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "presets", "height")
+_MAPPING = ("use_raw_matrix", "matrix", "scale", "rotation", "shear")
+
+
+def search_paths() -> list[str]:
+    """Shipped presets first, then the user's (Blender's own preset folders)."""
+    return [SHIPPED_DIR, *bpy.utils.preset_paths(PRESET_SUBDIR)]
+
+
+def user_dir(create: bool = True) -> str:
+    return bpy.utils.user_resource("SCRIPTS", path=os.path.join("presets", PRESET_SUBDIR), create=create)
+
+
+class AB_MT_height_presets(bpy.types.Menu):
+    bl_label = "Height Presets"
+    bl_idname = "AB_MT_height_presets"
+    preset_subdir = PRESET_SUBDIR
+    preset_operator = "script.execute_preset"
+
+    def draw(self, context):
+        self.path_menu(search_paths(), self.preset_operator, props_default={"menu_idname": self.bl_idname},
+                       filter_ext=lambda ext: ext.lower() == ".py")
+
+
+class AB_OT_height_preset_add(AddPresetBase, bpy.types.Operator):
+    """Save the active teapot's height settings as a preset (or remove the chosen one)"""
+
+    bl_idname = "analytic_bump.height_preset_add"
+    bl_label = "Add Height Preset"
+    preset_menu = AB_MT_height_presets.bl_idname
+    preset_subdir = PRESET_SUBDIR
+    preset_defines = ["ob = bpy.context.active_object", "s = (ob.analytic_bump.source or ob).analytic_bump"]
+
+    @property
+    def preset_values(self):
+        """The pattern first (it picks the groups), then its own parameters and the values."""
+        ob = bpy.context.active_object
+        s = (ob.analytic_bump.source or ob).analytic_bump
+        names = ["pattern"]
+        if s.pattern == properties.EXPRESSION:
+            names += ["expression", "expression_params"]
+        else:
+            names += [prop for prop, pid, _param in properties.pattern_param_properties() if pid == s.pattern]
+        names += ["amplitude", *_MAPPING, "period_min", "period_max", "offset", "pole_fade"]  # B before t
+        return [f"s.{n}" for n in names]
+
+    @classmethod
+    def poll(cls, context):
+        ob = context.active_object
+        return ob is not None and ob.type == "MESH"
+
+
+def draw_header_preset(layout):
+    row = layout.row(align=True)
+    row.menu(AB_MT_height_presets.bl_idname, text=AB_MT_height_presets.bl_label, icon="PRESET")
+    row.operator(AB_OT_height_preset_add.bl_idname, text="", icon="ADD")
+    row.operator(AB_OT_height_preset_add.bl_idname, text="", icon="REMOVE").remove_active = True
+
+
+CLASSES = (AB_MT_height_presets, AB_OT_height_preset_add)
