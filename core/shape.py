@@ -104,7 +104,8 @@ def teapot_point_derivatives(patch, u, v, d: dict | None = None) -> tuple[np.nda
     return point_derivatives(P, d, u, v, bezier.patch_scale(P))
 
 
-def grid_derivatives(grid: dict, P, resolution: int, rows: slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
+def grid_derivatives(grid: dict, P, resolution: int,
+                     rows: slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
     """n_u, n_v on the (K, R, N+1, 3) grids of ``teapot.evaluate_grid(..., second=True,
     rows=rows)`` for the control nets ``P`` (K, 4, 4, 3); limits at collapsed edges included."""
     n_u, n_v, m_len = _grid_interior(grid)
@@ -132,7 +133,7 @@ def _cross_sum(x, y, z, w):
 
 
 def _grid_interior(grid: dict):
-    """``bump.normal_derivatives`` on whole grids, per component on the grids' contiguous component arrays
+    """``bump.normal_derivatives`` on whole grids, per component on contiguous arrays
     (np.cross on (..., 3) views costs several times more); also |m|.  Collapsed points come
     out as 0 (overwritten by the caller)."""
     comp = {key: [grid[key][..., c] for c in range(3)]

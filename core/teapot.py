@@ -100,7 +100,8 @@ def size() -> float:
     return float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
 
 
-def evaluate_grid(resolution: int, ids=None, second: bool = False, rows: slice = slice(None)) -> dict[str, np.ndarray]:
+def evaluate_grid(resolution: int, ids=None, second: bool = False,
+                  rows: slice = slice(None)) -> dict[str, np.ndarray]:
     """p, p_u, p_v, unit normal n (limit value at collapsed edges) on each patch's grid.
 
     Arrays have shape (len(ids), R [v], N+1 [u], 3) for the R grid rows ``rows`` (a slice of
@@ -159,7 +160,7 @@ def _grid(P: np.ndarray, resolution: int, names, rows: slice = slice(None)) -> d
 
 
 def _grid_normal(d: dict, u, v, scale, second_derivatives) -> np.ndarray:
-    """``_normal`` for whole grids: per component on contiguous component arrays (np.cross and boolean
+    """``_normal`` for whole grids: per component on contiguous arrays (np.cross and boolean
     gathers of (M, 3) arrays cost ten times more), with np.cross's and np.linalg.norm's formulas
     and operation order.  ``second_derivatives(k)`` gives p_uu, p_uv, p_vv of the patches k,
     needed only where p_u x p_v vanishes."""

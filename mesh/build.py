@@ -44,12 +44,14 @@ CONTROL_POINTS = patch_frame.CONTROL_POINT_NAMES
 # normals_split_custom_set_from_vertices: slower, and stored compressed to ~1e-4).
 CUSTOM_NORMAL = "custom_normal"
 FREE_NORMALS = bpy.app.version >= (4, 5, 0)
-# Grid points evaluated at once: ~6 MB per float64 vector array (below glibc's 32 MB mmap limit).
+# Points ``point_arrays`` evaluates at once: ~6 MB per float64 vector array (below glibc's 32 MB
+# mmap limit).
 CHUNK_POINTS = memory.CHUNK_POINTS
 # ``vertex_arrays`` evaluates blocks of at most this many grid points (whole patches, or rows of
 # one): their float64 temporaries (~430 B a point) stay in a core's 2 MiB L2 cache.  Measured
-# (scripts/bench.py's evaluation, N = 256): 1 << 18 points 1190 ms, 1 << 15 743, 1 << 14 574,
-# 1 << 13 638, 1 << 12 735 (smaller blocks pay numpy's per-call overhead).
+# (vertex_arrays alone, N = 256, loaded 2-core machine, before the component-major layout):
+# 1 << 18 points 1190 ms, 1 << 15 743, 1 << 14 574, 1 << 13 638, 1 << 12 735 (smaller blocks
+# pay numpy's per-call overhead).
 BLOCK_POINTS = 1 << 14
 
 # Mesh custom property recording how a teapot mesh was built (resolution, sorted parts, size),
@@ -299,40 +301,21 @@ def write_control_points(mesh, face_patches, size: float = 1.0) -> None:
         raise ValueError(f"{face_patches.size} face patch ids for {len(mesh.polygons)} faces")
     if face_patches.size == 0:
         return
-    # Runs of equal patch ids (the teapot's faces come patch by patch), filled into one buffer
-    # reused for all 16 attributes (fresh arrays per attribute cost their page faults each).
+    # Runs of equal patch ids (the teapot's faces come patch by patch): one repeat per point.
     starts = np.flatnonzero(np.diff(face_patches)) + 1
     run_patch = face_patches[np.concatenate(([0], starts))]
-    bounds = np.concatenate(([0], starts, [face_patches.size]))
+    run_length = np.diff(np.concatenate(([0], starts, [face_patches.size])))
     cps = (teapot.patches() * size).astype(np.float32)[run_patch]  # (runs, 4, 4, 3)
-    values = np.empty((face_patches.size, 3), dtype=np.float32)
     for k, name in enumerate(CONTROL_POINTS):
-        _fill_runs(values, cps[:, k // 4, k % 4], bounds)
+        values = np.repeat(cps[:, k // 4, k % 4], run_length, axis=0).reshape(-1)
         attr = mesh.attributes.get(name)
         if attr is not None and (attr.domain != "FACE" or attr.data_type != "FLOAT_VECTOR"):
             mesh.attributes.remove(attr)
             attr = None
         if attr is None:
             attr = mesh.attributes.new(name, "FLOAT_VECTOR", "FACE")
-        attr.data.foreach_set("vector", values.reshape(-1))
-
-
-# Rows written by one broadcast assignment before ``_fill_runs`` doubles them by copying.
-FILL_SEED_ROWS = 256
-
-
-def _fill_runs(out, values, bounds) -> None:
-    """out[bounds[r]:bounds[r + 1]] = values[r] for every run r: a short broadcast, then copies
-    of the filled part doubling in length (memcpy speed; a broadcast of one 3-vector over the
-    whole run is a slow 3-element inner loop)."""
-    for r, value in enumerate(values):
-        start, end = int(bounds[r]), int(bounds[r + 1])
-        done = min(FILL_SEED_ROWS, end - start)
-        out[start:start + done] = value
-        while done < end - start:
-            step = min(done, end - start - done)
-            out[start + done:start + done + step] = out[start:start + step]
-            done += step
+        attr.data.foreach_set("vector", values)
+        del values
 
 
 def _set_normals(mesh, normals) -> None:

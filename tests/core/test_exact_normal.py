@@ -203,6 +203,33 @@ def test_grid_derivatives_equal_the_point_derivatives_poles_included():
     assert np.abs(g_v[POLES, 0]).max() > 0.1  # the pole rows are in the comparison, and not zero
 
 
+def test_grid_row_blocks_equal_the_point_evaluator_poles_included():
+    """The mesh builder evaluates cache-sized blocks of grid rows (``rows``): each block against
+    the scattered-point path at its own (u, v).  Rows in reverse order put the collapsed row
+    v = 0 last, so a block row that took the v of the full grid's row would fail here."""
+    N = 6
+    P = teapot.patches()
+    t = np.linspace(0.0, 1.0, N + 1)
+    for rows in (slice(0, 2), slice(2, 7), slice(None, None, -1)):
+        grid = teapot.evaluate_grid(N, second=True, rows=rows)
+        g_u, g_v = shape.grid_derivatives(grid, P, N, rows)
+        vv, uu = np.meshgrid(t[rows], t, indexing="ij")  # rows v, columns u
+        assert np.array_equal(grid["uv"][..., 0], uu) and np.array_equal(grid["uv"][..., 1], vv)
+        k = np.repeat(np.arange(32), uu.size)
+        u, v = np.tile(uu.ravel(), 32), np.tile(vv.ravel(), 32)
+        ref = teapot.evaluate_points(k, u, v)
+        for name in ("position", "dp_du", "dp_dv", "d2p_du2", "d2p_dudv", "d2p_dv2", "normal"):
+            # measured: <= 8.0e-15 (a different summation order)
+            assert np.abs(grid[name].reshape(-1, 3) - ref[name]).max() <= 1e-12, (rows, name)
+        first_only = teapot.evaluate_grid(N, rows=rows)["normal"]  # its own pole path
+        assert np.abs(first_only.reshape(-1, 3) - ref["normal"]).max() <= 1e-12, rows
+        p_u, p_v = shape.teapot_point_derivatives(k, u, v)
+        # measured: <= 3.7e-14
+        assert np.abs(g_u.reshape(-1, 3) - p_u).max() < 1e-12, rows
+        assert np.abs(g_v.reshape(-1, 3) - p_v).max() < 1e-12, rows
+    assert np.abs(g_v[POLES, -1]).max() > 0.1  # the reversed block's last row is the pole row
+
+
 def _collapsed_patch(edge):
     """A random bicubic patch whose edge v = 0 (or u = 0) collapses to a point, with a limit
     normal that turns along the edge (unlike the teapot's poles, where n_u = 0 there)."""
