@@ -1,7 +1,20 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The metrics as a text table (for the script's output and the README)."""
+"""The metrics as a text table (for the script's output and the README), and as JSON."""
+
+import math
 
 from .scene import LABELS, METHODS
+
+
+def json_safe(obj):
+    """``obj`` with NaN/inf floats as None (JSON has no NaN/inf: they are written as null)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    return obj
 
 
 def _deg(x):

@@ -16,7 +16,6 @@ Writes into the output folder:
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 from dataclasses import asdict, dataclass, field
@@ -26,7 +25,7 @@ import numpy as np
 
 from ..core import fold, height, normal_error, seams
 from ..studio import engines, stage
-from . import poster, scene as compare_scene, views
+from . import poster, report as metrics_report, scene as compare_scene, views
 
 SCENE_NAME = "AB Comparison"
 FILES = ("compare.png", "error.png", "metrics.json")
@@ -176,7 +175,7 @@ def stages(options: Options):
         "engine": "CYCLES (CPU)",
     })
     with open(os.path.join(options.out_dir, "metrics.json"), "w") as fh:
-        json.dump(_finite(metrics), fh, indent=2)
+        json.dump(metrics_report.json_safe(metrics), fh, indent=2)
     yield (1.0, "done")
     return metrics
 
@@ -236,12 +235,3 @@ def _settings_dict(hs) -> dict:
     return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
 
 
-def _finite(obj):
-    """JSON has no NaN/inf: write them as null."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj

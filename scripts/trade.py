@@ -476,7 +476,7 @@ def main(argv=None) -> int:
     }
     result = {**meta, "rows": rows, "unavailable": unavailable, "shading_cost": shading_rows}
     with open(os.path.join(out_dir, "trade.json"), "w") as fh:
-        json.dump(_finite(result), fh, indent=2)
+        json.dump(_mod(addon, "compare.report").json_safe(result), fh, indent=2)
     with open(os.path.join(out_dir, "trade.md"), "w") as fh:
         fh.write(markdown(result))
     plot(os.path.join(out_dir, "trade.png"), rows, core_tm)
@@ -535,14 +535,6 @@ def _machine() -> str:
     return f"{cpu}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}"
 
 
-def _finite(obj):
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj
 
 
 def _f(x, fmt):
