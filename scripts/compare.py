@@ -50,7 +50,7 @@ def parser():
     p.add_argument("--samples", type=_bootstrap.int_in(1, 4096), default=32)
     p.add_argument("--methods", default=None, metavar="a,b,c",
                    help="which teapots, comma-separated, from bump, bump_exact, displacement, "
-                        "displacement_analytic, bump_node (default: all)")
+                        "displacement_analytic, bump_node, twin_adaptive (default: all)")
     return p
 
 
