@@ -99,6 +99,11 @@ def _attribute(tree, attribute, location):
     return node
 
 
+def frame_socket_names(second_order: bool) -> tuple:
+    """The frame's sockets: p_u, p_v, n, and n_u, n_v for the exact model."""
+    return ("Tangent U", "Tangent V", "Normal") + (("Normal U", "Normal V") if second_order else ())
+
+
 def frame_sockets(tree, frame: str, second_order: bool) -> dict:
     """Output sockets (object space) of the bump's frame in material ``tree``: "Tangent U",
     "Tangent V", "Normal" and, if ``second_order``, "Normal U", "Normal V".  'MESH': Attribute
@@ -107,7 +112,7 @@ def frame_sockets(tree, frame: str, second_order: bool) -> dict:
     frame is the patch's own at each shading point, at any mesh resolution."""
     if frame not in FRAMES:
         raise ValueError(f"frame must be one of {FRAMES}, not {frame!r}")
-    names = ("Tangent U", "Tangent V", "Normal") + (("Normal U", "Normal V") if second_order else ())
+    names = frame_socket_names(second_order)
     if frame == FRAME_MESH:
         return {name: _attribute(tree, MESH_FRAME_ATTRIBUTES[name], (-600, 450 - 150 * k)).outputs["Vector"]
                 for k, name in enumerate(names)}
@@ -191,8 +196,7 @@ def _remove_unused_frame_nodes(tree, frame: str, second_order: bool) -> None:
     the MESH frame's Attribute nodes, or the PATCH frame's group node."""
     wanted = set()
     if frame == FRAME_MESH:
-        names = ("Tangent U", "Tangent V", "Normal") + (("Normal U", "Normal V") if second_order else ())
-        wanted = {MESH_FRAME_ATTRIBUTES[name] for name in names}
+        wanted = {MESH_FRAME_ATTRIBUTES[name] for name in frame_socket_names(second_order)}
     for attribute in MESH_FRAME_ATTRIBUTES.values():
         node = tree.nodes.get(f"AB Attribute {attribute}")
         if node is not None and attribute not in wanted:

@@ -83,6 +83,13 @@ def height_graph_of(ob, hs: core_height.HeightSettings) -> core_height.HeightGra
     return core_height.height_graph(hs.pattern_obj(), fade=_fade_in_graph(ob, hs))
 
 
+def _failed(s, message: str) -> str:
+    """Record why the last change was not applied (only when it changed) and return it."""
+    if s.error != message:
+        s.error = message
+    return message
+
+
 def sync(ob) -> str:
     """Push ``ob``'s settings into its material and twins.  Returns '' or the error message
     (also stored in the settings' ``error``); on error nothing is changed."""
@@ -91,14 +98,11 @@ def sync(ob) -> str:
         hs = height_settings(ob)
         hg = height_graph_of(ob, hs)
     except ValueError as exc:
-        message = str(exc)
-        if s.error != message:
-            s.error = message
-        return message
+        return _failed(s, str(exc))
     values = hs.socket_values()  # exactly the sockets a user sets: not UV / Pole Axis (the mesh's)
     for mat in {m for m in (s.material, s.bump_node_material) if m is not None}:
         bump_material.build(mat, hg, mat.get(bump_material.METHOD_KEY, bump_material.ANALYTIC),
-                            frame=getattr(s, "frame", bump_material.FRAME_MESH),
+                            frame=s.frame,
                             bump_model=s.bump_model if mat == s.material else None)
         node = bump_material.height_node(mat)
         set_inputs(node, values)
@@ -146,10 +150,7 @@ def push_values(ob) -> str:
         hs = height_settings(ob)
         values = hs.socket_values()
     except ValueError as exc:
-        message = str(exc)
-        if s.error != message:
-            s.error = message
-        return message
+        return _failed(s, str(exc))
     if _fade_variant.get(ob.name_full) != _fade_in_graph(ob, hs):
         return sync(ob)  # the pole fade crossed 0: the other group variant
     try:
