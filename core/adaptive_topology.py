@@ -8,7 +8,8 @@ Each patch k has an interior rate (n_u, n_v) >= 2 and one rate per edge ('u0', '
 * an inner grid at (i / n_u, j / n_v), 1 <= i <= n_u - 1, 1 <= j <= n_v - 1, meshed as quads.
 Between the loop and the inner grid's outer ring, each side has a transition strip: the two
 polylines are zipped by merging their segment midpoints (ties: boundary first), which makes
-the triangles (A_k, A_k+1, B_j) and (A_k, B_j+1, B_j), counter-clockwise like the quads.
+the triangles (A_k, A_k+1, B_j) and (A_k, B_j+1, B_j), counter-clockwise like the quads
+(ties go the way that splits lined-up rows along the cell's diagonal, below).
 
 Two patches sharing an edge give it the same edge rate, so both place vertices at the same
 parameters i / e (the set is symmetric under t -> 1 - t, so a reversed neighbour matches too):
@@ -19,6 +20,12 @@ max(1/e, 1/n)); that is what ``core.planner``'s bound assumes.
 A collapsed edge (the teapot's knob top and bottom centre) gets the interior rate; the strip's
 triangles with two vertices on it (zero area in space) are dropped, so its points stay as in
 ``mesh_topology`` (one per u, some loose).
+
+Each cell's interior quads have one diagonal, the one Blender (and so Cycles) splits them
+along: a quad is stored from corner 0, and Blender's tessellation cuts it along corner 0 to 2.
+Diagonal +1 (the default) starts quads at (i, j), so they split along +u+v; diagonal -1 starts
+them at (i+1, j), so they split along -u+v.  Which one a cell gets is ``core.planner``'s choice
+(the one along the pattern's crests errs less); the vertices and faces are the same either way.
 
 Local vertex order: boundary loop, then inner grid row by row (u fastest); patches follow
 each other.  Arrays are int32 like ``mesh_topology``'s.
@@ -38,6 +45,9 @@ EDGES = ("u0", "u1", "v0", "v1")  # column order of edge-rate arrays
 MIN_RATE = 2  # interior rate floor: the inner grid needs one row and column of its own
 # Boundary sides in loop order, with the interior rate they run along ('u' or 'v').
 _SIDES = (("v0", 0), ("u1", 1), ("v1", 0), ("u0", 1))
+# The diagonal a side's strip quads (where its two rows line up) split along when ties in the
+# zip go to the boundary first (from A_i+1 to the ring vertex at A_i's parameter; see _patch).
+_STRIP_DIAGONAL = {"v0": -1, "u1": 1, "v1": -1, "u0": 1}
 
 
 @dataclass(frozen=True)
@@ -112,8 +122,9 @@ def counts(rates, edge_rates, collapsed) -> tuple[int, int, int]:
     return tuple(int(x) for x in total)
 
 
-def _patch(nu: int, nv: int, e: dict, collapsed):
-    """One patch: (uv (v, 2), triangles (t, 3), quads (q, 4)) in local vertex indices."""
+def _patch(nu: int, nv: int, e: dict, collapsed, diagonal: int = 1):
+    """One patch: (uv (v, 2), triangles (t, 3), quads (q, 4)) in local vertex indices; quads
+    start at the corner their ``diagonal`` (+1 or -1, see the module docstring) splits from."""
     # Boundary loop.
     uv_parts, side_start = [], {}
     start = 0
@@ -140,6 +151,8 @@ def _patch(nu: int, nv: int, e: dict, collapsed):
     qj, qi = np.meshgrid(np.arange(1, nv - 1), np.arange(1, nu - 1), indexing="ij")
     qi, qj = qi.ravel(), qj.ravel()
     quads = np.stack([inner(qi, qj), inner(qi + 1, qj), inner(qi + 1, qj + 1), inner(qi, qj + 1)], axis=1)
+    if diagonal < 0:
+        quads = quads[:, [1, 2, 3, 0]]  # the same quad, counter-clockwise, from (i + 1, j)
 
     # Inner ring sides, in the boundary's direction of travel.
     ring = {
@@ -157,7 +170,12 @@ def _patch(nu: int, nv: int, e: dict, collapsed):
         b = ring[side]  # n - 1 vertices
         mid_a = (np.arange(m) + 0.5) / m
         mid_b = (np.arange(n - 2) + 1.5) / n
-        events = np.argsort(np.concatenate([mid_a, mid_b]), kind="stable")
+        # Ties (where the strip's rows line up, as they do wherever m == n) make quads split in
+        # two: boundary first splits them along _STRIP_DIAGONAL[side], inner ring first along
+        # the other diagonal; take the cell's.
+        ring_first = _STRIP_DIAGONAL[side] != diagonal
+        tie = np.concatenate([np.full(m, int(ring_first)), np.full(n - 2, int(not ring_first))])
+        events = np.lexsort((tie, np.concatenate([mid_a, mid_b])))
         is_a = events < m
         i_before = np.cumsum(is_a) - is_a  # A steps taken before each event
         j_before = np.cumsum(~is_a) - (~is_a)
@@ -171,7 +189,7 @@ def _patch(nu: int, nv: int, e: dict, collapsed):
 
 
 def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None,
-          edges: bool = True) -> AdaptiveTopology:
+          edges: bool = True, diagonals=None) -> AdaptiveTopology:
     """The mesh topology of len(rates) cells: interior rates (C, 2), edge rates (C, 4) per
     EDGES, and per cell its collapsed edge or None.  A cell is a patch (the default) or the
     rectangle ``origin + scale [0, 1]^2`` of patch position ``cell_patch``: its vertices get
@@ -181,21 +199,25 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
     Fast path: one cached template per distinct (rates, edge rates, collapsed edge), tiled
     with offsets; only boundary-loop vertices and edges (the few that cells can share) are
     searched for duplicates.  ``edges=False`` leaves edge_verts and corner_edges None (for a
-    consumer that derives them itself, as Blender's ``Mesh.update(calc_edges=True)`` does)."""
+    consumer that derives them itself, as Blender's ``Mesh.update(calc_edges=True)`` does).
+    ``diagonals``: per cell +1 or -1, the diagonal its quads split along (default all +1)."""
     rates, edge_rates, collapsed = check_rates(rates, edge_rates, collapsed)
     C = len(rates)
+    diagonals = np.ones(C, dtype=np.int64) if diagonals is None else np.asarray(diagonals, dtype=np.int64)
+    if diagonals.shape != (C,) or not np.isin(diagonals, (-1, 1)).all():
+        raise ValueError("diagonals need one entry per cell, each +1 or -1")
     cell_patch = np.arange(C) if cell_patch is None else np.asarray(cell_patch, dtype=np.int64)
     origin = np.zeros((C, 2)) if origin is None else np.asarray(origin, dtype=np.float64)
     scale = np.ones(C) if scale is None else np.broadcast_to(np.asarray(scale, dtype=np.float64), (C,))
     keys = []
-    for (nu, nv), er, col in zip(rates.tolist(), edge_rates.tolist(), collapsed):
-        e = dict(zip(EDGES, er))
+    for (nu, nv), er, col, dg in zip(rates.tolist(), edge_rates.tolist(), collapsed, diagonals.tolist()):
         if col is not None:
-            e[col] = nv if col[0] == "u" else nu
-        keys.append((nu, nv, tuple(e[x] for x in EDGES), col))
-    unique_keys = list(dict.fromkeys(keys))
-    tid = np.array([unique_keys.index(k) for k in keys]) if len(unique_keys) < 64 else \
-        np.array([{k: i for i, k in enumerate(unique_keys)}[k] for k in keys])
+            er = list(er)
+            er[EDGES.index(col)] = nv if col[0] == "u" else nu
+        keys.append((nu, nv, tuple(er), col, dg))
+    index_of = {}
+    tid = np.array([index_of.setdefault(k, len(index_of)) for k in keys])
+    unique_keys = list(index_of)
     bank = [_template(*k) for k in unique_keys]
 
     gathers = {}
@@ -281,11 +303,11 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
 
 
 @functools.lru_cache(maxsize=4096)
-def _template(nu, nv, edges, collapsed) -> dict:
+def _template(nu, nv, edges, collapsed, diagonal=1) -> dict:
     """One cell's faces and edges in local indices, cached (re-plans reuse most templates):
     uv, corners, sizes, edges, corner_edges, shareable (edges between boundary-loop vertices),
     nb (boundary-loop vertex count: they come first)."""
-    uv, tri, quad = _patch(nu, nv, dict(zip(EDGES, edges)), collapsed)
+    uv, tri, quad = _patch(nu, nv, dict(zip(EDGES, edges)), collapsed, diagonal)
     corners = np.concatenate([quad.ravel(), tri.ravel()]).astype(np.int64)
     sizes = np.concatenate([np.full(len(quad), 4), np.full(len(tri), 3)]).astype(np.int64)
     starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])

@@ -127,6 +127,25 @@ def unit_normal(dp_du: np.ndarray, dp_dv: np.ndarray, d2p_dudv: np.ndarray, d2p_
     return m / length[..., None]
 
 
+def cross_and_length(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """a x b and its length for (..., 3) arrays, per component (np.cross and np.linalg.norm
+    on (M, 3) arrays cost several times more), with their formulas and operation order."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    m = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.multiply(a1, b2, out=m[..., 0])
+    m[..., 0] -= a2 * b1
+    np.multiply(a2, b0, out=m[..., 1])
+    m[..., 1] -= a0 * b2
+    np.multiply(a0, b1, out=m[..., 2])
+    m[..., 2] -= a1 * b0
+    length = m[..., 0] * m[..., 0]
+    length += m[..., 1] * m[..., 1]
+    length += m[..., 2] * m[..., 2]
+    np.sqrt(length, out=length)
+    return m, length
+
+
 def patch_scale(P: np.ndarray) -> np.ndarray:
     """Diameter of each control net's bounding box (a length for relative tolerances)."""
     P = np.asarray(P, dtype=np.float64)

@@ -28,8 +28,15 @@ The A_ab are bounded per cell from
   the camera, not at all at a silhouette), with the perspective |D pi| = f/z sqrt(1 + r^2), |D^2 pi| <= 2 f/z^2 sqrt(1 + r^2), r = |(x, y)|/z.
 
 A pattern whose whole screen-space height is under the tolerance is not resolved (its
-interpolation error is at most twice that height; the shading shows it): the plan takes the
-cheaper of "resolve it" and "leave it to the shading" that meets the tolerance.
+interpolation error is at most its range, max h - min h, foreshortened along n, plus max |h|
+times n's turn across a triangle; the shading shows it): the plan takes the cheaper of "resolve
+it" and "leave it to the shading" that meets the tolerance.
+
+Each cell's quads are split along the diagonal the pattern bends least along (``diagonals``:
+the larger of max |h''| along the two diagonals of a cell, from the pattern's own Hessian,
+decides).  The bound above holds for either diagonal; the choice only lowers the error that is
+actually there (for Waves across the diagonal, the interpolation error along +u+v is four times
+that along the crests).
 
 Cells with no sample in the frame (with a margin of the samples' own spacing) or facing away
 are planned for ``offscreen_scale`` times the tolerance, with a distance-based pixel size
@@ -66,6 +73,11 @@ NORMAL_STEP = 1e-4
 PATTERN_GRID = 256
 PATTERN_MARGIN = 1.05
 OFFSCREEN_SCALE = 4.0  # like Cycles' offscreen_dicing_scale default
+# The pattern's Hessian samples kept for choosing diagonals: every DIAGONAL_STRIDE-th of the
+# PATTERN_GRID^2 (64 x 64 of them; the choice needs the pattern's directions, not its peaks).
+DIAGONAL_STRIDE = 4
+# A cell takes diagonal -1 only when it bends this much less along it (else Blender's default).
+DIAGONAL_GAIN = 0.9
 MAX_RATE = 512  # = mesh.build.MAX_RESOLUTION
 MAX_TRIANGLES = 8_000_000  # default cap on the whole twin (about 0.5 GiB in Blender)
 FRONT_MARGIN = 0.25  # radians added to the displaced normal's tilt bound (the samples' spacing)
@@ -131,6 +143,7 @@ class Plan:
     vertices: int  # before the cells of a patch are welded: an upper bound (for the memory check)
     faces: int
     collapsed: tuple = field(default=())
+    diagonals: np.ndarray | None = None  # (C,) +1 / -1 per cell (adaptive_topology); None: all +1
 
     def patch_rates(self) -> np.ndarray:
         """(K, 2) segments per patch edge at each patch's densest cell (cell rate x split)."""
@@ -149,7 +162,7 @@ class Plan:
         without edge arrays, for Blender to derive)."""
         cell_patch, origin, scale = cells(self.patches, self.split)
         return adaptive_topology.build(self.rates, self.edge_rates, self.collapsed, cell_patch, origin,
-                                       np.full(len(cell_patch), scale), edges=edges)
+                                       np.full(len(cell_patch), scale), edges=edges, diagonals=self.diagonals)
 
     def to_dict(self) -> dict:
         """Plain lists and numbers (for a custom property or JSON)."""
@@ -157,7 +170,8 @@ class Plan:
                 "edge_rates": self.edge_rates.tolist(), "visible": [bool(x) for x in self.visible],
                 "bound_px": [float(x) for x in self.bound_px], "saturated": [bool(x) for x in self.saturated],
                 "tolerance_px": float(self.tolerance_px), "offscreen_scale": float(self.offscreen_scale),
-                "triangles": int(self.triangles), "vertices": int(self.vertices), "faces": int(self.faces)}
+                "triangles": int(self.triangles), "vertices": int(self.vertices), "faces": int(self.faces),
+                "diagonals": None if self.diagonals is None else [int(x) for x in self.diagonals]}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Plan":
@@ -168,7 +182,8 @@ class Plan:
                    visible=np.array(d["visible"], dtype=bool), bound_px=np.array(d["bound_px"], dtype=np.float64),
                    saturated=np.array(d["saturated"], dtype=bool), tolerance_px=float(d["tolerance_px"]),
                    offscreen_scale=float(d["offscreen_scale"]), triangles=int(d["triangles"]),
-                   vertices=int(d["vertices"]), faces=int(d["faces"]), collapsed=cell_collapsed(patches, split))
+                   vertices=int(d["vertices"]), faces=int(d["faces"]), collapsed=cell_collapsed(patches, split),
+                   diagonals=None if d.get("diagonals") is None else np.array(d["diagonals"], dtype=np.int64))
 
 
 def collapsed_of(patches) -> tuple:
@@ -214,12 +229,20 @@ def _pattern_bounds(key) -> dict:
         a = np.abs(a[np.isfinite(a)])
         return PATTERN_MARGIN * float(a.max()) if a.size else 0.0
 
-    return {"d": peak(d0), "x": peak(gx0), "y": peak(gy0), "xx": peak(hxx), "xy": peak(hxy), "yy": peak(hyy)}
+    lo, hi = float(np.nanmin(d0)), float(np.nanmax(d0))
+    k = DIAGONAL_STRIDE
+    hessian = np.stack([a[::k, ::k].ravel() for a in (hxx, hxy, hyy)])
+    hessian = hessian[:, np.isfinite(hessian).all(axis=0)]
+    hessian.setflags(write=False)
+    return {"d": peak(d0), "x": peak(gx0), "y": peak(gy0), "xx": peak(hxx), "xy": peak(hxy), "yy": peak(hyy),
+            "lo": lo, "hi": hi, "hessian": hessian}
 
 
 def pattern_bounds(settings: height.HeightSettings) -> dict:
     """Maxima over B of |d~| ('d'), of each gradient component ('x', 'y') and of each Hessian
-    entry ('xx', 'xy', 'yy'), with the settings' parameters (cached per pattern and B)."""
+    entry ('xx', 'xy', 'yy'), with the settings' parameters (cached per pattern and B); and
+    'lo', 'hi', the sampled min and max of d~ (no margin); 'hessian', (3, S) samples of
+    (d~_xx, d~_xy, d~_yy) for ``diagonals``."""
     settings.validate()
     return _pattern_bounds(_pattern_key(settings))
 
@@ -239,6 +262,30 @@ def height_bounds(settings: height.HeightSettings, size: float = 1.0) -> dict:
     return {"h": amp * b["d"], "u": amp * (lu[0] * b["x"] + lu[1] * b["y"]),
             "v": amp * (lv[0] * b["x"] + lv[1] * b["y"]), "uu": amp * second(lu, lu),
             "uv": amp * second(lu, lv), "vv": amp * second(lv, lv)}
+
+
+def diagonals(settings: height.HeightSettings, rates) -> np.ndarray:
+    """Per cell +1 or -1: the diagonal (see ``adaptive_topology``) a cell of interior ``rates``
+    (C, 2) should split its quads along.  Along a cell diagonal (1/n_u, +-1/n_v) the pattern
+    bends by h'' = (h_uu + 2 (+-r) h_uv + r^2 h_vv) / n_u^2, r = n_u / n_v, with h's Hessian in
+    (u, v) = L^T (Hessian of d~) L; -1 where its max over the pattern's samples is clearly the
+    smaller (``DIAGONAL_GAIN``)."""
+    rates = np.asarray(rates, dtype=np.float64).reshape(-1, 2)
+    hxx, hxy, hyy = pattern_bounds(settings)["hessian"]
+    m00, m01, m10, m11 = (float(x) for x in settings.matrix)  # row-major L: l_u = (m00, m10), l_v = (m01, m11)
+    huu = m00 * m00 * hxx + 2 * m00 * m10 * hxy + m10 * m10 * hyy
+    huv = m00 * m01 * hxx + (m00 * m11 + m10 * m01) * hxy + m10 * m11 * hyy
+    hvv = m01 * m01 * hxx + 2 * m01 * m11 * hxy + m11 * m11 * hyy
+    out = np.ones(len(rates), dtype=np.int64)
+    if not len(hxx):
+        return out
+    ratio = rates[:, 0] / rates[:, 1]
+    for r in np.unique(ratio):
+        plus = np.abs(huu + 2 * r * huv + r * r * hvv).max()
+        minus = np.abs(huu - 2 * r * huv + r * r * hvv).max()
+        if minus < DIAGONAL_GAIN * plus:
+            out[ratio == r] = -1
+    return out
 
 
 # -- samples of the patches --------------------------------------------------------------------
@@ -462,12 +509,20 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     everywhere = np.ones(depth.shape, dtype=bool)
     # Visible patches: the perspective bound over their in-frame samples, full tolerance.
     vis_A = (A(c1, c2, cn, in_frame, False), A(c1, c2, cn, in_frame, True))
-    # Not resolving the pattern errs by at most twice its screen height (plus its tilt of n).
-    vis_cap = 2.2 * hmax * np.where(in_frame, cn + c1 * sigma * hmax * (s["nu"] + s["nv"]), 0.0).max(axis=1) * SAMPLE_MARGIN
+    # Not resolving the pattern: sum l_i p^_i - p^ = (sum l_i p_i - p) + sum l_i h_i (n_i - n)
+    # + (sum l_i h_i - h) n.  The first is the geometry's own error (bounded apart); the last is
+    # along n, at most h's range (max - min: one-sided patterns such as Dimples have half of
+    # 2 max |h|), foreshortened by cn; the middle is at most max |h| |n_i - n|, with
+    # |n_i - n| <= |n_u| du + |n_v| dv and du, dv <= 1 / (MIN_RATE split) in a cell.
+    pb = pattern_bounds(settings)
+    lo, hi = (min(pb["lo"], 0.0), max(pb["hi"], 0.0)) if fade > 0 else (pb["lo"], pb["hi"])  # w d, 0 <= w <= 1
+    h_range = amp * PATTERN_MARGIN * (hi - lo)
+    turn = hmax * (s["nu"] + s["nv"]) / (adaptive_topology.MIN_RATE * split)
+    vis_cap = SAMPLE_MARGIN * np.where(in_frame, h_range * cn + c1 * sigma * turn, 0.0).max(axis=1)
     rates_v, bound_v = _rates(vis_A, vis_cap, tol, max_rate)
     # Every patch: the distance-based bound over all samples at the off-screen tolerance.
     off_A = (A(c1_off, 0.0, c1_off * sigma, everywhere, False), A(c1_off, 0.0, c1_off * sigma, everywhere, True))
-    off_cap = 2.2 * sigma * hmax * c1_off.max(axis=1) * SAMPLE_MARGIN
+    off_cap = SAMPLE_MARGIN * (c1_off * sigma * (h_range + turn)).max(axis=1)
     rates_o, bound_o = _rates(off_A, off_cap, tol * offscreen_scale, max_rate)
     rates = np.where(visible[:, None], np.maximum(rates_v, rates_o), rates_o)
     bound = np.where(visible, bound_v, bound_o)
@@ -478,10 +533,12 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     (gu, guv, gv), (fu, fuv, fv) = vis_A
     vis_bound = np.minimum(_bound(fu, fuv, fv, ru, rv), _bound(gu, guv, gv, ru, rv) + vis_cap)
     bound = np.where(visible, vis_bound, bound)
-    return _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles)
+    return _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles,
+                   diagonals(settings, rates))
 
 
-def _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles) -> Plan:
+def _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles,
+            diagonals=None) -> Plan:
     collapsed = cell_collapsed(patches, split)
     edge_rates = adaptive_topology.edge_rates_for(rates, cell_edges(patches, split), collapsed)
     vertices, faces, triangles = adaptive_topology.counts(rates, edge_rates, collapsed)
@@ -492,7 +549,8 @@ def _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_sca
     return Plan(patches=patches, split=split, rates=rates, edge_rates=edge_rates, visible=np.asarray(visible, dtype=bool),
                 bound_px=np.asarray(bound, dtype=np.float64), saturated=np.asarray(saturated, dtype=bool),
                 tolerance_px=tol, offscreen_scale=float(offscreen_scale), triangles=triangles,
-                vertices=vertices, faces=faces, collapsed=collapsed)
+                vertices=vertices, faces=faces, collapsed=collapsed,
+                diagonals=None if diagonals is None else np.asarray(diagonals, dtype=np.int64))
 
 
 def union(plans, max_triangles: int = MAX_TRIANGLES) -> Plan:
@@ -509,17 +567,39 @@ def union(plans, max_triangles: int = MAX_TRIANGLES) -> Plan:
     bound = np.max([p.bound_px for p in plans], axis=0)
     saturated = np.any([p.saturated for p in plans], axis=0)
     return _finish(first.patches, first.split, rates, visible, bound, saturated, first.tolerance_px,
-                   first.offscreen_scale, max_triangles)
+                   first.offscreen_scale, max_triangles, first.diagonals)  # one pattern: the first's choice
 
 
-def uniform(resolution: int, patches=None) -> Plan:
-    """The plan of a uniform twin (every rate ``resolution``), for comparisons."""
+def from_cell_rates(rates, split: int, patches=None, visible=None, max_triangles: int = MAX_TRIANGLES,
+                    settings: height.HeightSettings | None = None) -> Plan:
+    """A plan with given interior rates per cell ((C, 2), or (C,) for both axes; cells as in
+    ``cells``), edges agreed as ``plan`` agrees them; no error bound (0).  For measurements
+    (``scripts/adaptive.py --ceiling``) and tests.  With ``settings``, quads split along the
+    diagonals ``plan`` would choose for that pattern (else all +1)."""
+    patches = tuple(int(k) for k in (range(32) if patches is None else patches))
+    split = int(split)
+    C = len(patches) * split * split
+    rates = np.asarray(rates, dtype=np.int64)
+    rates = np.stack([rates, rates], axis=1) if rates.ndim == 1 else rates.reshape(-1, 2)
+    if len(rates) != C:
+        raise ValueError(f"{len(patches)} patches at split {split} have {C} cells, got {len(rates)} rates")
+    rates = np.maximum(rates, adaptive_topology.MIN_RATE)
+    visible = np.ones(C, bool) if visible is None else np.asarray(visible, dtype=bool)
+    return _finish(patches, split, rates, visible, np.zeros(C), np.zeros(C, bool), 0.0, 1.0, max_triangles,
+                   None if settings is None else diagonals(settings, rates))
+
+
+def uniform(resolution: int, patches=None, settings: height.HeightSettings | None = None) -> Plan:
+    """The plan of a uniform twin (every rate ``resolution``), for comparisons; with
+    ``settings``, its quads split along the diagonals ``plan`` would choose (the uniform twin
+    itself, ``mesh.build.teapot_mesh``, keeps Blender's default, +1)."""
     patches = tuple(int(k) for k in (range(32) if patches is None else patches))
     n = max(int(resolution), adaptive_topology.MIN_RATE)
     rates = np.full((len(patches), 2), n, dtype=np.int64)
     k = len(patches)
-    return _finish(patches, 1, rates, np.ones(k, bool), np.zeros(k), np.zeros(k, bool), 0.0, 1.0, 10 ** 12)
+    return _finish(patches, 1, rates, np.ones(k, bool), np.zeros(k), np.zeros(k, bool), 0.0, 1.0, 10 ** 12,
+                   None if settings is None else diagonals(settings, rates))
 
 
-__all__ = ["Camera", "Plan", "PlanTooLarge", "plan", "union", "uniform", "pattern_bounds", "OFFSCREEN_SCALE",
+__all__ = ["Camera", "Plan", "PlanTooLarge", "plan", "union", "uniform", "from_cell_rates", "diagonals", "pattern_bounds", "OFFSCREEN_SCALE",
            "MAX_RATE", "MAX_TRIANGLES"]

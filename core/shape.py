@@ -73,7 +73,7 @@ def limit_derivatives(d: dict, P, u, v) -> tuple[np.ndarray, np.ndarray]:
 
 def _collapsed(d: dict, scale) -> np.ndarray:
     """Points where |p_u x p_v| counts as zero (the test ``core.bezier.unit_normal`` uses)."""
-    m = np.linalg.norm(np.cross(d["dp_du"], d["dp_dv"]), axis=-1)
+    m = bezier.cross_and_length(d["dp_du"], d["dp_dv"])[1]
     scale = np.broadcast_to(scale, m.shape)
     return ~(m > bezier.DEGENERATE_RTOL * scale * scale)
 
@@ -81,7 +81,7 @@ def _collapsed(d: dict, scale) -> np.ndarray:
 def point_derivatives(P, d: dict, u, v, scale) -> tuple[np.ndarray, np.ndarray]:
     """n_u, n_v at scattered points (``d`` from ``bezier.evaluate`` with the normal added, as
     ``teapot.evaluate_points`` gives), limits at collapsed edges included."""
-    n_u, n_v = bump.normal_derivatives(d)
+    n_u, n_v, _ = _grid_interior(d)  # per component: the same formulas as bump.normal_derivatives
     bad = _collapsed(d, scale)
     if np.any(bad):
         u = np.broadcast_to(np.asarray(u, dtype=np.float64), bad.shape)

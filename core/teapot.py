@@ -223,10 +223,13 @@ def evaluate_points(patch: np.ndarray, u, v) -> dict[str, np.ndarray]:
 def _normal(d: dict, u, v, scale) -> np.ndarray:
     # Broadcast the per-patch scale against the per-point arrays; the zero test is per point.
     scale = np.broadcast_to(scale, d["dp_du"].shape[:-1])
-    m = np.cross(d["dp_du"], d["dp_dv"])
-    good = np.linalg.norm(m, axis=-1) > bezier.DEGENERATE_RTOL * scale * scale
+    m, length = bezier.cross_and_length(d["dp_du"], d["dp_dv"])
+    good = length > bezier.DEGENERATE_RTOL * scale * scale
     n = np.empty_like(m)
-    n[good] = m[good] / np.linalg.norm(m[good], axis=-1, keepdims=True)
+    if good.all():
+        np.divide(m, length[..., None], out=n)
+    else:
+        n[good] = m[good] / length[good][..., None]
     if not np.all(good):
         bad = ~good
         ub = np.broadcast_to(u, bad.shape)[bad]

@@ -2,7 +2,8 @@
 
 The measurement behind the adaptive twin's targets and tests, independent of the planner's
 bound: points are taken inside every triangle (barycentric samples), the mesh's point there is
-the linear interpolation of its vertices' p^, the exact point is p^ at the interpolated (u, v),
+the linear interpolation of its vertices' p^ (quads split as Blender splits them, folded ones
+flipped), the exact point is p^ at the interpolated (u, v),
 and both are projected with the camera.  Only samples inside the frame, in front of the camera
 and facing it (the exact displaced normal, not occlusion-tested: hidden front faces count too)
 are kept.
@@ -20,15 +21,23 @@ BARYCENTRIC = np.array([[1 / 3, 1 / 3, 1 / 3], [0.5, 0.5, 0.0], [0.0, 0.5, 0.5],
                         [2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
 
 
-def triangles(topo) -> np.ndarray:
-    """(T, 3) vertex indices of the topology's faces, quads split along their 0-2 diagonal."""
+def triangles(topo, positions=None) -> np.ndarray:
+    """(T, 3) vertex indices of the topology's faces, quads split along their 0-2 diagonal as
+    Blender splits them, and with ``positions`` (V, 3) also as Blender's tessellation flips them:
+    along 1-3 where the two halves of the 0-2 split face opposite ways (a folded quad)."""
     sizes = np.diff(np.append(topo.loop_starts, len(topo.corner_verts)))
     cv = topo.corner_verts
     tri = topo.loop_starts[sizes == 3]
     quad = topo.loop_starts[sizes == 4]
+    q = [cv[quad + i] for i in range(4)]
+    if positions is not None and len(quad):
+        p = [positions[x] for x in q]
+        d02 = p[2] - p[0]
+        folded = np.einsum("ti,ti->t", np.cross(p[1] - p[0], d02), np.cross(p[3] - p[0], d02)) > 0
+        q = [np.where(folded, q[(i + 1) % 4], q[i]) for i in range(4)]
     out = [np.stack([cv[tri], cv[tri + 1], cv[tri + 2]], axis=1),
-           np.stack([cv[quad], cv[quad + 1], cv[quad + 2]], axis=1),
-           np.stack([cv[quad], cv[quad + 2], cv[quad + 3]], axis=1)]
+           np.stack([q[0], q[1], q[2]], axis=1),
+           np.stack([q[0], q[2], q[3]], axis=1)]
     return np.concatenate(out)
 
 
@@ -49,13 +58,12 @@ def screen_errors(settings, camera, topo, patch_ids, object_matrix=None, size: f
     also the (patch id, u, v) of every kept sample: (errors, patch, uv)."""
     M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
     patch_ids = np.asarray(patch_ids)
-    tri = triangles(topo)
+    vpatch = patch_ids[topo.vertex_patch]
+    # Every vertex's p^ (Blender's tessellation looks at them to split folded quads).
+    vert_p = _surface(settings, vpatch, topo.vertex_uv, size)[0]
+    tri = triangles(topo, vert_p)
     if max_triangles is not None and len(tri) > max_triangles:
         tri = tri[np.random.default_rng(seed).choice(len(tri), max_triangles, replace=False)]
-    vpatch = patch_ids[topo.vertex_patch]
-    used = np.unique(tri)
-    vert_p = np.full((topo.vertex_count, 3), np.nan)
-    vert_p[used] = _surface(settings, vpatch[used], topo.vertex_uv[used], size)[0]
     out, at_patch, at_uv = [], [], []
     for w in BARYCENTRIC:
         uv = np.einsum("k,tkx->tx", w, topo.vertex_uv[tri])
@@ -79,3 +87,22 @@ def screen_errors(settings, camera, topo, patch_ids, object_matrix=None, size: f
     if where:
         return np.concatenate(out), np.concatenate(at_patch), np.concatenate(at_uv)
     return np.concatenate(out)
+
+
+def cell_maxima(errors, patch, uv, patch_ids, split: int) -> np.ndarray:
+    """Per cell of ``core.planner.cells(patch_ids, split)`` the largest of the ``errors`` whose
+    samples (teapot ``patch`` id, ``uv``, as ``screen_errors(..., where=True)`` gives) lie in it;
+    0 where a cell has none."""
+    where = {int(k): i for i, k in enumerate(patch_ids)}
+    lookup = np.full(32, -1, dtype=np.int64)
+    for k, i in where.items():
+        lookup[k] = i
+    position = lookup[np.asarray(patch, dtype=np.int64)]
+    if np.any(position < 0):
+        raise ValueError("a sample lies on a patch outside patch_ids")
+    uv = np.asarray(uv, dtype=np.float64)
+    i = np.minimum((uv[:, 0] * split).astype(np.int64), split - 1)
+    j = np.minimum((uv[:, 1] * split).astype(np.int64), split - 1)
+    out = np.zeros(len(where) * split * split)
+    np.maximum.at(out, (position * split + j) * split + i, np.asarray(errors, dtype=np.float64))
+    return out

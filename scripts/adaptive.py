@@ -1,20 +1,32 @@
 """The adaptive twin against uniform twins, measured (not a test).
 
-    python scripts/adaptive.py [--width 1920 --height 1080] [--pixel-size 1] [--picture PATH]
+    python scripts/adaptive.py [--width 1920 --height 1080] [--pixel-size 1] [--scene comparison|closeup]
+                               [--measured-cells] [--picture PATH]
     blender -b --factory-startup --python-exit-code 1 -P scripts/adaptive.py -- [options]
 
-The scene is the default comparison's (its camera, its placement of the adaptive twin) at the
-given frame size, with the issue's pattern: Waves with one wave along each of x and y, L = 6 I
-(six waves per patch edge each way), amplitude 0.02, a unit teapot.  It prints
+The scene is the default comparison's (its camera, its placement of the adaptive twin; with
+--scene closeup a camera close to the spout instead) at the given frame size, with the issue's
+pattern: Waves with one wave across x and y, L = 6 I (six waves per patch edge), amplitude 0.02,
+a unit teapot.  It prints
 * the plan: triangles, segments per patch edge (min / median / max over cells), planner time
   (first call, with the pattern's statistics, and again, median of 5);
 * the screen error of the adaptive twin and of uniform twins (core.twin_error: samples inside
   every triangle against the exact p + h n, projected; visible front-facing samples only),
   median / p99 / max in pixels, and the smallest uniform twin whose p99 is no worse, with the
-  ratio of triangles;
+  ratio of triangles; then the same for uniform twins whose quads are cut along the plan's
+  diagonals (which the uniform twin itself does not do), to tell the cut's share from the plan's;
 * the Blender build time of the adaptive mesh and of the uniform mesh with the nearest
   triangle count (interleaved, median of --repeat);
 and with --picture writes a false-colour render of the twin's per-cell rates.
+
+With --measured-cells it also asks what per-cell rates could do on this scene if every cell's
+error were known instead of bounded: from the measured per-cell maxima of the uniform twins
+above, a plan at 4 x 4 and at 8 x 8 cells per patch takes, per cell, the coarsest measured rate
+whose error there stays under a threshold (cells with no visible sample get the minimum rate,
+more generous than the planner's off-screen rule); each such plan is built and measured like
+the others, and the fewest triangles reaching a given p99 is compared with the smallest uniform
+twin reaching it.  (Equalising the per-cell maxima is a construction, not an optimum: it shows
+where a planner that measured instead of bounding would land, not a proof of the best.)
 """
 
 import os
@@ -26,7 +38,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import _bootstrap  # noqa: E402  (sibling module; works under blender -P and python)
 
-UNIFORM = (16, 24, 32, 40, 44, 48, 52, 56, 60, 64, 72, 80, 96, 128, 192, 256)
+UNIFORM = (8, 12, 16, 20, 24, 28, 32, 36, 40, 44, 48, 52, 56, 60, 64, 72, 80, 96, 128, 192, 256)
 
 
 def parser():
@@ -34,12 +46,39 @@ def parser():
     p.add_argument("--width", type=_bootstrap.int_in(64, 8192), default=1920)
     p.add_argument("--height", type=_bootstrap.int_in(64, 8192), default=1080)
     p.add_argument("--pixel-size", type=_bootstrap.positive_float, default=1.0, help="the plan's tolerance (px)")
+    p.add_argument("--scene", choices=tuple(SCENES), default="comparison",
+                   help="comparison: the comparison's camera (the issue's scene); closeup: a 35 mm camera "
+                        "close to the spout, part of the pot out of frame, depth from 2 to 9 units")
     p.add_argument("--samples", type=_bootstrap.int_in(1000, 10 ** 7), default=200_000,
                    help="triangles sampled per twin for the screen error (random subset)")
     p.add_argument("--repeat", type=_bootstrap.int_in(1, 50), default=3, help="timed builds of each mesh")
     p.add_argument("--picture", default=None, help="write a false-colour PNG of the per-cell rates here")
     p.add_argument("--picture-only", action="store_true", help="only the plan and the picture (no measurements)")
+    p.add_argument("--measured-cells", action="store_true",
+                   help="also build and measure per-cell plans from measured per-cell errors (about 3 min more)")
     return p
+
+
+# Cameras relative to the twin's origin (its base centre): (location, target, lens mm); None:
+# the comparison's own camera.
+SCENES = {"comparison": None, "closeup": ((4.2, -3.6, 3.4), (1.6, 0.0, 1.4), 35.0)}
+
+
+def use_camera(scene, twin, view):
+    """Point a new scene camera at the twin as ``SCENES`` says (the comparison's otherwise)."""
+    import bpy
+    from mathutils import Vector
+
+    if view is None:
+        return
+    location, target, lens = view
+    base = twin.matrix_world.translation
+    cam = bpy.data.objects.new("AB close-up", bpy.data.cameras.new("AB close-up"))
+    scene.collection.objects.link(cam)
+    cam.location = base + Vector(location)
+    cam.rotation_euler = (base + Vector(target) - cam.location).to_track_quat("-Z", "Y").to_euler()
+    cam.data.lens, cam.data.clip_start = lens, 0.05
+    scene.camera = cam
 
 
 def comparison_scene(addon, settings, width, height):
@@ -57,15 +96,61 @@ def comparison_scene(addon, settings, width, height):
     return scene, objects["twin_adaptive"]
 
 
-def errors(addon, settings, cam, plan, matrix, samples):
+MEASURED_SPLITS = (4, 8)
+# Thresholds on a cell's measured max error (px) for the measured-cell plans: 18 steps of 14%
+# from well under to well over the p99 levels compared (0.3 to 1.4 px).
+MEASURED_THRESHOLDS = tuple(0.15 * 10 ** (i / 17) for i in range(18))
+
+
+def errors(addon, settings, cam, plan, matrix, samples, cells_for=()):
+    """Screen-error figures of a plan's twin; with ``cells_for`` (splits) also its per-cell
+    maxima at each split (key 'cells')."""
     import importlib
 
     import numpy as np
 
     twin_error = importlib.import_module(addon.__name__ + ".core.twin_error")
-    e = twin_error.screen_errors(settings, cam, plan.topology(), plan.patches, matrix,
-                                             max_triangles=samples)
-    return {"median": float(np.median(e)), "p99": float(np.percentile(e, 99)), "max": float(e.max()), "n": len(e)}
+    e, patch, uv = twin_error.screen_errors(settings, cam, plan.topology(), plan.patches, matrix,
+                                            max_triangles=samples, where=True)
+    out = {"median": float(np.median(e)), "p99": float(np.percentile(e, 99)), "max": float(e.max()), "n": len(e)}
+    out["cells"] = {split: twin_error.cell_maxima(e, patch, uv, plan.patches, split) for split in cells_for}
+    return out
+
+
+def measured_cell_plans(addon, settings, cam, matrix, samples, uniform_cells, uniform_rows, levels):
+    """Per-cell plans from measured per-cell maxima (see the module's docstring): prints one
+    table per split and returns {split: [(level, triangles, p99, uniform n, uniform triangles)]}."""
+    import numpy as np
+
+    planner = addon.core.planner
+    out = {}
+    for split in MEASURED_SPLITS:
+        sizes = sorted(n for n in uniform_cells if n % split == 0 and n // split >= 2)
+        table = np.array([uniform_cells[n][split] for n in sizes])  # (sizes, cells)
+        seen = (table > 0).any(axis=0)
+        measured = []
+        for limit in MEASURED_THRESHOLDS:
+            ok = table <= limit
+            first = np.where(ok.any(axis=0), ok.argmax(axis=0), len(sizes) - 1)
+            rates = np.where(seen, np.array(sizes)[first] // split, 2)
+            plan = planner.from_cell_rates(rates, split, settings=settings)
+            r = errors(addon, settings, cam, plan, matrix, samples)
+            measured.append((plan.triangles, r["p99"], limit))
+        rows = []
+        print(f"\n{split} x {split} cells per patch, rates from measured per-cell errors:")
+        print("| p99 at most (px) | fewest triangles of such a plan (its p99) | smallest uniform: n, triangles | ratio |")
+        print("|---|---|---|---|")
+        for level in levels:
+            fits = [m for m in measured if m[1] <= level]
+            uni = next(((n, t) for n, t, p99 in uniform_rows if p99 <= level), None)
+            if not fits or uni is None:
+                print(f"| {level:.3f} | {'-' if not fits else min(fits)[0]} | {'-' if uni is None else uni} | - |")
+                continue
+            tris, p99, _ = min(fits)
+            rows.append((level, tris, p99, uni[0], uni[1]))
+            print(f"| {level:.3f} | {tris:,} ({p99:.3f}) | {uni[0]}, {uni[1]:,} | {uni[1] / tris:.2f}x |")
+        out[split] = rows
+    return out
 
 
 def timed(fn, repeat):
@@ -88,6 +173,9 @@ def main(argv=None) -> int:
     settings = core.height.HeightSettings(pattern="WAVES", amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0),
                                           params={"waves_x": 1.0, "waves_y": 1.0})
     scene, twin = comparison_scene(addon, settings, args.width, args.height)
+    if SCENES[args.scene] is not None:
+        use_camera(scene, twin, SCENES[args.scene])
+        addon.bump.twin_plan.replan(twin, scene)  # the twin itself (its picture) for this camera
     cam = addon.bump.twin_plan.planner_camera(scene)
     matrix = np.array(twin.matrix_world)
     planner = core.planner
@@ -98,7 +186,8 @@ def main(argv=None) -> int:
     first = time.perf_counter() - t0
     again = statistics.median(timed(lambda: planner.plan(settings, cam, matrix, tolerance_px=args.pixel_size), 5))
     s = plan.summary()
-    print(f"scene: default comparison camera, {args.width}x{args.height}, Waves (1, 1), L = 6 I, amplitude 0.02, "
+    where = "default comparison camera" if args.scene == "comparison" else "close-up camera (35 mm, near the spout)"
+    print(f"scene: {where}, {args.width}x{args.height}, Waves (1, 1), L = 6 I, amplitude 0.02, "
           f"unit teapot; Blender {bpy.app.version_string}")
     print(f"plan for {args.pixel_size:g} px: {s['triangles']:,} triangles, {s['cells']} cells "
           f"({s['visible_cells']} in view), segments per patch edge min {s['min']} / median {s['median']:g} / "
@@ -116,19 +205,42 @@ def main(argv=None) -> int:
     print(f"| adaptive {args.pixel_size:g} px | {plan.triangles:,} | {adaptive['median']:.3f} | {adaptive['p99']:.3f} | "
           f"{adaptive['max']:.3f} | {adaptive['n']:,} |")
     match = None
+    uniform_cells, uniform_rows = {}, []
     for n in UNIFORM:
         u = planner.uniform(n)
-        r = errors(addon, settings, cam, u, matrix, args.samples)
+        r = errors(addon, settings, cam, u, matrix, args.samples, MEASURED_SPLITS if args.measured_cells else ())
+        uniform_cells[n], uniform_rows = r["cells"], uniform_rows + [(n, u.triangles, r["p99"])]
         print(f"| uniform {n} | {u.triangles:,} | {r['median']:.3f} | {r['p99']:.3f} | {r['max']:.3f} | {r['n']:,} |")
         if match is None and r["p99"] <= adaptive["p99"]:
             match = (n, u.triangles, r)
+    # The same uniform twins with their quads cut along the planner's diagonals (the uniform
+    # twin itself keeps Blender's default): how much of the saving is the cut, how much the plan.
+    oriented = None
+    for n in UNIFORM:
+        u = planner.uniform(n, settings=settings)
+        if (u.diagonals == 1).all():
+            break  # the pattern prefers the default cut: these rows would repeat the ones above
+        r = errors(addon, settings, cam, u, matrix, args.samples)
+        print(f"| uniform {n}, quads cut like the plan's | {u.triangles:,} | {r['median']:.3f} | {r['p99']:.3f} | "
+              f"{r['max']:.3f} | {r['n']:,} |")
+        if r["p99"] <= adaptive["p99"]:
+            oriented = (n, u.triangles)
+            break
     print()
+    if oriented is not None:
+        print(f"smallest uniform twin cut like the plan with p99 <= {adaptive['p99']:.3f} px: {oriented[0]} segments, "
+              f"{oriented[1]:,} triangles: {oriented[1] / plan.triangles:.2f}x the adaptive twin's")
     if match is None:
-        print(f"no uniform twin up to {UNIFORM[-1]} reaches the adaptive twin's p99 of {adaptive['p99']:.3f} px")
+        most = planner.uniform(UNIFORM[-1]).triangles
+        print(f"no uniform twin up to {UNIFORM[-1]} segments reaches the adaptive twin's p99 of {adaptive['p99']:.3f} px: "
+              f"more than {most / plan.triangles:.2f}x the adaptive twin's {plan.triangles:,} triangles")
     else:
         n, tris, r = match
         print(f"smallest uniform twin with p99 <= {adaptive['p99']:.3f} px: {n} segments, {tris:,} triangles: "
               f"{tris / plan.triangles:.2f}x the adaptive twin's {plan.triangles:,}")
+    if args.measured_cells:
+        measured_cell_plans(addon, settings, cam, matrix, args.samples, uniform_cells, uniform_rows,
+                            (adaptive["p99"], 0.5, 0.75, 1.0, 1.4))
 
     # Build time at equal triangles, interleaved.
     build, adaptive_mesh = addon.mesh.build, addon.mesh.adaptive

@@ -100,6 +100,38 @@ def test_triangle_count_and_attributes_match(clean_scene, ab):
     assert not [m for m in bpy.data.meshes if m.users == 0]
 
 
+def test_blender_splits_the_quads_along_the_planned_diagonals(clean_scene, ab, addon):
+    """The planner's choice of diagonal only helps if Blender (and so Cycles) cuts the quads
+    where core.twin_error assumes: from each face's first corner to its third, except where the
+    displaced quad is folded (its two halves facing opposite ways), which Blender cuts the other
+    way.  Waves (4, 1) at L = 6 I bends least along -u+v, so the plan has diagonal -1 cells; the
+    evaluated, displaced twin's loop triangles are the topology's, split by that rule."""
+    twin_error = importlib.import_module(f"{addon.__name__}.core.twin_error")
+    add_camera(clean_scene)
+    _, twin = adaptive_twin(pixel_size=1.0, pattern="WAVES", amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0))
+    plan = ab.adaptive.stored_plan(twin.data)
+    topo = plan.topology()
+    assert (plan.diagonals == -1).any()
+    sizes = np.diff(np.append(topo.loop_starts, len(topo.corner_verts)))
+    assert (sizes == 4).sum() > 1000  # quads to split (rate-2 cells have none)
+    positions, _ = evaluated_positions(twin)
+    ev = twin.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    mesh = ev.to_mesh()
+    try:
+        mesh.calc_loop_triangles()
+        got = np.empty(len(mesh.loop_triangles) * 3, np.int32)
+        mesh.loop_triangles.foreach_get("vertices", got)
+    finally:
+        ev.to_mesh_clear()
+    got = {tuple(sorted(t)) for t in got.reshape(-1, 3).tolist()}
+    plain = {tuple(sorted(t)) for t in twin_error.triangles(topo).tolist()}
+    ruled = {tuple(sorted(t)) for t in twin_error.triangles(topo, positions).tolist()}
+    assert len(got - plain) > 1000  # this steep pattern folds quads: the rule matters here
+    # Blender tests the fold in float32, this in float64 on the same float32 positions: measured
+    # 0 triangles apart (of 538,538; 50,600 lie in folded quads, cut the other way)
+    assert len(got - ruled) <= 10, len(got - ruled)
+
+
 def test_camera_move_and_replan_change_the_rates(clean_scene, ab):
     cam = add_camera(clean_scene)
     ob, twin = adaptive_twin(pixel_size=1.0, pattern="WAVES", amplitude=0.02)

@@ -18,8 +18,9 @@ def random_plan(seed, split):
     patches = tuple(range(32))
     cells = 32 * split * split
     rates = rng.integers(2, 12, size=(cells, 2))
+    diagonals = rng.choice([-1, 1], size=cells)  # both splits of the quads, everywhere
     return planner._finish(patches, split, rates, np.ones(cells, bool), np.zeros(cells), np.zeros(cells, bool),
-                           1.0, 4.0, 10 ** 9)
+                           1.0, 4.0, 10 ** 9, diagonals)
 
 
 def triangles(topo):
@@ -145,3 +146,39 @@ def test_edge_arrays_join_each_corner_to_the_next(built):
     ends = np.sort(np.stack([topo.corner_verts, topo.corner_verts[nxt]], axis=1), axis=1)
     assert np.array_equal(np.sort(topo.edge_verts[topo.corner_edges], axis=1), ends)
     assert len(np.unique(np.sort(topo.edge_verts, axis=1), axis=0)) == topo.edge_count  # no duplicates
+
+
+@pytest.mark.parametrize("diagonal", [1, -1])
+def test_quads_and_lined_up_strips_split_along_the_cells_diagonal(diagonal):
+    """Blender splits a quad from its first corner to its third; every such split, and every
+    slanted edge of a strip whose rows line up (edge rate = interior rate), runs along the
+    cell's diagonal: +1 along +u+v, -1 along -u+v.  Only the edge from each corner of the
+    cell to the inner grid's nearest vertex is fixed by the strips meeting there."""
+    nu, nv = 7, 5
+    topo = at.build([(nu, nv)], [(nv, nv, nu, nu)], (None,), diagonals=[diagonal])
+    uv = topo.vertex_uv
+    sizes = np.diff(np.append(topo.loop_starts, len(topo.corner_verts)))
+    cv = topo.corner_verts.astype(np.int64)
+    quads = topo.loop_starts[sizes == 4]
+    split = uv[cv[quads + 2]] - uv[cv[quads]]
+    assert len(quads) == (nu - 2) * (nv - 2)
+    assert (np.sign(split[:, 0] * split[:, 1]) == diagonal).all()
+    corners = np.array([(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)])
+    slanted = at_corners = 0
+    for a, b in directed_edges(topo):
+        d = uv[b] - uv[a]
+        if d[0] == 0.0 or d[1] == 0.0:
+            continue
+        if any((uv[x] == c).all() for x in (a, b) for c in corners):
+            at_corners += 1
+            continue
+        slanted += 1
+        assert np.sign(d[0] * d[1]) == diagonal, (uv[a], uv[b])
+    assert at_corners == 2 * 4  # one edge per corner, once in each direction
+    assert slanted > 2 * len(quads)  # every quad's split, counted once per direction, and the strips'
+
+
+def test_diagonals_are_refused_unless_one_per_cell_and_plus_or_minus_one():
+    for bad in ([0], [1, 1], [2]):
+        with pytest.raises(ValueError, match="diagonals"):
+            at.build([(3, 3)], [(3, 3, 3, 3)], (None,), diagonals=bad)

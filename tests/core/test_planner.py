@@ -67,8 +67,8 @@ def test_the_bound_holds_on_screen(name):
     cells = cell_of(plan, patch, uv)
     ok = ~plan.saturated[cells]
     assert ok.mean() > 0.9
-    # measured (seed 0, 20,000 triangles of each plan, 2 px): max 1.20 (front), 1.42 (inside the
-    # bounding box), 0.02 (very far), 1.22 (ortho) px
+    # measured (seed 0, 20,000 triangles of each plan, 2 px, quads along the chosen diagonals):
+    # max 0.98 (front), 1.38 (inside the bounding box), 0.03 (very far), 1.21 (ortho) px
     assert err[ok].max() <= tol, (name, err[ok].max())
 
 
@@ -129,3 +129,78 @@ def test_features_under_the_tolerance_are_left_to_the_shading():
     tall = height.HeightSettings(pattern="WAVES", amplitude=2e-2, matrix=(60.0, 0.0, 0.0, 60.0))
     cam = CAMERAS["front"]
     assert planner.plan(tiny, cam).triangles * 10 < planner.plan(tall, cam, max_triangles=10 ** 9).triangles
+
+
+def waves(wx, wy):
+    return height.HeightSettings(pattern="WAVES", amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0),
+                                 params={"waves_x": float(wx), "waves_y": float(wy)})
+
+
+@pytest.mark.parametrize("wx, wy, expected", [(1, 1, -1), (1, -1, 1), (1, 0, 1), (0, 1, 1)])
+def test_quads_split_along_the_wave_crests(wx, wy, expected):
+    """Waves across (1, 1) have crests along -u+v: diagonal -1; across (1, -1) crests run along
+    +u+v: +1; waves along an axis bend the same along both diagonals: Blender's default, +1."""
+    plan = planner.plan(waves(wx, wy), CAMERAS["front"], tolerance_px=2.0)
+    assert (plan.diagonals == expected).all()
+    assert (planner.Plan.from_dict(plan.to_dict()).diagonals == plan.diagonals).all()
+
+
+def test_the_chosen_diagonal_errs_less_than_the_other():
+    """The choice measured (core.twin_error, independent of it, quads split as Blender splits
+    them, folded ones flipped): same plan, diagonals flipped.  Measured (front camera, 2 px,
+    seed 0, 20,000 triangles): median 0.035 px chosen, 0.084 px flipped; p99 0.515 / 0.651 px
+    (Blender's own flip of folded quads already takes the better cut where the waves fold)."""
+    cam = CAMERAS["front"]
+    plan = planner.plan(SETTINGS, cam, tolerance_px=2.0)
+    flipped = planner._finish(plan.patches, plan.split, plan.rates, plan.visible, plan.bound_px, plan.saturated,
+                              plan.tolerance_px, plan.offscreen_scale, 10 ** 9, -plan.diagonals)
+    errs = [twin_error.screen_errors(SETTINGS, cam, p.topology(), p.patches, max_triangles=20000)
+            for p in (plan, flipped)]
+    medians = [float(np.median(e)) for e in errs]
+    p99 = [float(np.percentile(e, 99)) for e in errs]
+    assert medians[0] < 0.6 * medians[1], medians  # measured ratio 0.42
+    assert p99[0] < 0.9 * p99[1], p99  # measured ratio 0.79
+
+
+def test_cell_maxima_match_a_loop_over_the_samples():
+    rng = np.random.default_rng(3)
+    patches = (4, 9, 17)
+    patch = rng.choice(patches, 500)
+    uv = rng.random((500, 2))
+    uv[:5] = 1.0  # on the far edges: the last cell
+    err = rng.random(500)
+    got = twin_error.cell_maxima(err, patch, uv, patches, 3)
+    want = np.zeros(len(patches) * 9)
+    for e, k, (u, v) in zip(err, patch, uv):
+        c = patches.index(int(k)) * 9 + min(int(v * 3), 2) * 3 + min(int(u * 3), 2)
+        want[c] = max(want[c], e)
+    assert np.array_equal(got, want)
+    with pytest.raises(ValueError, match="outside"):
+        twin_error.cell_maxima(err, np.full(500, 5), uv, patches, 3)
+
+
+def test_a_plan_from_cell_rates_counts_like_the_uniform_one():
+    plan = planner.from_cell_rates(np.full(32 * 4, 5), split=2)  # 5 per cell, 10 per patch edge
+    assert plan.triangles == planner.uniform(10).triangles
+    with pytest.raises(ValueError, match="cells"):
+        planner.from_cell_rates(np.full(7, 5), split=2)
+
+
+def test_error_triangles_flip_folded_quads_as_blender_does():
+    """A quad whose 0-2 halves face opposite ways (corner 3 pulled across the 0-2 diagonal) is
+    cut 1-3 instead, as Blender's tessellation cuts it; flat quads keep 0-2."""
+    from analytic_bump.core import adaptive_topology
+
+    topo = adaptive_topology.build([(4, 4)], [(4, 4, 4, 4)], (None,))
+    flat = np.column_stack([topo.vertex_uv, np.zeros(topo.vertex_count)])
+    plain = twin_error.triangles(topo)
+    assert np.array_equal(twin_error.triangles(topo, flat), plain)
+    sizes = np.diff(np.append(topo.loop_starts, len(topo.corner_verts)))
+    q = topo.loop_starts[sizes == 4][0]
+    a, b, c, d = topo.corner_verts[q:q + 4]
+    folded = flat.copy()
+    folded[d] = flat[a] + 0.9 * (flat[b] - flat[a]) + 0.2 * (flat[c] - flat[b])  # beside b, same side of a-c
+    got = {tuple(sorted(t)) for t in twin_error.triangles(topo, folded).tolist()}
+    assert tuple(sorted((b, c, d))) in got and tuple(sorted((b, d, a))) in got
+    assert tuple(sorted((a, b, c))) not in got
+    assert len(got) == len(plain)
