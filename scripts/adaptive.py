@@ -46,6 +46,9 @@ def parser():
     p.add_argument("--width", type=_bootstrap.int_in(64, 8192), default=1920)
     p.add_argument("--height", type=_bootstrap.int_in(64, 8192), default=1080)
     p.add_argument("--pixel-size", type=_bootstrap.positive_float, default=1.0, help="the plan's tolerance (px)")
+    p.add_argument("--pattern", choices=("WAVES", "DIMPLES", "SCALES", "TILES", "SCRATCHES", "ROUGH"), default="WAVES",
+                   help="the height pattern at L = 6 I, amplitude 0.02 (WAVES: one wave across x and y, the issue's; "
+                        "the others with their default parameters)")
     p.add_argument("--scene", choices=tuple(SCENES), default="comparison",
                    help="comparison: the comparison's camera (the issue's scene); closeup: a 35 mm camera "
                         "close to the spout, part of the pot out of frame, depth from 2 to 9 units")
@@ -170,8 +173,9 @@ def main(argv=None) -> int:
     import numpy as np
 
     core = addon.core
-    settings = core.height.HeightSettings(pattern="WAVES", amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0),
-                                          params={"waves_x": 1.0, "waves_y": 1.0})
+    params = {"waves_x": 1.0, "waves_y": 1.0} if args.pattern == "WAVES" else {}
+    settings = core.height.HeightSettings(pattern=args.pattern, amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0),
+                                          params=params)
     scene, twin = comparison_scene(addon, settings, args.width, args.height)
     if SCENES[args.scene] is not None:
         use_camera(scene, twin, SCENES[args.scene])
@@ -187,7 +191,8 @@ def main(argv=None) -> int:
     again = statistics.median(timed(lambda: planner.plan(settings, cam, matrix, tolerance_px=args.pixel_size), 5))
     s = plan.summary()
     where = "default comparison camera" if args.scene == "comparison" else "close-up camera (35 mm, near the spout)"
-    print(f"scene: {where}, {args.width}x{args.height}, Waves (1, 1), L = 6 I, amplitude 0.02, "
+    what = "Waves (1, 1)" if args.pattern == "WAVES" else args.pattern.title()
+    print(f"scene: {where}, {args.width}x{args.height}, {what}, L = 6 I, amplitude 0.02, "
           f"unit teapot; Blender {bpy.app.version_string}")
     print(f"plan for {args.pixel_size:g} px: {s['triangles']:,} triangles, {s['cells']} cells "
           f"({s['visible_cells']} in view), segments per patch edge min {s['min']} / median {s['median']:g} / "

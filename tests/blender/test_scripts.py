@@ -88,3 +88,25 @@ def test_gallery_renders_every_library_pattern(tmp_path):
         assert px[:, :3].std() > 0.02, name  # a teapot against the background, not a blank
     bad = run_script("gallery.py", "--out", str(tmp_path), "--size", "8x8")
     assert bad.returncode == 2 and "error" in one_line_error(bad)
+
+
+def test_adaptive_plans_for_the_camera_it_is_given():
+    """scripts/adaptive.py's plan-only mode (its measurements take minutes: not run here): the
+    close-up camera plans another twin than the comparison's camera does, same pattern."""
+    import re
+
+    planned = {}
+    for scene in ("comparison", "closeup"):
+        r = run_script("adaptive.py", "--width", "192", "--height", "108", "--picture-only", "--scene", scene,
+                       "--pattern", "DIMPLES", "--pixel-size", "4")
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert "Dimples" in r.stdout, r.stdout
+        planned[scene] = int(re.search(r"plan for 4 px: ([\d,]+) triangles", r.stdout).group(1).replace(",", ""))
+    assert planned["closeup"] != planned["comparison"], planned
+
+
+@pytest.mark.parametrize("args", [["--pattern", "BOGUS"], ["--scene", "moon"], ["--pixel-size", "-1"]])
+def test_adaptive_bad_arguments(args):
+    r = run_script("adaptive.py", *args)
+    assert r.returncode == 2
+    assert "error" in one_line_error(r)
