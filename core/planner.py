@@ -33,8 +33,8 @@ times n's turn across a triangle; the shading shows it): the plan takes the chea
 it" and "leave it to the shading" that meets the tolerance.
 
 Each cell's quads are split along the diagonal the pattern bends least along (``diagonals``:
-the larger of max |h''| along the two diagonals of a cell, from the pattern's own Hessian,
-decides).  The bound above holds for either diagonal; the choice only lowers the error that is
+of the two diagonals of a cell, the one with the smaller max |h''| along it, from the
+pattern's own Hessian samples).  The bound above holds for either diagonal; the choice only lowers the error that is
 actually there (for Waves across the diagonal, the interpolation error along +u+v is four times
 that along the crests).
 
