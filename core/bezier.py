@@ -129,10 +129,12 @@ def unit_normal(dp_du: np.ndarray, dp_dv: np.ndarray, d2p_dudv: np.ndarray, d2p_
 
 def cross_and_length(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """a x b and its length for (..., 3) arrays, per component (np.cross and np.linalg.norm
-    on (M, 3) arrays cost several times more), with their formulas and operation order."""
+    on (M, 3) arrays cost several times more), with their formulas and operation order.  The
+    product's components lie apart in memory (m[..., c] contiguous), like the grids' derivatives."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    m = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    m = np.moveaxis(np.empty((3,) + shape[:-1]), 0, -1)
     np.multiply(a1, b2, out=m[..., 0])
     m[..., 0] -= a2 * b1
     np.multiply(a2, b0, out=m[..., 1])

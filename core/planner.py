@@ -424,7 +424,8 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     cell_patch, _, _ = cells(patches, split)
     max_rate = max(adaptive_topology.MIN_RATE, int(max_rate) // split)
     hb = height_bounds(settings, size)
-    amp, D = abs(float(settings.amplitude)) / float(size), pattern_bounds(settings)["d"]
+    pb = pattern_bounds(settings)
+    amp, D = abs(float(settings.amplitude)) / float(size), pb["d"]
     fade = float(settings.pole_fade)
     axes = np.array([teapot.pole_axis(k)[:2] for k in patches])[cell_patch]  # (C, 2)
     # The pole fade w (a smoothstep of width ``fade``): |w'| <= 1.5 / fade, |w''| <= 6 / fade^2.
@@ -514,7 +515,6 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     # along n, at most h's range (max - min: one-sided patterns such as Dimples have half of
     # 2 max |h|), foreshortened by cn; the middle is at most max |h| |n_i - n|, with
     # |n_i - n| <= |n_u| du + |n_v| dv and du, dv <= 1 / (MIN_RATE split) in a cell.
-    pb = pattern_bounds(settings)
     lo, hi = (min(pb["lo"], 0.0), max(pb["hi"], 0.0)) if fade > 0 else (pb["lo"], pb["hi"])  # w d, 0 <= w <= 1
     h_range = amp * PATTERN_MARGIN * (hi - lo)
     turn = hmax * (s["nu"] + s["nv"]) / (adaptive_topology.MIN_RATE * split)

@@ -165,17 +165,7 @@ def _grid_normal(d: dict, u, v, scale, second_derivatives) -> np.ndarray:
     and operation order.  ``second_derivatives(k)`` gives p_uu, p_uv, p_vv of the patches k,
     needed only where p_u x p_v vanishes."""
     du, dv = d["dp_du"], d["dp_dv"]
-    a0, a1, a2 = du[..., 0], du[..., 1], du[..., 2]
-    b0, b1, b2 = dv[..., 0], dv[..., 1], dv[..., 2]
-    # cp0 = a1 b2 - a2 b1, cp1 = a2 b0 - a0 b2, cp2 = a0 b1 - a1 b0
-    m = [a1 * b2, a2 * b0, a0 * b1]
-    m[0] -= a2 * b1
-    m[1] -= a0 * b2
-    m[2] -= a1 * b0
-    length = m[0] * m[0]  # (x0^2 + x1^2) + x2^2
-    length += m[1] * m[1]
-    length += m[2] * m[2]
-    np.sqrt(length, out=length)
+    m, length = bezier.cross_and_length(du, dv)
     bad = ~(length > bezier.DEGENERATE_RTOL * scale * scale)
     any_bad = bool(bad.any())
     if any_bad:
@@ -183,7 +173,7 @@ def _grid_normal(d: dict, u, v, scale, second_derivatives) -> np.ndarray:
     # Same memory order as the derivatives (components apart), so the writes below are contiguous.
     n = np.moveaxis(np.empty((3,) + du.shape[:-1]), 0, -1)
     for c in range(3):
-        np.divide(m[c], length, out=n[..., c])
+        np.divide(m[..., c], length, out=n[..., c])
     if any_bad:
         patches_hit = np.flatnonzero(bad.any(axis=(1, 2)))
         d2 = second_derivatives(patches_hit)
