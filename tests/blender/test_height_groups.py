@@ -310,6 +310,37 @@ def named_uv(tree):
     return _enabled(na.outputs, "Attribute")
 
 
+def graph_fields(ab, outputs, prefix):
+    """A ``run_geometry_nodes`` builder: the graph ``outputs`` at the points' UVMap (u, v), as
+    float attributes ``prefix + name``, and the UV itself as 'uv'."""
+    def build(tree, _):
+        sep = tree.nodes.new("ShaderNodeSeparateXYZ")
+        uv = named_uv(tree)
+        tree.links.new(uv, sep.inputs["Vector"])
+        sockets = ab.emit.emit_graph(tree, outputs, {"u": sep.outputs["X"], "v": sep.outputs["Y"]})
+        fields = {f"{prefix}{k}": (s, "FLOAT") for k, s in sockets.items()}
+        fields["uv"] = (uv, "FLOAT_VECTOR")
+        return fields
+
+    return build
+
+
+def graph_colour(ab, outputs, names):
+    """A ``bake.bake_emission`` source: up to three graph ``outputs`` (``names``, in X Y Z order)
+    at the shading point's UV (``uv_source``), as one colour."""
+    def source(tree):
+        sep = tree.nodes.new("ShaderNodeSeparateXYZ")
+        tree.links.new(uv_source(tree), sep.inputs["Vector"])
+        sockets = ab.emit.emit_graph(tree, {n: outputs[n] for n in names},
+                                     {"u": sep.outputs["X"], "v": sep.outputs["Y"]})
+        comb = tree.nodes.new("ShaderNodeCombineXYZ")
+        for axis, n in zip("XYZ", names):
+            tree.links.new(sockets[n], comb.inputs[axis])
+        return comb.outputs["Vector"]
+
+    return source
+
+
 # -- bake conventions ------------------------------------------------------------------------
 
 def test_bake_conventions(clean_scene):
@@ -396,17 +427,7 @@ def test_math_conventions_geometry_nodes(ab, clean_scene):
     edge cases (the grid's vertices hit x = 0, y = 0, x = y and integers exactly)."""
     outputs = ops_graph(ab.graph)
     obj = bake.grid_object(quads=64)
-
-    def build(tree, _):
-        sep = tree.nodes.new("ShaderNodeSeparateXYZ")
-        uv = named_uv(tree)
-        tree.links.new(uv, sep.inputs["Vector"])
-        sockets = ab.emit.emit_graph(tree, outputs, {"u": sep.outputs["X"], "v": sep.outputs["Y"]})
-        fields = {f"op_{k}": (s, "FLOAT") for k, s in sockets.items()}
-        fields["uv"] = (uv, "FLOAT_VECTOR")
-        return fields
-
-    got = run_geometry_nodes(obj, build)
+    got = run_geometry_nodes(obj, graph_fields(ab, outputs, "op_"))
     u, v = got["uv"][:, 0], got["uv"][:, 1]
     ref = dict(zip(outputs, ab.npe.evaluate(list(outputs.values()), {"u": u, "v": v})))
     x, y = 4 * u - 2, 4 * v - 2
@@ -432,18 +453,7 @@ def test_math_conventions_cycles(ab, clean_scene):
     u, v = uvb[..., 0], uvb[..., 1]
     for k in range(0, len(names), 3):
         chunk = names[k:k + 3]
-
-        def source(tree, chunk=chunk):
-            sep = tree.nodes.new("ShaderNodeSeparateXYZ")
-            tree.links.new(uv_source(tree), sep.inputs["Vector"])
-            sockets = ab.emit.emit_graph(tree, {n: outputs[n] for n in chunk},
-                                         {"u": sep.outputs["X"], "v": sep.outputs["Y"]})
-            comb = tree.nodes.new("ShaderNodeCombineXYZ")
-            for axis, n in zip("XYZ", chunk):
-                tree.links.new(sockets[n], comb.inputs[axis])
-            return comb.outputs["Vector"]
-
-        rgb, _ = bake.bake_emission(obj, source, res)
+        rgb, _ = bake.bake_emission(obj, graph_colour(ab, outputs, chunk), res)
 
         def fn(uu, vv, chunk=chunk):
             return ab.npe.evaluate([outputs[n] for n in chunk], {"u": uu, "v": vv})
@@ -710,17 +720,7 @@ def test_white_noise_hash_matches_numpy_exactly(ab, clean_scene):
     res = 64
     obj = bake.grid_object(quads=4)
     uvb, covered = bake.bake_emission(obj, uv_source, res)
-
-    def source(tree):
-        sep = tree.nodes.new("ShaderNodeSeparateXYZ")
-        tree.links.new(uv_source(tree), sep.inputs["Vector"])
-        sockets = ab.emit.emit_graph(tree, outputs, {"u": sep.outputs["X"], "v": sep.outputs["Y"]})
-        comb = tree.nodes.new("ShaderNodeCombineXYZ")
-        for axis, n in zip("XYZ", names):
-            tree.links.new(sockets[n], comb.inputs[axis])
-        return comb.outputs["Vector"]
-
-    rgb, _ = bake.bake_emission(obj, source, res)
+    rgb, _ = bake.bake_emission(obj, graph_colour(ab, outputs, names), res)
     u, v = uvb[..., 0][covered], uvb[..., 1][covered]
     ref = ab.npe.evaluate([outputs[n] for n in names], {"u": u, "v": v})
     for ch, (name, r) in enumerate(zip(names, ref)):
@@ -732,17 +732,7 @@ def test_white_noise_hash_matches_numpy_exactly(ab, clean_scene):
         assert len(np.unique(got)) > 0.5 * (len(np.unique(np.floor(u * 64))) if name == "lattice" else 16)
 
     grid = bake.grid_object("AB Hash Grid", quads=48)
-
-    def build(tree, _):
-        sep = tree.nodes.new("ShaderNodeSeparateXYZ")
-        uv = named_uv(tree)
-        tree.links.new(uv, sep.inputs["Vector"])
-        sockets = ab.emit.emit_graph(tree, outputs, {"u": sep.outputs["X"], "v": sep.outputs["Y"]})
-        fields = {f"h_{k}": (s, "FLOAT") for k, s in sockets.items()}
-        fields["uv"] = (uv, "FLOAT_VECTOR")
-        return fields
-
-    got = run_geometry_nodes(grid, build)
+    got = run_geometry_nodes(grid, graph_fields(ab, outputs, "h_"))
     gu, gv = got["uv"][:, 0], got["uv"][:, 1]
     ref = dict(zip(names, ab.npe.evaluate([outputs[n] for n in names], {"u": gu, "v": gv})))
     for name in names:
