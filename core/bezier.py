@@ -181,19 +181,47 @@ def _cubic_basis(t: np.ndarray, order: int) -> np.ndarray:
     return out
 
 
+# ``evaluate_patch`` evaluates on the lattice of a patch's distinct u and v (then picks the points)
+# while the lattice has at most this many points per point asked for: a lattice point costs
+# about 1 ns per derivative pair (one small matrix product), a point picked 2 ns, a point summed
+# on its own 20 ns (measured on this project's 2-core machine, 2,700 points, 60 x 60 lattice).
+LATTICE_PER_POINT = 12
+
+
 def evaluate_patch(P: np.ndarray, u, v) -> dict[str, np.ndarray]:
-    """``evaluate`` for one patch P (4, 4, 3) at scattered points u, v (M,): the same keys, from
-    two small matrix products per derivative pair instead of a per-point control-net einsum
-    (the fast path for meshes whose vertices are not a grid: the adaptive twin)."""
-    P = np.asarray(P, dtype=np.float64).reshape(4, 12)
-    u = np.asarray(u, dtype=np.float64)
-    v = np.asarray(v, dtype=np.float64)
-    bu = [_cubic_basis(u, k) for k in range(3)]
-    bv = [_cubic_basis(v, k) for k in range(3)]
-    half = [(b @ P).reshape(u.shape + (4, 3)) for b in bu]  # sum over i first: (M, 4 [j], 3)
+    """``evaluate`` for one patch P (4, 4, 3) at scattered points u, v (M,): the same keys (the
+    fast path for meshes whose vertices are not a grid: the adaptive twin).
+
+    Such points share few distinct parameters (a cell's grid repeats its u along every row), so
+    the basis is evaluated once per distinct u and v and the sum over i once per distinct u.  The
+    sum over j is a matrix product on the lattice of distinct (u, v) pairs, picked at the points,
+    or, where that lattice would be too large (``LATTICE_PER_POINT``), a sum per point.  The
+    arrays are (M, 3) views with each component contiguous (as ``teapot.evaluate_grid``'s), for
+    the per-component arithmetic that follows."""
+    P = np.asarray(P, dtype=np.float64)
+    u = np.asarray(u, dtype=np.float64).reshape(-1)
+    v = np.asarray(v, dtype=np.float64).reshape(-1)
+    us, iu = np.unique(u, return_inverse=True)
+    vs, iv = np.unique(v, return_inverse=True)
+    iu, iv = iu.reshape(-1), iv.reshape(-1)
+    # Per u order a: (3 [x], 4 [j], distinct u) = sum_i B_i^(a)(u) P[i, j, x].
+    half = [np.ascontiguousarray(np.einsum("ui,ijx->xju", _cubic_basis(us, a), P)) for a in range(3)]
+    weight = [_cubic_basis(vs, b) for b in range(3)]  # (distinct v, 4 [j]) per v order b
+    on_lattice = len(us) * len(vs) <= LATTICE_PER_POINT * max(len(u), 1)
+    if on_lattice:
+        pick = iv * len(us) + iu
+    else:
+        half = [h[:, :, iu] for h in half]
+        weight = [w.T[:, iv] for w in weight]
 
     def combo(a, b):
-        return np.einsum("...j,...jx->...x", bv[b], half[a])
+        h, w = half[a], weight[b]
+        if on_lattice:  # (3, distinct v, distinct u), then each point's entry
+            return np.take((w @ h).reshape(3, -1), pick, axis=1).T
+        out = h[:, 0] * w[0]
+        for j in (1, 2, 3):
+            out += h[:, j] * w[j]
+        return out.T
 
     return {"position": combo(0, 0), "dp_du": combo(1, 0), "dp_dv": combo(0, 1),
             "d2p_du2": combo(2, 0), "d2p_dudv": combo(1, 1), "d2p_dv2": combo(0, 2)}

@@ -78,15 +78,20 @@ def _collapsed(d: dict, scale) -> np.ndarray:
     return ~(m > bezier.DEGENERATE_RTOL * scale * scale)
 
 
-def point_derivatives(P, d: dict, u, v, scale) -> tuple[np.ndarray, np.ndarray]:
+def point_derivatives(P, d: dict, u, v, scale, patch=None) -> tuple[np.ndarray, np.ndarray]:
     """n_u, n_v at scattered points (``d`` from ``bezier.evaluate`` with the normal added, as
-    ``teapot.evaluate_points`` gives), limits at collapsed edges included."""
+    ``teapot.evaluate_points`` gives), limits at collapsed edges included.  ``P``: one control
+    net (4, 4, 3), one per point (M, 4, 4, 3), or with ``patch`` (the index of each point's net) a
+    table of them (K, 4, 4, 3), of which only the collapsed points' nets are gathered."""
     n_u, n_v, _ = _grid_interior(d)  # per component: the same formulas as bump.normal_derivatives
     bad = _collapsed(d, scale)
     if np.any(bad):
         u = np.broadcast_to(np.asarray(u, dtype=np.float64), bad.shape)
         v = np.broadcast_to(np.asarray(v, dtype=np.float64), bad.shape)
-        Pb = P[bad] if np.ndim(P) == 4 else P
+        if patch is not None:
+            Pb = P[np.broadcast_to(patch, bad.shape)[bad]]
+        else:
+            Pb = P[bad] if np.ndim(P) == 4 else P
         sub = {k: d[k][bad] for k in ("dp_du", "dp_dv", "d2p_du2", "d2p_dudv", "d2p_dv2")}
         n_u[bad], n_v[bad] = limit_derivatives(sub, Pb, u[bad], v[bad])
     return n_u, n_v

@@ -265,10 +265,22 @@ def shared_edges() -> tuple[tuple[int, str, int, str, bool], ...]:
 
 
 
-def evaluate_patch_points(patch: int, u, v) -> dict[str, np.ndarray]:
-    """``evaluate_points`` for many points of one patch (the adaptive twin's fast path): the
-    same keys and values up to rounding, normal (with its pole limits) included."""
-    P = patches()[int(patch)]
-    out = bezier.evaluate_patch(P, u, v)
-    out["normal"] = _normal(out, u, v, bezier.patch_scale(P))
+def evaluate_patch_points(patch, u, v) -> dict[str, np.ndarray]:
+    """``evaluate_points`` for many points of few patches (the adaptive twin's fast path): the
+    same keys and values up to rounding, normal (with its pole limits) included.  ``patch``: one
+    index, or one per point in runs of equal indices (each run is evaluated with
+    ``bezier.evaluate_patch``); the arrays are (M, 3) with each component contiguous."""
+    u = np.asarray(u, dtype=np.float64).reshape(-1)
+    v = np.asarray(v, dtype=np.float64).reshape(-1)
+    ids = np.broadcast_to(np.asarray(patch, dtype=np.int64), u.shape)
+    P = patches()
+    cuts = np.flatnonzero(ids[1:] != ids[:-1]) + 1
+    bounds = np.concatenate([[0], cuts, [len(ids)]]).tolist()
+    out = {key: np.empty((3, len(ids))) for key in _ORDERS}
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        run = bezier.evaluate_patch(P[ids[a]], u[a:b], v[a:b])
+        for key in _ORDERS:
+            out[key][:, a:b] = run[key].T
+    out = {key: x.T for key, x in out.items()}
+    out["normal"] = _normal(out, u, v, bezier.patch_scale(P)[ids])
     return out

@@ -44,14 +44,11 @@ CONTROL_POINTS = patch_frame.CONTROL_POINT_NAMES
 # normals_split_custom_set_from_vertices: slower, and stored compressed to ~1e-4).
 CUSTOM_NORMAL = "custom_normal"
 FREE_NORMALS = bpy.app.version >= (4, 5, 0)
-# Points ``point_arrays`` evaluates at once: ~6 MB per float64 vector array (below glibc's 32 MB
-# mmap limit).
-CHUNK_POINTS = memory.CHUNK_POINTS
-# ``vertex_arrays`` evaluates blocks of at most this many grid points (whole patches, or rows of
-# one): their float64 temporaries (~430 B a point) stay in a core's 2 MiB L2 cache.  Measured
-# (vertex_arrays alone, N = 256, loaded 2-core machine, before the component-major layout):
-# 1 << 18 points 1190 ms, 1 << 15 743, 1 << 14 574, 1 << 13 638, 1 << 12 735 (smaller blocks
-# pay numpy's per-call overhead).
+# ``vertex_arrays`` (whole patches, or rows of one) and ``point_arrays`` (any run of points)
+# evaluate blocks of at most this many points: their float64 temporaries (~430 B a point) stay
+# in a core's 2 MiB L2 cache.  Measured (vertex_arrays alone, N = 256, loaded 2-core machine,
+# before the component-major layout): 1 << 18 points 1190 ms, 1 << 15 743, 1 << 14 574,
+# 1 << 13 638, 1 << 12 735 (smaller blocks pay numpy's per-call overhead).
 BLOCK_POINTS = 1 << 14
 
 # Mesh custom property recording how a teapot mesh was built (resolution, sorted parts, size),
@@ -213,24 +210,24 @@ def vertex_arrays(resolution: int, ids, size: float = 1.0) -> dict[str, np.ndarr
 
 def point_arrays(ids, uv, size: float = 1.0) -> dict[str, np.ndarray]:
     """``vertex_arrays`` for vertices at any (patch id, u, v) (the adaptive twin): the same keys
-    and float32 layouts, from ``teapot.evaluate_points`` and ``shape.teapot_point_derivatives``;
-    'grid_uv' is per vertex here (V, 2), as ``core.adaptive_topology``'s corner_values expects."""
+    and float32 layouts, from ``teapot.evaluate_patch_points`` and ``shape.point_derivatives``;
+    'grid_uv' is per vertex here (V, 2), as ``core.adaptive_topology``'s corner_values expects.
+    Points of one patch come in runs (the adaptive twin's do); blocks of ``BLOCK_POINTS`` points
+    are evaluated at a time, as in ``vertex_arrays``."""
     ids = np.asarray(ids)
     uv = np.asarray(uv, dtype=np.float64)
     out = {key: np.empty((len(ids), 3), dtype=np.float32) for key, _, _ in POINT_FIELDS}
-    # One patch (and chunk) at a time: runs of equal ids (the adaptive twin's are contiguous).
-    cuts = np.flatnonzero(np.diff(ids)) + 1
-    bounds = np.concatenate([[0], cuts, [len(ids)]])
     P = teapot.patches()
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        for start in range(int(a), int(b), CHUNK_POINTS):
-            part = slice(start, min(start + CHUNK_POINTS, int(b)))
-            k, u, v = int(ids[start]), uv[part, 0], uv[part, 1]
-            d = teapot.evaluate_patch_points(k, u, v)
-            d["dn_du"], d["dn_dv"] = shape.point_derivatives(P[k], d, u, v, bezier.patch_scale(P[k]))
-            for key, src, scaled in POINT_FIELDS:
-                np.multiply(d[src], size if scaled else 1.0, out=out[key][part], casting="same_kind")
-            del d
+    scale = bezier.patch_scale(P)
+    for start in range(0, len(ids), BLOCK_POINTS):
+        part = slice(start, start + BLOCK_POINTS)
+        k, u, v = ids[part], uv[part, 0], uv[part, 1]
+        d = teapot.evaluate_patch_points(k, u, v)
+        d["dn_du"], d["dn_dv"] = shape.point_derivatives(P, d, u, v, scale[k], patch=k)
+        for key, src, scaled in POINT_FIELDS:
+            for c in range(3):  # per component: the core's arrays keep them apart
+                np.multiply(d[src][:, c], size if scaled else 1.0, out=out[key][part, c], casting="same_kind")
+        del d
     for key, _, _ in POINT_FIELDS:
         out[key] = out[key].reshape(-1)
     out["grid_uv"] = uv.astype(np.float32)

@@ -28,7 +28,8 @@ PER_CORNER = 16 + 16 + 12 + 24
 # (12 B); Blender offsets, patch_index (2 x 4 B), selection 1 B, face normals 12 B, and the 16
 # control-point face attributes (16 x 12 B, build.CONTROL_POINTS).
 PER_FACE = 12 + 12 + 9 + 12 + 16 * 12
-# The float64 evaluation runs in chunks of at most this many points (build.CHUNK_POINTS), each
+# The float64 evaluation's working set, counted for at most this many points (the builders
+# evaluate blocks of build.BLOCK_POINTS = 16,384, far fewer: a margin), each
 # ~430 B with its temporaries (9 vectors x 24 B: p, its five derivatives, n, n_u, n_v; the
 # normal's ~90 B; m, m_u, m_v and their cross-product temporaries for n_u, n_v ~120 B).
 CHUNK_POINTS = 1 << 18
