@@ -7,9 +7,11 @@ Each patch k has an interior rate (n_u, n_v) >= 2 and one rate per edge ('u0', '
   its first corner; corners are stored once);
 * an inner grid at (i / n_u, j / n_v), 1 <= i <= n_u - 1, 1 <= j <= n_v - 1, meshed as quads.
 Between the loop and the inner grid's outer ring, each side has a transition strip: the two
-polylines are zipped by merging their segment midpoints (ties: boundary first), which makes
-the triangles (A_k, A_k+1, B_j) and (A_k, B_j+1, B_j), counter-clockwise like the quads
-(ties go the way that splits lined-up rows along the cell's diagonal, below).
+polylines are zipped by merging their segment midpoints, which makes the triangles
+(A_k, A_k+1, B_j) and (A_k, B_j+1, B_j), counter-clockwise like the quads.  Where two segments'
+midpoints tie (the strip's rows line up, as they do all along a side whose edge rate equals the
+interior rate) their two triangles are one quad, stored from the corner that makes Blender cut
+it along the cell's diagonal (below); fewer faces and corners for the same triangles.
 
 Two patches sharing an edge give it the same edge rate, so both place vertices at the same
 parameters i / e (the set is symmetric under t -> 1 - t, so a reversed neighbour matches too):
@@ -106,11 +108,26 @@ def patch_counts(nu: int, nv: int, edges, collapsed: str | None = None) -> tuple
     e = dict(zip(EDGES, (int(x) for x in edges)))
     inner = (nu - 1) * (nv - 1)
     quads = (nu - 2) * (nv - 2)
-    strip = 0
+    strip = paired = 0
     for side, axis in _SIDES:
         n = (nu, nv)[axis]
         strip += (n - 2) + (0 if side == collapsed else e[side])
-    return sum(e.values()) + inner, quads + strip, 2 * quads + strip
+        paired += 0 if side == collapsed else _strip_quads(e[side], n)
+    return sum(e.values()) + inner, quads + strip - paired, 2 * quads + strip
+
+
+def _strip_midpoints(m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Midpoint parameters of a strip's m boundary segments and of its inner ring's n - 2 (the
+    ring of an interior rate n runs from 1 / n to (n - 1) / n); ties are exact float equalities
+    of these same expressions, in ``_patch`` and in ``_strip_quads`` alike."""
+    return (np.arange(m) + 0.5) / m, (np.arange(n - 2) + 1.5) / n
+
+
+@functools.lru_cache(maxsize=4096)
+def _strip_quads(m: int, n: int) -> int:
+    """How many quads a strip of edge rate m and interior rate n has (its midpoint ties)."""
+    mid_a, mid_b = _strip_midpoints(m, n)
+    return int(np.isin(mid_b, mid_a).sum())
 
 
 def counts(rates, edge_rates, collapsed) -> tuple[int, int, int]:
@@ -161,21 +178,21 @@ def _patch(nu: int, nv: int, e: dict, collapsed, diagonal: int = 1):
         "v1": inner(iu[::-1], np.full_like(iu, nv - 1)),
         "u0": inner(np.ones_like(jv), jv[::-1]),
     }
-    tris = []
+    tris, strip_quads = [], []
     order = [s for s, _ in _SIDES]
     for idx, (side, axis) in enumerate(_SIDES):
         m, n = e[side], (nu, nv)[axis]
         nxt = order[(idx + 1) % 4]
         outer = np.concatenate([side_start[side] + np.arange(m), [side_start[nxt]]])  # m + 1
         b = ring[side]  # n - 1 vertices
-        mid_a = (np.arange(m) + 0.5) / m
-        mid_b = (np.arange(n - 2) + 1.5) / n
-        # Ties (where the strip's rows line up, as they do wherever m == n) make quads split in
-        # two: boundary first splits them along _STRIP_DIAGONAL[side], inner ring first along
-        # the other diagonal; take the cell's.
+        mid_a, mid_b = _strip_midpoints(m, n)
+        # Ties (where the strip's rows line up) pair a boundary step with a ring step: their
+        # quad's cut is the cell's diagonal when the boundary goes first on sides whose
+        # _STRIP_DIAGONAL it is, the inner ring first on the others.
         ring_first = _STRIP_DIAGONAL[side] != diagonal
         tie = np.concatenate([np.full(m, int(ring_first)), np.full(n - 2, int(not ring_first))])
-        events = np.lexsort((tie, np.concatenate([mid_a, mid_b])))
+        mids = np.concatenate([mid_a, mid_b])
+        events = np.lexsort((tie, mids))
         is_a = events < m
         i_before = np.cumsum(is_a) - is_a  # A steps taken before each event
         j_before = np.cumsum(~is_a) - (~is_a)
@@ -183,9 +200,20 @@ def _patch(nu: int, nv: int, e: dict, collapsed, diagonal: int = 1):
         b_tri = np.stack([outer[i_before], b[np.minimum(j_before + 1, n - 2)], b[j_before]], axis=1)
         tri = np.where(is_a[:, None], a_tri, b_tri)
         if side == collapsed:
-            tri = tri[~is_a]  # two corners at the pole: zero area in space
-        tris.append(tri)
-    return uv, np.concatenate(tris), quads
+            tris.append(tri[~is_a])  # two corners at the pole: zero area in space
+            continue
+        sorted_mids = mids[events]
+        first = np.flatnonzero(sorted_mids[1:] == sorted_mids[:-1])  # a tied pair starts here
+        i, j = i_before[first], j_before[first]
+        a_first = is_a[first][:, None]
+        # Boundary first: (A_i+1, B_j+1, B_j, A_i), cut A_i+1 - B_j; ring first: (A_i, A_i+1,
+        # B_j+1, B_j), cut A_i - B_j+1 (each the diagonal its two triangles share).
+        strip_quads.append(np.where(a_first, np.stack([outer[i + 1], b[j + 1], b[j], outer[i]], axis=1),
+                                    np.stack([outer[i], outer[i + 1], b[j + 1], b[j]], axis=1)))
+        paired = np.zeros(len(events), dtype=bool)
+        paired[first] = paired[first + 1] = True
+        tris.append(tri[~paired])
+    return uv, np.concatenate(tris), np.concatenate([quads] + strip_quads)
 
 
 def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None,

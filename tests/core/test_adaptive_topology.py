@@ -150,10 +150,11 @@ def test_edge_arrays_join_each_corner_to_the_next(built):
 
 @pytest.mark.parametrize("diagonal", [1, -1])
 def test_quads_and_lined_up_strips_split_along_the_cells_diagonal(diagonal):
-    """Blender splits a quad from its first corner to its third; every such split, and every
-    slanted edge of a strip whose rows line up (edge rate = interior rate), runs along the
-    cell's diagonal: +1 along +u+v, -1 along -u+v.  Only the edge from each corner of the
-    cell to the inner grid's nearest vertex is fixed by the strips meeting there."""
+    """Blender splits a quad from its first corner to its third; every such split runs along the
+    cell's diagonal: +1 along +u+v, -1 along -u+v.  Where the strips' rows line up (edge rate =
+    interior rate: all along every side here) their triangle pairs are quads too, so the only
+    slanted edges left are those from each corner of the cell to the inner grid's nearest
+    vertex, fixed by the two strips meeting there."""
     nu, nv = 7, 5
     topo = at.build([(nu, nv)], [(nv, nv, nu, nu)], (None,), diagonals=[diagonal])
     uv = topo.vertex_uv
@@ -161,21 +162,38 @@ def test_quads_and_lined_up_strips_split_along_the_cells_diagonal(diagonal):
     cv = topo.corner_verts.astype(np.int64)
     quads = topo.loop_starts[sizes == 4]
     split = uv[cv[quads + 2]] - uv[cv[quads]]
-    assert len(quads) == (nu - 2) * (nv - 2)
+    assert len(quads) == (nu - 2) * (nv - 2) + 2 * (nu - 2) + 2 * (nv - 2)  # the inner grid's and the strips'
+    assert (sizes == 3).sum() == 8  # two per corner of the cell
     assert (np.sign(split[:, 0] * split[:, 1]) == diagonal).all()
     corners = np.array([(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)])
-    slanted = at_corners = 0
+    slanted = 0
     for a, b in directed_edges(topo):
         d = uv[b] - uv[a]
         if d[0] == 0.0 or d[1] == 0.0:
             continue
-        if any((uv[x] == c).all() for x in (a, b) for c in corners):
-            at_corners += 1
-            continue
+        assert any((uv[x] == c).all() for x in (a, b) for c in corners), (uv[a], uv[b])
         slanted += 1
-        assert np.sign(d[0] * d[1]) == diagonal, (uv[a], uv[b])
-    assert at_corners == 2 * 4  # one edge per corner, once in each direction
-    assert slanted > 2 * len(quads)  # every quad's split, counted once per direction, and the strips'
+    assert slanted == 2 * 4  # one edge per corner, once in each direction
+
+
+def test_strips_pair_triangles_into_quads_only_where_their_rows_line_up():
+    """A side whose edge rate is three times the interior rate lines up with the inner ring at
+    every third boundary segment only; a rate of twice lines up nowhere.  The quads are the tied
+    pairs, each convex and counter-clockwise in (u, v)."""
+    n = 4
+    for m, lined_up in ((n, n - 2), (3 * n, n - 2), (2 * n, 0)):
+        topo = at.build([(n, n)], [(n, n, m, n)], (None,))  # v0 (along u) at edge rate m
+        sizes = np.diff(np.append(topo.loop_starts, len(topo.corner_verts)))
+        cv = topo.corner_verts.astype(np.int64)
+        quads = topo.loop_starts[sizes == 4]
+        uv = topo.vertex_uv
+        on_v0 = [q for q in quads if (uv[cv[q:q + 4], 1] == 0.0).any()]
+        assert len(on_v0) == lined_up, m
+        for q in quads:
+            ring = uv[cv[q:q + 4]]
+            e = np.roll(ring, -1, axis=0) - ring
+            turn = e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]
+            assert (turn > 0).all(), (m, ring)  # convex, counter-clockwise
 
 
 def test_diagonals_are_refused_unless_one_per_cell_and_plus_or_minus_one():
