@@ -50,6 +50,9 @@ _SIDES = (("v0", 0), ("u1", 1), ("v1", 0), ("u0", 1))
 # The diagonal a side's strip quads (where its two rows line up) split along when ties in the
 # zip go to the boundary first (from A_i+1 to the ring vertex at A_i's parameter; see _patch).
 _STRIP_DIAGONAL = {"v0": -1, "u1": 1, "v1": -1, "u0": 1}
+# Boundary vertices of one patch within 2^-WELD_BITS in u and v are one vertex (``build``); two
+# distinct ones are at least 1 / (16 cells x 512 segments) ~ 1.2e-4 apart, 2^-24 ~ 6e-8.
+WELD_BITS = 24
 
 
 @dataclass(frozen=True)
@@ -222,7 +225,7 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
     EDGES, and per cell its collapsed edge or None.  A cell is a patch (the default) or the
     rectangle ``origin + scale [0, 1]^2`` of patch position ``cell_patch``: its vertices get
     the patch's (u, v), and vertices of one patch at the same (u, v) (where its cells meet)
-    are welded, so a patch stays one connected grid.
+    are welded (to within rounding: ``WELD_BITS``), so a patch stays one connected grid.
 
     Fast path: one cached template per distinct (rates, edge rates, collapsed edge), tiled
     with offsets; only boundary-loop vertices and edges (the few that cells can share) are
@@ -248,59 +251,55 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
     unique_keys = list(index_of)
     bank = [_template(*k) for k in unique_keys]
 
-    gathers = {}
+    per_cell = [bank[t] for t in tid.tolist()]
+    lengths = {}
 
     def tiled(field, per_cell_offset=None, kind=None):
         """Concatenate each cell's template array ``field`` (plus a per-cell offset); fields of
-        one ``kind`` (same lengths per template) share their gather index."""
-        arrays = [t[field] for t in bank]
+        one ``kind`` (same lengths per template) share their per-cell lengths."""
+        arrays = [t[field] for t in per_cell]
         kind = kind or field
-        if kind not in gathers:
-            lengths = np.array([len(a) for a in arrays], dtype=np.int64)
-            starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
-            n = lengths[tid]
-            cell = np.repeat(np.arange(C, dtype=np.int32), n)
-            first = np.concatenate([[0], np.cumsum(n)[:-1]])
-            index = np.repeat(starts[tid] - first, n) + np.arange(int(n.sum()))
-            gathers[kind] = (cell, index, n)
-        cell, index, n = gathers[kind]
-        out = np.concatenate(arrays)[index]
+        if kind not in lengths:
+            lengths[kind] = np.array([len(a) for a in arrays], dtype=np.int64)
+        n = lengths[kind]
+        out = np.concatenate(arrays)
         if per_cell_offset is not None:
             offset = np.repeat(per_cell_offset, n)
-            out = out + (offset[:, None] if out.ndim == 2 else offset)
-        return out, cell, n
+            out += offset[:, None] if out.ndim == 2 else offset
+        return out, n
 
-    nv_c = np.array([len(t["uv"]) for t in bank], dtype=np.int64)[tid]
+    uv, nv_c = tiled("uv", kind="vertex")
     v_off = np.concatenate([[0], np.cumsum(nv_c)])
-    ne_c = np.array([len(t["edges"]) for t in bank], dtype=np.int64)[tid]
-    e_off = np.concatenate([[0], np.cumsum(ne_c)])
-    uv, vcell, _ = tiled("uv", kind="vertex")
     V = len(uv)
     if V > np.iinfo(INDEX).max // 4:
         raise ValueError("mesh too large for 32-bit indices")
-    uv = uv * scale[vcell][:, None] + origin[vcell]
+    vcell = np.repeat(np.arange(C), nv_c)
+    uv *= np.repeat(scale, nv_c)[:, None]
+    uv += np.repeat(origin, nv_c, axis=0)
     vp = cell_patch[vcell]
     nb = np.array([t["nb"] for t in bank], dtype=np.int64)[tid]
     boundary = (np.arange(V) - v_off[vcell]) < nb[vcell]
-    corner_verts, _, _ = tiled("corners", v_off[:-1], kind="corner")
+    corner_verts, _ = tiled("corners", v_off[:-1], kind="corner")
     if len(corner_verts) > np.iinfo(INDEX).max:
         raise ValueError("mesh too large for 32-bit indices")
     if edges:
-        corner_edges, _, _ = tiled("corner_edges", e_off[:-1], kind="corner")
-        edge_list, _, _ = tiled("edges", v_off[:-1], kind="edge")
-        shareable, _, _ = tiled("shareable", kind="edge")
-    sizes, fcell, _ = tiled("sizes")
-    fpatch = cell_patch[fcell]
-    # Weld boundary vertices of one patch at the same (u, v) (cells place them identically).
+        ne_c = np.array([len(t["edges"]) for t in per_cell], dtype=np.int64)
+        e_off = np.concatenate([[0], np.cumsum(ne_c)])
+        corner_edges, _ = tiled("corner_edges", e_off[:-1], kind="corner")
+        edge_list, _ = tiled("edges", v_off[:-1], kind="edge")
+        shareable, _ = tiled("shareable", kind="edge")
+    sizes, nf_c = tiled("sizes")
+    fpatch = np.repeat(cell_patch, nf_c)
+    # Weld boundary vertices of one patch at the same (u, v): cells place them at the same
+    # parameters, equal to within rounding (origin + scale t from two cells), so they are
+    # compared on a grid of 2^-WELD_BITS, far finer than any two of a patch's vertices are apart.
     remap = np.arange(V)
     bidx = np.flatnonzero(boundary)
-    order = bidx[np.lexsort((uv[bidx, 1], uv[bidx, 0], vp[bidx]))]
-    same = (vp[order[1:]] == vp[order[:-1]]) & (uv[order[1:], 0] == uv[order[:-1], 0]) & \
-        (uv[order[1:], 1] == uv[order[:-1], 1])
-    if same.any():
-        target = np.minimum.reduceat(order, np.flatnonzero(np.concatenate([[True], ~same])))
-        runs = np.cumsum(np.concatenate([[0], ~same]))
-        remap[order] = target[runs]
+    q = float(1 << WELD_BITS)
+    key = (vp[bidx] << (2 * WELD_BITS + 2)) | (np.rint(uv[bidx, 0] * q).astype(np.int64) << (WELD_BITS + 1)) \
+        | np.rint(uv[bidx, 1] * q).astype(np.int64)
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    remap[bidx] = bidx[first][inverse.reshape(-1)]  # each to its first occurrence
     keep = remap == np.arange(V)
     new_index = np.cumsum(keep) - 1
     remap = new_index[remap]

@@ -42,7 +42,9 @@ def directed_edges(topo):
     return out
 
 
-@pytest.fixture(scope="module", params=[(1, 1), (2, 4)], ids=["patches", "cells4"])
+# 5 x 5 cells: their shared corners' parameters (origin + scale t from two cells) differ by
+# rounding, which an exact weld left apart (41,995 vertices for 39,286, cracks inside patches).
+@pytest.fixture(scope="module", params=[(1, 1), (2, 4), (3, 5)], ids=["patches", "cells4", "cells5"])
 def built(request):
     seed, split = request.param
     plan = random_plan(seed, split)
@@ -71,6 +73,13 @@ def test_every_shared_edge_is_sampled_identically_on_both_sides(built):
         tb_own = 1.0 - ta if rev else ta
         pb = teapot.evaluate_points(np.full(len(ta), kb), *teapot.edge_uv(eb, tb_own).T)["position"]
         assert np.abs(pa - pb).max() <= 1e-12 * teapot.size()
+
+
+def test_one_vertex_per_parameter_pair_of_a_patch(built):
+    _, topo = built
+    key = np.round(topo.vertex_uv * 1e9).astype(np.int64)
+    rows = np.column_stack([topo.vertex_patch, key])
+    assert len(np.unique(rows, axis=0)) == topo.vertex_count
 
 
 def test_manifold_and_counter_clockwise(built):
