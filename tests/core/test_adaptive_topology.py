@@ -209,3 +209,19 @@ def test_diagonals_are_refused_unless_one_per_cell_and_plus_or_minus_one():
     for bad in ([0], [1, 1], [2]):
         with pytest.raises(ValueError, match="diagonals"):
             at.build([(3, 3)], [(3, 3, 3, 3)], (None,), diagonals=bad)
+
+
+def test_corner_values_copy_each_corners_vertex_row(built):
+    """Rows of 4 or 8 bytes are gathered as single words; the others row by row: all as a
+    plain per-corner lookup."""
+    _, topo = built
+    rng = np.random.default_rng(1)
+    for values in (rng.random((topo.vertex_count, 2)).astype(np.float32), rng.random((topo.vertex_count, 2)),
+                   rng.random(topo.vertex_count).astype(np.float32), rng.random((topo.vertex_count, 3))):
+        cv = topo.corner_verts.astype(np.int64)
+        expected = np.array([values[v] for v in cv[:2000]])
+        got = topo.corner_values(values)
+        assert got.shape == (topo.corner_count,) + values.shape[1:] and got.dtype == values.dtype
+        assert np.array_equal(got[:2000], expected)
+        out = np.empty_like(got)
+        assert topo.corner_values(values, out=out) is out and np.array_equal(out, got)
