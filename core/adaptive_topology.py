@@ -23,11 +23,15 @@ A collapsed edge (the teapot's knob top and bottom centre) gets the interior rat
 triangles with two vertices on it (zero area in space) are dropped, so its points stay as in
 ``mesh_topology`` (one per u, some loose).
 
-Each cell's interior quads have one diagonal, the one Blender (and so Cycles) splits them
-along: a quad is stored from corner 0, and Blender's tessellation cuts it along corner 0 to 2.
-Diagonal +1 (the default) starts quads at (i, j), so they split along +u+v; diagonal -1 starts
-them at (i+1, j), so they split along -u+v.  Which one a cell gets is ``core.planner``'s choice
-(the one along the pattern's crests errs less); the vertices and faces are the same either way.
+Each cell's quads have one diagonal, ``core.planner``'s choice (the one along the pattern's
+crests errs less).  A quad is stored from corner 0 and cut along corner 0 to 2: diagonal +1
+(the default) starts quads at (i, j), so they split along +u+v; diagonal -1 starts them at
+(i+1, j), so they split along -u+v.  By default (``quads=False``) every quad is written as its
+two triangles along that cut.  As quads, Blender (and so Cycles) would cut them there too,
+except where the displaced quad folds (its two halves facing opposite ways), which Blender cuts
+along 1-3: where p + h n folds over itself that undoes the planned cut (the issue's scene: 4,399
+of 76,981 quads, and the twin's p99 screen error 0.322 px against 0.158 px as triangles).
+``quads=True`` keeps them (a uniform twin's as Blender triangulates it, for comparisons).
 
 Local vertex order: boundary loop, then inner grid row by row (u fastest); patches follow
 each other.  Arrays are int32 like ``mesh_topology``'s.
@@ -114,17 +118,19 @@ def check_rates(rates, edge_rates, collapsed) -> tuple[np.ndarray, np.ndarray, t
     return rates, edge_rates, collapsed
 
 
-def patch_counts(nu: int, nv: int, edges, collapsed: str | None = None) -> tuple[int, int, int]:
-    """(vertices, faces, triangles) of one patch without building it; ``edges`` per EDGES."""
+def patch_counts(nu: int, nv: int, edges, collapsed: str | None = None, quads: bool = False) -> tuple[int, int, int]:
+    """(vertices, faces, triangles) of one patch without building it; ``edges`` per EDGES;
+    ``quads`` as ``build``'s."""
     e = dict(zip(EDGES, (int(x) for x in edges)))
     inner = (nu - 1) * (nv - 1)
-    quads = (nu - 2) * (nv - 2)
+    as_quads, quads = quads, (nu - 2) * (nv - 2)
     strip = paired = 0
     for side, axis in _SIDES:
         n = (nu, nv)[axis]
         strip += (n - 2) + (0 if side == collapsed else e[side])
         paired += 0 if side == collapsed else _strip_quads(e[side], n)
-    return sum(e.values()) + inner, quads + strip - paired, 2 * quads + strip
+    triangles = 2 * quads + strip
+    return sum(e.values()) + inner, quads + strip - paired if as_quads else triangles, triangles
 
 
 def _strip_midpoints(m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -141,12 +147,12 @@ def _strip_quads(m: int, n: int) -> int:
     return int(np.isin(mid_b, mid_a).sum())
 
 
-def counts(rates, edge_rates, collapsed) -> tuple[int, int, int]:
-    """(vertices, faces, triangles) of the whole mesh."""
+def counts(rates, edge_rates, collapsed, quads: bool = False) -> tuple[int, int, int]:
+    """(vertices, faces, triangles) of the whole mesh (``quads`` as ``build``'s)."""
     rates, edge_rates, collapsed = check_rates(rates, edge_rates, collapsed)
     total = np.zeros(3, dtype=np.int64)
     for (nu, nv), e, c in zip(rates, edge_rates, collapsed):
-        total += patch_counts(int(nu), int(nv), e, c)
+        total += patch_counts(int(nu), int(nv), e, c, quads)
     return tuple(int(x) for x in total)
 
 
@@ -228,7 +234,7 @@ def _patch(nu: int, nv: int, e: dict, collapsed, diagonal: int = 1):
 
 
 def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None,
-          edges: bool = True, diagonals=None) -> AdaptiveTopology:
+          edges: bool = True, diagonals=None, quads: bool = False) -> AdaptiveTopology:
     """The mesh topology of len(rates) cells: interior rates (C, 2), edge rates (C, 4) per
     EDGES, and per cell its collapsed edge or None.  A cell is a patch (the default) or the
     rectangle ``origin + scale [0, 1]^2`` of patch position ``cell_patch``: its vertices get
@@ -239,7 +245,8 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
     with offsets; only boundary-loop vertices and edges (the few that cells can share) are
     searched for duplicates.  ``edges=False`` leaves edge_verts and corner_edges None (for a
     consumer that derives them itself, as Blender's ``Mesh.update(calc_edges=True)`` does).
-    ``diagonals``: per cell +1 or -1, the diagonal its quads split along (default all +1)."""
+    ``diagonals``: per cell +1 or -1, the diagonal its quads split along (default all +1).
+    ``quads``: keep quads as quads (see the module docstring; default: their two triangles)."""
     rates, edge_rates, collapsed = check_rates(rates, edge_rates, collapsed)
     C = len(rates)
     diagonals = np.ones(C, dtype=np.int64) if diagonals is None else np.asarray(diagonals, dtype=np.int64)
@@ -253,7 +260,7 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
         if col is not None:
             er = list(er)
             er[EDGES.index(col)] = nv if col[0] == "u" else nu
-        keys.append((nu, nv, tuple(er), col, dg))
+        keys.append((nu, nv, tuple(er), col, dg, bool(quads)))
     index_of = {}
     tid = np.array([index_of.setdefault(k, len(index_of)) for k in keys])
     unique_keys = list(index_of)
@@ -338,11 +345,15 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
 
 
 @functools.lru_cache(maxsize=4096)
-def _template(nu, nv, edges, collapsed, diagonal=1) -> dict:
+def _template(nu, nv, edges, collapsed, diagonal=1, quads=True) -> dict:
     """One cell's faces and edges in local indices, cached (re-plans reuse most templates):
     uv, corners, sizes, edges, corner_edges, shareable (edges between boundary-loop vertices),
-    nb (boundary-loop vertex count: they come first)."""
+    nb (boundary-loop vertex count: they come first).  Without ``quads``, each quad is its two
+    triangles along its 0-2 diagonal."""
     uv, tri, quad = _patch(nu, nv, dict(zip(EDGES, edges)), collapsed, diagonal)
+    if not quads:
+        tri = np.concatenate([quad[:, [0, 1, 2]], quad[:, [0, 2, 3]], tri])
+        quad = quad[:0]
     corners = np.concatenate([quad.ravel(), tri.ravel()]).astype(np.int64)
     sizes = np.concatenate([np.full(len(quad), 4), np.full(len(tri), 3)]).astype(np.int64)
     starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])

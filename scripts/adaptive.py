@@ -13,8 +13,10 @@ a unit teapot.  It prints
 * the screen error of the adaptive twin and of uniform twins (core.twin_error: samples inside
   every triangle against the exact p + h n, projected; visible front-facing samples only),
   median / p99 / max in pixels, and the smallest uniform twin whose p99 is no worse, with the
-  ratio of triangles; then the same for uniform twins whose quads are cut along the plan's
-  diagonals (which the uniform twin itself does not do), to tell the cut's share from the plan's;
+  ratio of triangles (uniform twins are measured with quads, as Blender cuts them: the product's
+  uniform twin); then the same for uniform twins cut as the adaptive twin is, along the plan's
+  diagonals and as triangles (the uniform twin itself does neither), to tell the cut's share
+  from the plan's;
 * the Blender build time of the adaptive mesh and of the uniform mesh with the nearest
   triangle count (interleaved, median of --repeat);
 and with --picture writes a false-colour render of the twin's per-cell rates.
@@ -105,15 +107,16 @@ MEASURED_SPLITS = (4, 8)
 MEASURED_THRESHOLDS = tuple(0.15 * 10 ** (i / 17) for i in range(18))
 
 
-def errors(addon, settings, cam, plan, matrix, samples, cells_for=()):
+def errors(addon, settings, cam, plan, matrix, samples, cells_for=(), quads=False):
     """Screen-error figures of a plan's twin; with ``cells_for`` (splits) also its per-cell
-    maxima at each split (key 'cells')."""
+    maxima at each split (key 'cells'); ``quads``: the twin with quads, as Blender cuts them
+    (a uniform twin's), not the adaptive twin's triangles."""
     import importlib
 
     import numpy as np
 
     twin_error = importlib.import_module(addon.__name__ + ".core.twin_error")
-    e, patch, uv = twin_error.screen_errors(settings, cam, plan.topology(), plan.patches, matrix,
+    e, patch, uv = twin_error.screen_errors(settings, cam, plan.topology(quads=quads), plan.patches, matrix,
                                             max_triangles=samples, where=True)
     out = {"median": float(np.median(e)), "p99": float(np.percentile(e, 99)), "max": float(e.max()), "n": len(e)}
     out["cells"] = {split: twin_error.cell_maxima(e, patch, uv, plan.patches, split) for split in cells_for}
@@ -213,20 +216,22 @@ def main(argv=None) -> int:
     uniform_cells, uniform_rows = {}, []
     for n in UNIFORM:
         u = planner.uniform(n)
-        r = errors(addon, settings, cam, u, matrix, args.samples, MEASURED_SPLITS if args.measured_cells else ())
+        r = errors(addon, settings, cam, u, matrix, args.samples, MEASURED_SPLITS if args.measured_cells else (),
+                   quads=True)
         uniform_cells[n], uniform_rows = r["cells"], uniform_rows + [(n, u.triangles, r["p99"])]
         print(f"| uniform {n} | {u.triangles:,} | {r['median']:.3f} | {r['p99']:.3f} | {r['max']:.3f} | {r['n']:,} |")
         if match is None and r["p99"] <= adaptive["p99"]:
             match = (n, u.triangles, r)
-    # The same uniform twins with their quads cut along the planner's diagonals (the uniform
-    # twin itself keeps Blender's default): how much of the saving is the cut, how much the plan.
+    # The same uniform twins cut as the adaptive twin is, along the planner's diagonals and as
+    # triangles (the uniform twin itself keeps Blender's default cut, and quads, which Blender
+    # re-cuts where they fold): how much of the saving is the cut, how much the plan.
     oriented = None
     for n in UNIFORM:
         u = planner.uniform(n, settings=settings)
         if (u.diagonals == 1).all():
             break  # the pattern prefers the default cut: these rows would repeat the ones above
         r = errors(addon, settings, cam, u, matrix, args.samples)
-        print(f"| uniform {n}, quads cut like the plan's | {u.triangles:,} | {r['median']:.3f} | {r['p99']:.3f} | "
+        print(f"| uniform {n}, cut like the plan's | {u.triangles:,} | {r['median']:.3f} | {r['p99']:.3f} | "
               f"{r['max']:.3f} | {r['n']:,} |")
         if r["p99"] <= adaptive["p99"]:
             oriented = (n, u.triangles)

@@ -100,22 +100,9 @@ def test_triangle_count_and_attributes_match(clean_scene, ab):
     assert not [m for m in bpy.data.meshes if m.users == 0]
 
 
-def test_blender_splits_the_quads_along_the_planned_diagonals(clean_scene, ab, addon):
-    """The planner's choice of diagonal only helps if Blender (and so Cycles) cuts the quads
-    where core.twin_error assumes: from each face's first corner to its third, except where the
-    displaced quad is folded (its two halves facing opposite ways), which Blender cuts the other
-    way.  Waves (4, 1) at L = 6 I bends least along -u+v, so the plan has diagonal -1 cells; the
-    evaluated, displaced twin's loop triangles are the topology's, split by that rule."""
-    twin_error = importlib.import_module(f"{addon.__name__}.core.twin_error")
-    add_camera(clean_scene)
-    _, twin = adaptive_twin(pixel_size=1.0, pattern="WAVES", amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0))
-    plan = ab.adaptive.stored_plan(twin.data)
-    topo = plan.topology()
-    assert (plan.diagonals == -1).any()
-    sizes = np.diff(np.append(topo.loop_starts, len(topo.corner_verts)))
-    assert (sizes == 4).sum() > 1000  # quads to split (rate-2 cells have none)
-    positions, _ = evaluated_positions(twin)
-    ev = twin.evaluated_get(bpy.context.evaluated_depsgraph_get())
+def loop_triangles(ob) -> set:
+    """The evaluated (displaced) object's triangles as Blender tessellates them, as vertex sets."""
+    ev = ob.evaluated_get(bpy.context.evaluated_depsgraph_get())
     mesh = ev.to_mesh()
     try:
         mesh.calc_loop_triangles()
@@ -123,12 +110,56 @@ def test_blender_splits_the_quads_along_the_planned_diagonals(clean_scene, ab, a
         mesh.loop_triangles.foreach_get("vertices", got)
     finally:
         ev.to_mesh_clear()
-    got = {tuple(sorted(t)) for t in got.reshape(-1, 3).tolist()}
-    plain = {tuple(sorted(t)) for t in twin_error.triangles(topo).tolist()}
-    ruled = {tuple(sorted(t)) for t in twin_error.triangles(topo, positions).tolist()}
-    assert len(got - plain) > 1000  # this steep pattern folds quads: the rule matters here
+    return {tuple(sorted(t)) for t in got.reshape(-1, 3).tolist()}
+
+
+def as_sets(tris) -> set:
+    return {tuple(sorted(t)) for t in tris.tolist()}
+
+
+def test_blender_renders_the_planned_cuts(clean_scene, ab, addon):
+    """The planner's choice of diagonal only helps if Blender (and so Cycles) cuts where the plan
+    does.  The twin is all triangles, so its evaluated, displaced mesh has exactly the planned
+    cuts.  As quads it would not: Blender cuts a quad whose displaced halves face opposite ways
+    along 1-3, and on this steep pattern (Waves (4, 1) at L = 6 I: diagonal -1 cells) that would
+    re-cut thousands of triangles (core.twin_error's fold rule, checked against Blender below)."""
+    twin_error = importlib.import_module(f"{addon.__name__}.core.twin_error")
+    add_camera(clean_scene)
+    _, twin = adaptive_twin(pixel_size=1.0, pattern="WAVES", amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0))
+    plan = ab.adaptive.stored_plan(twin.data)
+    assert (plan.diagonals == -1).any()
+    topo = plan.topology()
+    assert len(twin.data.polygons) == len(twin_error.triangles(topo)) == plan.triangles  # triangles only
+    got = loop_triangles(twin)
+    assert got == as_sets(twin_error.triangles(topo))
+    positions, _ = evaluated_positions(twin)
+    as_quads = as_sets(twin_error.triangles(plan.topology(quads=True), positions))
+    assert len(got - as_quads) > 10000  # measured 60,934 of 538,998
+
+
+def test_the_error_measure_cuts_folded_quads_as_blender_does(clean_scene, ab, addon):
+    """core.twin_error measures twins with quads (the uniform twins the adaptive one is compared
+    with) as Blender tessellates them: from each face's first corner to its third, except where
+    the displaced quad is folded, cut 1-3.  On a uniform twin of the same steep pattern."""
+    twin_error = importlib.import_module(f"{addon.__name__}.core.twin_error")
+    mesh_topology = importlib.import_module(f"{addon.__name__}.core.mesh_topology")
+    add_camera(clean_scene)
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=4) == {"FINISHED"}
+    ob = bpy.context.active_object
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES", amplitude=0.02,
+                                                   matrix=(6.0, 0.0, 0.0, 6.0)) == {"FINISHED"}
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution_mode="UNIFORM", resolution=48,
+                                                    spacing=0.0) == {"FINISHED"}
+    twin = next(o for o in bpy.data.objects if o.analytic_bump.source == ob)
+    collapsed = tuple(mesh_topology.single_edge(e) for e in ab.teapot.collapsed_edges())
+    topo = mesh_topology.build(48, collapsed)
+    positions, _ = evaluated_positions(twin)
+    got = loop_triangles(twin)
+    plain = as_sets(twin_error.triangles(topo))
+    ruled = as_sets(twin_error.triangles(topo, positions))
+    assert len(got - plain) > 10000  # this steep pattern folds quads: measured 25,372 of 147,072 re-cut
     # Blender tests the fold in float32, this in float64 on the same float32 positions: measured
-    # 0 triangles apart (of 538,538; 50,600 lie in folded quads, cut the other way)
+    # 0 triangles apart
     assert len(got - ruled) <= 10, len(got - ruled)
 
 

@@ -165,7 +165,7 @@ def test_quads_and_lined_up_strips_split_along_the_cells_diagonal(diagonal):
     slanted edges left are those from each corner of the cell to the inner grid's nearest
     vertex, fixed by the two strips meeting there."""
     nu, nv = 7, 5
-    topo = at.build([(nu, nv)], [(nv, nv, nu, nu)], (None,), diagonals=[diagonal])
+    topo = at.build([(nu, nv)], [(nv, nv, nu, nu)], (None,), diagonals=[diagonal], quads=True)
     uv = topo.vertex_uv
     sizes = np.diff(np.append(topo.loop_starts, len(topo.corner_verts)))
     cv = topo.corner_verts.astype(np.int64)
@@ -191,7 +191,7 @@ def test_strips_pair_triangles_into_quads_only_where_their_rows_line_up():
     pairs, each convex and counter-clockwise in (u, v)."""
     n = 4
     for m, lined_up in ((n, n - 2), (3 * n, n - 2), (2 * n, 0)):
-        topo = at.build([(n, n)], [(n, n, m, n)], (None,))  # v0 (along u) at edge rate m
+        topo = at.build([(n, n)], [(n, n, m, n)], (None,), quads=True)  # v0 (along u) at edge rate m
         sizes = np.diff(np.append(topo.loop_starts, len(topo.corner_verts)))
         cv = topo.corner_verts.astype(np.int64)
         quads = topo.loop_starts[sizes == 4]
@@ -203,6 +203,23 @@ def test_strips_pair_triangles_into_quads_only_where_their_rows_line_up():
             e = np.roll(ring, -1, axis=0) - ring
             turn = e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]
             assert (turn > 0).all(), (m, ring)  # convex, counter-clockwise
+
+
+def test_the_twin_is_the_quads_cut_along_their_diagonals(built):
+    """By default every face is a triangle: exactly the quads' planned cuts (corner 0 to 2),
+    the same vertices, and as many triangles as the quads make; the quad counts match too."""
+    plan, topo = built
+    cell_patch, origin, scale = planner.cells(plan.patches, plan.split)
+    quads = at.build(plan.rates, plan.edge_rates, plan.collapsed, cell_patch, origin, np.full(len(cell_patch), scale),
+                     diagonals=plan.diagonals, quads=True)
+    sizes = np.diff(np.append(topo.loop_starts, len(topo.corner_verts)))
+    assert (sizes == 3).all()
+    assert np.array_equal(quads.vertex_uv, topo.vertex_uv)
+    q_sizes = np.diff(np.append(quads.loop_starts, len(quads.corner_verts)))
+    assert (q_sizes == 4).sum() > 0.3 * quads.face_count
+    assert quads.face_count == at.counts(plan.rates, plan.edge_rates, plan.collapsed, quads=True)[1]
+    assert quads.triangle_count == topo.triangle_count == plan.triangles
+    assert {tuple(sorted(t)) for t in triangles(topo).tolist()} == {tuple(sorted(t)) for t in triangles(quads).tolist()}
 
 
 def test_diagonals_are_refused_unless_one_per_cell_and_plus_or_minus_one():

@@ -146,11 +146,10 @@ def test_quads_split_along_the_wave_crests(wx, wy, expected):
 
 
 def test_the_chosen_diagonal_errs_less_than_the_other():
-    """The choice measured (core.twin_error, independent of it, quads split as Blender splits
-    them, folded ones flipped): same plan, diagonals flipped.  Measured (front camera, 2 px,
-    seed 0, 20,000 triangles): median 0.035 px chosen, 0.084 px flipped; p99 0.576 / 0.570 px.
-    The p99 is the folded quads': Blender cuts those along the other diagonal whichever was
-    chosen (before the strips' lined-up triangle pairs became quads, it was 0.515 / 0.651)."""
+    """The choice measured (core.twin_error, independent of it): same plan, diagonals flipped.
+    Measured (front camera, 2 px, seed 0, 20,000 triangles): median 0.033 px chosen, 0.086 px
+    flipped; p99 0.294 / 0.683 px.  Kept as quads, which Blender cuts the other way where they
+    fold, the two would be 0.035 / 0.082 and 0.576 / 0.570 px: why the twin is triangles."""
     cam = CAMERAS["front"]
     plan = planner.plan(SETTINGS, cam, tolerance_px=2.0)
     flipped = planner._finish(plan.patches, plan.split, plan.rates, plan.visible, plan.bound_px, plan.saturated,
@@ -159,8 +158,10 @@ def test_the_chosen_diagonal_errs_less_than_the_other():
             for p in (plan, flipped)]
     medians = [float(np.median(e)) for e in errs]
     p99 = [float(np.percentile(e, 99)) for e in errs]
-    assert medians[0] < 0.6 * medians[1], medians  # measured ratio 0.42
-    assert p99[0] < 1.05 * p99[1], p99  # measured ratio 1.01: no worse at the tail
+    assert medians[0] < 0.6 * medians[1], medians  # measured ratio 0.39
+    assert p99[0] < 0.7 * p99[1], p99  # measured ratio 0.43
+    as_quads = twin_error.screen_errors(SETTINGS, cam, plan.topology(quads=True), plan.patches, max_triangles=20000)
+    assert p99[0] < 0.7 * float(np.percentile(as_quads, 99))  # measured 0.294 against 0.576
 
 
 def test_cell_maxima_match_a_loop_over_the_samples():
@@ -192,7 +193,7 @@ def test_error_triangles_flip_folded_quads_as_blender_does():
     cut 1-3 instead, as Blender's tessellation cuts it; flat quads keep 0-2."""
     from analytic_bump.core import adaptive_topology
 
-    topo = adaptive_topology.build([(4, 4)], [(4, 4, 4, 4)], (None,))
+    topo = adaptive_topology.build([(4, 4)], [(4, 4, 4, 4)], (None,), quads=True)
     flat = np.column_stack([topo.vertex_uv, np.zeros(topo.vertex_count)])
     plain = twin_error.triangles(topo)
     assert np.array_equal(twin_error.triangles(topo, flat), plain)
