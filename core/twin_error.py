@@ -50,6 +50,12 @@ def _surface(settings, patch, uv, size):
     return bump.displaced_position(d, h), d, h, hu, hv
 
 
+def displaced_vertices(settings, topo, patch_ids, size: float = 1.0) -> np.ndarray:
+    """p^ = p + h n at every vertex of the twin ``topo`` (patch positions mapping to
+    ``patch_ids``): what Blender's tessellation looks at to cut folded quads."""
+    return _surface(settings, np.asarray(patch_ids)[topo.vertex_patch], topo.vertex_uv, size)[0]
+
+
 def screen_errors(settings, camera, topo, patch_ids, object_matrix=None, size: float = 1.0,
                   max_triangles: int | None = None, seed: int = 0, where: bool = False):
     """Screen distances (pixels) at the visible samples of the twin ``topo`` (an
@@ -59,8 +65,7 @@ def screen_errors(settings, camera, topo, patch_ids, object_matrix=None, size: f
     M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
     patch_ids = np.asarray(patch_ids)
     vpatch = patch_ids[topo.vertex_patch]
-    # Every vertex's p^ (Blender's tessellation looks at them to split folded quads).
-    vert_p = _surface(settings, vpatch, topo.vertex_uv, size)[0]
+    vert_p = displaced_vertices(settings, topo, patch_ids, size)
     tri = triangles(topo, vert_p)
     if max_triangles is not None and len(tri) > max_triangles:
         tri = tri[np.random.default_rng(seed).choice(len(tri), max_triangles, replace=False)]

@@ -12,7 +12,8 @@ a unit teapot.  It prints
   (first call, with the pattern's statistics, and again, median of 5);
 * the screen error of the adaptive twin and of uniform twins (core.twin_error: samples inside
   every triangle against the exact p + h n, projected; visible front-facing samples only),
-  median / p99 / max in pixels, and the smallest uniform twin whose p99 is no worse, with the
+  median / p99 / max in pixels (the adaptive twin also kept as quads, with how many of them
+  Blender would cut against the plan), and the smallest uniform twin whose p99 is no worse, with the
   ratio of triangles (uniform twins are measured with quads, as Blender cuts them: the product's
   uniform twin); then the same for uniform twins cut as the adaptive twin is, along the plan's
   diagonals and as triangles (the uniform twin itself does neither), to tell the cut's share
@@ -172,6 +173,8 @@ def main(argv=None) -> int:
     args = parser().parse_args(_bootstrap.script_args() if argv is None else argv)
     picture_path = _bootstrap.output_file(args.picture, ".png") if args.picture else None
     addon = _bootstrap.enable_addon()
+    import importlib
+
     import bpy
     import numpy as np
 
@@ -212,6 +215,10 @@ def main(argv=None) -> int:
     adaptive = errors(addon, settings, cam, plan, matrix, args.samples)
     print(f"| adaptive {args.pixel_size:g} px | {plan.triangles:,} | {adaptive['median']:.3f} | {adaptive['p99']:.3f} | "
           f"{adaptive['max']:.3f} | {adaptive['n']:,} |")
+    # The same twin kept as quads: Blender would cut the folded ones the other way.
+    as_quads = errors(addon, settings, cam, plan, matrix, args.samples, quads=True)
+    print(f"| adaptive {args.pixel_size:g} px, kept as quads | {plan.triangles:,} | {as_quads['median']:.3f} | "
+          f"{as_quads['p99']:.3f} | {as_quads['max']:.3f} | {as_quads['n']:,} |")
     match = None
     uniform_cells, uniform_rows = {}, []
     for n in UNIFORM:
@@ -237,6 +244,14 @@ def main(argv=None) -> int:
             oriented = (n, u.triangles)
             break
     print()
+    quads = plan.topology(quads=True)
+    twin_error = importlib.import_module(addon.__name__ + ".core.twin_error")
+    plain = twin_error.triangles(quads)
+    ruled = twin_error.triangles(quads, twin_error.displaced_vertices(settings, quads, plan.patches))
+    folded = int((plain != ruled).any(axis=1).sum()) // 2  # both halves of a folded quad change
+    n_quads = int((np.diff(np.append(quads.loop_starts, len(quads.corner_verts))) == 4).sum())
+    print(f"kept as quads, {folded:,} of the adaptive twin's {n_quads:,} quads would be folded, and Blender would "
+          f"cut them against the plan")
     if oriented is not None:
         print(f"smallest uniform twin cut like the plan with p99 <= {adaptive['p99']:.3f} px: {oriented[0]} segments, "
               f"{oriented[1]:,} triangles: {oriented[1] / plan.triangles:.2f}x the adaptive twin's")
@@ -256,12 +271,16 @@ def main(argv=None) -> int:
     build, adaptive_mesh = addon.mesh.build, addon.mesh.adaptive
     n_eq = min(range(2, 513), key=lambda n: abs(planner.uniform(n).triangles - plan.triangles))
     ta, tu = [], []
+    stages = {"adaptive": [], "uniform": []}  # per build, seconds per stage (mesh.build's names)
 
     def build_adaptive():
-        bpy.data.meshes.remove(adaptive_mesh.adaptive_mesh(plan, build.part_names(), 1.0, name="AB bench"))
+        stages["adaptive"].append({})
+        bpy.data.meshes.remove(adaptive_mesh.adaptive_mesh(plan, build.part_names(), 1.0, name="AB bench",
+                                                           timings=stages["adaptive"][-1]))
 
     def build_uniform():
-        bpy.data.meshes.remove(build.teapot_mesh(n_eq, name="AB bench"))
+        stages["uniform"].append({})
+        bpy.data.meshes.remove(build.teapot_mesh(n_eq, name="AB bench", timings=stages["uniform"][-1]))
 
     build_adaptive(), build_uniform()  # warm-up
     for _ in range(args.repeat):
@@ -271,6 +290,10 @@ def main(argv=None) -> int:
     print(f"build (Blender mesh, median of {args.repeat}, interleaved): adaptive {ma * 1000:.0f} ms for "
           f"{plan.triangles:,} triangles; uniform {n_eq} {mu * 1000:.0f} ms for {planner.uniform(n_eq).triangles:,}: "
           f"ratio {ma / mu:.2f}")
+    for kind, runs in stages.items():
+        names = sorted({k for r in runs[1:] for k in r})
+        print(f"  {kind} stages (median ms): " + ", ".join(
+            f"{k} {statistics.median(r.get(k, 0.0) for r in runs[1:]) * 1000:.1f}" for k in names))
     if picture_path:
         picture(addon, scene, twin, plan, picture_path)
         print(f"wrote {picture_path}")

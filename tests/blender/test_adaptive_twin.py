@@ -163,6 +163,27 @@ def test_the_error_measure_cuts_folded_quads_as_blender_does(clean_scene, ab, ad
     assert len(got - ruled) <= 10, len(got - ruled)
 
 
+def test_memory_is_checked_from_the_rates_before_anything_is_built(clean_scene, ab, addon, monkeypatch):
+    """The estimate counts the twin as it is built (all triangles), even for a plan whose stored
+    counts say otherwise (an older version's, which counted quads); too little memory refuses the
+    build before any mesh exists."""
+    import dataclasses
+
+    memory = importlib.import_module(f"{addon.__name__}.mesh.memory")
+    add_camera(clean_scene)
+    _, twin = adaptive_twin(pixel_size=2.0)
+    plan = ab.adaptive.stored_plan(twin.data)
+    topo = plan.topology()
+    built = memory.estimate_bytes(topo.vertex_count, topo.edge_count, topo.corner_count, topo.face_count)
+    old = dataclasses.replace(plan, faces=plan.faces // 2)
+    assert ab.adaptive.check_memory(old) == ab.adaptive.check_memory(plan) >= built
+    meshes = len(bpy.data.meshes)
+    monkeypatch.setenv(memory.LIMIT_ENV, str(built // 2))
+    with pytest.raises(memory.MeshTooLarge, match="adaptive twin"):
+        ab.adaptive.adaptive_mesh(plan, ["BODY"])
+    assert len(bpy.data.meshes) == meshes
+
+
 def test_camera_move_and_replan_change_the_rates(clean_scene, ab):
     cam = add_camera(clean_scene)
     ob, twin = adaptive_twin(pixel_size=1.0, pattern="WAVES", amplitude=0.02)
