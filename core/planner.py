@@ -177,14 +177,19 @@ class Plan:
 
     @classmethod
     def from_dict(cls, d: dict) -> "Plan":
+        """The plan ``to_dict`` wrote.  Its counts are recounted from the rates, as the twin is
+        built now (a plan stored by an older version counted the twin's quads as faces)."""
         patches = tuple(int(k) for k in d["patches"])
         split = int(d["split"])
-        return cls(patches=patches, split=split, rates=np.array(d["rates"], dtype=np.int64).reshape(-1, 2),
-                   edge_rates=np.array(d["edge_rates"], dtype=np.int64).reshape(-1, 4),
+        rates = np.array(d["rates"], dtype=np.int64).reshape(-1, 2)
+        edge_rates = np.array(d["edge_rates"], dtype=np.int64).reshape(-1, 4)
+        collapsed = cell_collapsed(patches, split)
+        vertices, faces, triangles = adaptive_topology.counts(rates, edge_rates, collapsed)
+        return cls(patches=patches, split=split, rates=rates, edge_rates=edge_rates,
                    visible=np.array(d["visible"], dtype=bool), bound_px=np.array(d["bound_px"], dtype=np.float64),
                    saturated=np.array(d["saturated"], dtype=bool), tolerance_px=float(d["tolerance_px"]),
-                   offscreen_scale=float(d["offscreen_scale"]), triangles=int(d["triangles"]),
-                   vertices=int(d["vertices"]), faces=int(d["faces"]), collapsed=cell_collapsed(patches, split),
+                   offscreen_scale=float(d["offscreen_scale"]), triangles=triangles, vertices=vertices, faces=faces,
+                   collapsed=collapsed,
                    diagonals=None if d.get("diagonals") is None else np.array(d["diagonals"], dtype=np.int64))
 
 
@@ -576,7 +581,7 @@ def from_cell_rates(rates, split: int, patches=None, visible=None, max_triangles
                     settings: height.HeightSettings | None = None) -> Plan:
     """A plan with given interior rates per cell ((C, 2), or (C,) for both axes; cells as in
     ``cells``), edges agreed as ``plan`` agrees them; no error bound (0).  For measurements
-    (``scripts/adaptive.py --ceiling``) and tests.  With ``settings``, quads split along the
+    (``scripts/adaptive.py --measured-cells``), ``uniform`` and tests.  With ``settings``, quads split along the
     diagonals ``plan`` would choose for that pattern (else all +1)."""
     patches = tuple(int(k) for k in (range(32) if patches is None else patches))
     split = int(split)
@@ -596,11 +601,7 @@ def uniform(resolution: int, patches=None, settings: height.HeightSettings | Non
     ``settings``, its quads split along the diagonals ``plan`` would choose (the uniform twin
     itself, ``mesh.build.teapot_mesh``, keeps Blender's default, +1)."""
     patches = tuple(int(k) for k in (range(32) if patches is None else patches))
-    n = max(int(resolution), adaptive_topology.MIN_RATE)
-    rates = np.full((len(patches), 2), n, dtype=np.int64)
-    k = len(patches)
-    return _finish(patches, 1, rates, np.ones(k, bool), np.zeros(k), np.zeros(k, bool), 0.0, 1.0, 10 ** 12,
-                   None if settings is None else diagonals(settings, rates))
+    return from_cell_rates(np.full(len(patches), int(resolution)), 1, patches, max_triangles=10 ** 12, settings=settings)
 
 
 __all__ = ["Camera", "Plan", "PlanTooLarge", "plan", "union", "uniform", "from_cell_rates", "diagonals", "pattern_bounds", "OFFSCREEN_SCALE",

@@ -10,7 +10,7 @@ import math
 import bpy
 import numpy as np
 
-from ..core import adaptive_topology, planner
+from ..core import planner
 from . import build, memory
 
 # Mesh custom property: the plan (``Plan.to_dict()`` as JSON) the mesh was built from.
@@ -18,12 +18,11 @@ PLAN_KEY = "analytic_bump_plan"
 
 
 def check_memory(plan: planner.Plan) -> int:
-    """Estimated bytes (MeshTooLarge if they do not fit), from the plan's rates alone (counted
-    as ``adaptive_mesh`` builds them: a plan stored by an older version may count quads)."""
-    vertices, faces, triangles = adaptive_topology.counts(plan.rates, plan.edge_rates, plan.collapsed)
+    """Estimated bytes (MeshTooLarge if they do not fit), from the plan's counts alone."""
+    faces, triangles = plan.faces, plan.triangles
     corners = triangles + 2 * faces  # quads q and triangles t: T = 2q + t, F = q + t
-    edges = vertices + faces  # Euler's formula for a disc per patch, plus slack
-    return memory.check(vertices, edges, corners, faces, what="The adaptive twin")
+    edges = plan.vertices + faces  # Euler's formula for a disc per patch, plus slack
+    return memory.check(plan.vertices, edges, corners, faces, what="The adaptive twin")
 
 
 def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Teapot · Adaptive",

@@ -167,15 +167,13 @@ def test_memory_is_checked_from_the_rates_before_anything_is_built(clean_scene, 
     """The estimate counts the twin as it is built (all triangles), even for a plan whose stored
     counts say otherwise (an older version's, which counted quads); too little memory refuses the
     build before any mesh exists."""
-    import dataclasses
-
     memory = importlib.import_module(f"{addon.__name__}.mesh.memory")
     add_camera(clean_scene)
     _, twin = adaptive_twin(pixel_size=2.0)
     plan = ab.adaptive.stored_plan(twin.data)
     topo = plan.topology()
     built = memory.estimate_bytes(topo.vertex_count, topo.edge_count, topo.corner_count, topo.face_count)
-    old = dataclasses.replace(plan, faces=plan.faces // 2)
+    old = ab.planner.Plan.from_dict({**plan.to_dict(), "faces": plan.faces // 2})  # as an older version stored it
     assert ab.adaptive.check_memory(old) == ab.adaptive.check_memory(plan) >= built
     meshes = len(bpy.data.meshes)
     monkeypatch.setenv(memory.LIMIT_ENV, str(built // 2))
