@@ -220,7 +220,6 @@ def _normal(d: dict, u, v, scale) -> np.ndarray:
         np.divide(m, length[..., None], out=n)
     else:
         n[good] = m[good] / length[good][..., None]
-    if not np.all(good):
         bad = ~good
         ub = np.broadcast_to(u, bad.shape)[bad]
         vb = np.broadcast_to(v, bad.shape)[bad]

@@ -535,8 +535,6 @@ def _machine() -> str:
     return f"{cpu}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}"
 
 
-
-
 def _f(x, fmt):
     return "—" if x is None else format(x, fmt)
 

@@ -44,16 +44,25 @@ def adaptive_twin(pixel_size=6.0, **settings):
     return ob, twin
 
 
-def evaluated_positions(ob):
+def evaluated_mesh(ob):
+    """The evaluated (displaced) object's positions (V, 3) and its triangles as Blender
+    tessellates them (T, 3)."""
     ev = ob.evaluated_get(bpy.context.evaluated_depsgraph_get())
     mesh = ev.to_mesh()
     try:
         pos = np.empty(len(mesh.vertices) * 3, np.float32)
         mesh.vertices.foreach_get("co", pos)
         mesh.calc_loop_triangles()
-        return pos.reshape(-1, 3).astype(np.float64), len(mesh.loop_triangles)
+        tris = np.empty(len(mesh.loop_triangles) * 3, np.int32)
+        mesh.loop_triangles.foreach_get("vertices", tris)
+        return pos.reshape(-1, 3).astype(np.float64), tris.reshape(-1, 3)
     finally:
         ev.to_mesh_clear()
+
+
+def as_sets(tris) -> set:
+    """Triangles as sets of vertex indices (one cut, whatever the corner order)."""
+    return {tuple(sorted(t)) for t in np.asarray(tris).tolist()}
 
 
 def test_adaptive_twin_is_closed_across_every_shared_edge(clean_scene, ab):
@@ -65,7 +74,7 @@ def test_adaptive_twin_is_closed_across_every_shared_edge(clean_scene, ab):
     ob, twin = adaptive_twin(pixel_size=4.0, pattern="DIMPLES", amplitude=0.05, matrix=(2.0, 0.0, 0.0, 2.0))
     plan = ab.adaptive.stored_plan(twin.data)
     topo = plan.topology()
-    pos, triangles = evaluated_positions(twin)
+    pos, _ = evaluated_mesh(twin)
     assert len(pos) == topo.vertex_count
     where = {k: i for i, k in enumerate(plan.patches)}
     differing = worst = 0.0
@@ -88,7 +97,7 @@ def test_triangle_count_and_attributes_match(clean_scene, ab):
     add_camera(clean_scene)
     ob, twin = adaptive_twin(pattern="SCALES", amplitude=0.02)
     plan = ab.adaptive.stored_plan(twin.data)
-    _, triangles = evaluated_positions(twin)
+    triangles = len(evaluated_mesh(twin)[1])
     assert triangles == plan.triangles
     assert len(twin.data.polygons) == plan.faces
     assert len(twin.data.vertices) == plan.topology().vertex_count <= plan.vertices  # welded cells
@@ -98,23 +107,6 @@ def test_triangle_count_and_attributes_match(clean_scene, ab):
 
     assert attributes(twin.data) == attributes(ob.data)
     assert not [m for m in bpy.data.meshes if m.users == 0]
-
-
-def loop_triangles(ob) -> set:
-    """The evaluated (displaced) object's triangles as Blender tessellates them, as vertex sets."""
-    ev = ob.evaluated_get(bpy.context.evaluated_depsgraph_get())
-    mesh = ev.to_mesh()
-    try:
-        mesh.calc_loop_triangles()
-        got = np.empty(len(mesh.loop_triangles) * 3, np.int32)
-        mesh.loop_triangles.foreach_get("vertices", got)
-    finally:
-        ev.to_mesh_clear()
-    return {tuple(sorted(t)) for t in got.reshape(-1, 3).tolist()}
-
-
-def as_sets(tris) -> set:
-    return {tuple(sorted(t)) for t in tris.tolist()}
 
 
 def test_blender_renders_the_planned_cuts(clean_scene, ab, addon):
@@ -130,9 +122,9 @@ def test_blender_renders_the_planned_cuts(clean_scene, ab, addon):
     assert (plan.diagonals == -1).any()
     topo = plan.topology()
     assert len(twin.data.polygons) == len(twin_error.triangles(topo)) == plan.triangles  # triangles only
-    got = loop_triangles(twin)
+    positions, got = evaluated_mesh(twin)
+    got = as_sets(got)
     assert got == as_sets(twin_error.triangles(topo))
-    positions, _ = evaluated_positions(twin)
     as_quads = as_sets(twin_error.triangles(plan.topology(quads=True), positions))
     assert len(got - as_quads) > 10000  # measured 60,934 of 538,998
 
@@ -153,8 +145,8 @@ def test_the_error_measure_cuts_folded_quads_as_blender_does(clean_scene, ab, ad
     twin = next(o for o in bpy.data.objects if o.analytic_bump.source == ob)
     collapsed = tuple(mesh_topology.single_edge(e) for e in ab.teapot.collapsed_edges())
     topo = mesh_topology.build(48, collapsed)
-    positions, _ = evaluated_positions(twin)
-    got = loop_triangles(twin)
+    positions, got = evaluated_mesh(twin)
+    got = as_sets(got)
     plain = as_sets(twin_error.triangles(topo))
     ruled = as_sets(twin_error.triangles(topo, positions))
     assert len(got - plain) > 10000  # this steep pattern folds quads: measured 25,372 of 147,072 re-cut
@@ -194,7 +186,7 @@ def test_camera_move_and_replan_change_the_rates(clean_scene, ab):
     assert bpy.ops.analytic_bump.replan_twin() == {"FINISHED"}
     after = ab.adaptive.stored_plan(twin.data)
     assert after.triangles > 1.5 * before.triangles, (before.summary(), after.summary())
-    assert evaluated_positions(twin)[1] == after.triangles
+    assert len(evaluated_mesh(twin)[1]) == after.triangles
     assert len([o for o in bpy.data.objects if o.analytic_bump.source == ob]) == 1
 
 
@@ -219,7 +211,7 @@ def test_frame_range_plans_the_union(clean_scene, ab):
     assert (union.rates >= np.maximum(plans[0].rates, plans[1].rates)).all()
     assert union.triangles > 1.2 * max(p.triangles for p in plans), [p.triangles for p in (*plans, union)]
     assert clean_scene.frame_current == 3  # restored
-    assert evaluated_positions(twin)[1] == union.triangles
+    assert len(evaluated_mesh(twin)[1]) == union.triangles
 
 
 def test_no_camera_gives_the_message(clean_scene, ab):
