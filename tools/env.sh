@@ -2,11 +2,13 @@
 # Shared by run.sh, tools/test.sh and .ci/run: find Python interpreters and make virtual
 # environments with Blender as a Python module (bpy from PyPI), one per Blender version.
 #
-# Pinned versions (the newest bpy wheel of each supported series on PyPI, checked with
-# `pip index versions bpy` on 2026-12-16; bpy ships one wheel per series for one Python):
-#   Blender 4.2 LTS -> bpy 4.2.23 on Python 3.11     Blender 4.5 LTS -> bpy 4.5.17 on Python 3.11
-#   Blender 5.0     -> bpy 5.0.1  on Python 3.11     Blender 5.2 LTS -> bpy 5.2.4  on Python 3.13
-#   newest (smoke run only, allowed to fail) -> bpy 5.3.1 on Python 3.13
+# Pinned versions: the newest bpy wheel of every Blender series from 4.2 on, as PyPI has them
+# (`pip index versions bpy` on 2026-12-16; bpy ships one wheel per series for one Python):
+#   Blender 4.2 LTS -> bpy 4.2.23 on Python 3.11     Blender 4.3     -> bpy 4.3.0  on Python 3.11
+#   Blender 4.4     -> bpy 4.4.0  on Python 3.11     Blender 4.5 LTS -> bpy 4.5.17 on Python 3.11
+#   Blender 5.0     -> bpy 5.0.1  on Python 3.11     Blender 5.1     -> bpy 5.1.2  on Python 3.13
+#   Blender 5.2 LTS -> bpy 5.2.4  on Python 3.13     Blender 5.3     -> bpy 5.3.1  on Python 3.13
+# A new series: add its pin and Python here and to AB_SUPPORTED once the suite passes on it.
 # Wheels are cached in $AB_VENVS/pip-cache (PIP_CACHE_DIR), shared by every venv and CI run.
 set -euo pipefail
 
@@ -16,9 +18,12 @@ export PIP_CACHE_DIR="${PIP_CACHE_DIR:-$AB_VENVS/pip-cache}"
 
 # The versions CI tests (tools/test.sh with no arguments); keep in sync with the README and
 # blender_manifest.toml's blender_version_min (the oldest one here).
-AB_SUPPORTED=(5.2 5.0 4.5 4.2)
-declare -A AB_BPY_PIN=([5.2]=5.2.4 [5.0]=5.0.1 [4.5]=4.5.17 [4.2]=4.2.23 [5.3]=5.3.1)
-declare -A AB_PYTHON_FOR=([5.2]=3.13 [5.0]=3.11 [4.5]=3.11 [4.2]=3.11 [5.3]=3.13)
+AB_SUPPORTED=(5.3 5.2 5.1 5.0 4.5 4.4 4.3 4.2)
+declare -A AB_BPY_PIN=([5.3]=5.3.1 [5.2]=5.2.4 [5.1]=5.1.2 [5.0]=5.0.1 [4.5]=4.5.17 [4.4]=4.4.0 [4.3]=4.3.0 [4.2]=4.2.23)
+declare -A AB_PYTHON_FOR=([5.3]=3.13 [5.2]=3.13 [5.1]=3.13 [5.0]=3.11 [4.5]=3.11 [4.4]=3.11 [4.3]=3.11 [4.2]=3.11)
+# bpy 4.3.0 and 4.4.0 were built against numpy 1.x but accept numpy 2, with which their own
+# numpy-using parts fail to import ("numpy.core.multiarray failed to import"): pin numpy there.
+AB_NUMPY_1=(4.3 4.4)
 # What the tests and scripts import besides bpy (hypothesis: the parser fuzz tests;
 # matplotlib: scripts/trade.py's plot).  Module names, then pip requirement names.
 AB_EXTRA_MODULES=(numpy pytest hypothesis matplotlib)
@@ -57,6 +62,11 @@ ab_venv() {  # ab_venv 5.2 -> prints the venv's python, creating or completing i
     if ! "$dir/bin/python" -c 'import importlib.util, sys; sys.exit(importlib.util.find_spec("bpy") is None)' >/dev/null 2>&1; then
         echo "installing bpy $pin into $dir ..." >&2
         "$dir/bin/python" "${pip[@]}" "bpy==$pin" >&2 || { echo "error: pip could not install bpy==$pin into $dir" >&2; return 1; }
+    fi
+    if [[ " ${AB_NUMPY_1[*]} " == *" $blender "* ]] \
+        && ! "$dir/bin/python" -c 'import sys, numpy; sys.exit(int(numpy.__version__.split(".")[0]) != 1)' >/dev/null 2>&1; then
+        echo "installing numpy<2 into $dir ..." >&2
+        "$dir/bin/python" "${pip[@]}" "numpy<2" >&2 || { echo "error: pip could not install numpy<2 into $dir" >&2; return 1; }
     fi
     local missing=() m
     for m in "${AB_EXTRA_MODULES[@]}"; do

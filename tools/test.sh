@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Run the test suite on real Blender, on every version CI tests (tools/env.sh AB_SUPPORTED:
-# 5.2 LTS, 5.0, 4.5 LTS, 4.2 LTS), or on the versions given (tools/test.sh 5.2 4.2).  Extra
+# every series from 4.2 LTS to 5.3), or on the versions given (tools/test.sh 5.2 4.2).  Extra
 # pytest arguments after -- (tools/test.sh 4.5 -- -k teapot); naming test files or folders
 # there runs only those (tools/test.sh 4.2 -- tests/core), else the whole suite (tests).
 #

@@ -12,7 +12,9 @@ point.  Conventions measured (Blender 4.5 and 5.2) and relied on here:
 * Negative values come through unchanged (no clamping), so no offset/scale encoding is needed.
 * Texels no face covers are not written.  With ``use_clear`` the image is first cleared to
   (0, 0, 0, 1), indistinguishable from a result; so the image is pre-filled with alpha 0 and
-  baked without clearing: covered texels get alpha 1, which is the coverage mask.
+  baked without clearing: covered texels get alpha 1, which is the coverage mask.  From 5.3 on
+  a face also writes texels it only overlaps, shaded elsewhere (``OFF_CENTRE_TEXELS``); those
+  are taken out of the mask.
 * One sample suffices: sample 0 is taken exactly at the shading point (later samples jitter
   within the texel).
 
@@ -26,6 +28,16 @@ import bpy
 import numpy as np
 
 _IS_4X = bpy.app.version < (5, 0, 0)
+# From 5.3 on, a bake also writes texels whose centre no face covers but a face overlaps, shaded
+# at a point of that face (measured, bpy 5.3.1: a texel at uv (0.0199, 0.0036) of a teapot
+# patch's pole row, in a gap between its triangles, shaded at the vertex (0.0208, 0.0104)).
+# Such texels are not results at ``texel_uv``: bake_emission drops them from ``covered``, found
+# by baking the UV map itself (a second bake, on these versions only).
+OFF_CENTRE_TEXELS = bpy.app.version >= (5, 3, 0)
+# Texel widths a baked UV may be from the texel's centre and still count as shaded there:
+# measured (96-segment teapot, 512 x 256 atlas) up to 1e-4 at the centres (float32), 0.42-0.43
+# at the 312 off-centre texels 5.3.1 adds (5.2.4: none).
+CENTRE_TOL = 0.01
 
 
 def grid_object(name: str = "AB Bake Grid", quads: int = 64, v_max: float = 1.0,
@@ -84,7 +96,7 @@ def _material_of_tree(obj, tree):
     raise ValueError(f"the socket's node tree is not a material of {obj.name!r}")
 
 
-def bake_emission(obj, source, resolution, *, samples: int = 1):
+def bake_emission(obj, source, resolution, *, samples: int = 1, _centres_only: bool = True):
     """Bake what ``source`` computes over ``obj``'s UV map.
 
     ``source`` is either a socket of a node tree of one of ``obj``'s materials, or a callable
@@ -176,7 +188,27 @@ def bake_emission(obj, source, resolution, *, samples: int = 1):
                 mesh.materials.clear()
             bpy.data.materials.remove(temp_material)
     pixels = pixels.reshape(h, w, 4).astype(np.float64)
-    return pixels[..., :3].copy(), pixels[..., 3] > 0.5
+    rgb, covered = pixels[..., :3].copy(), pixels[..., 3] > 0.5
+    if _centres_only and OFF_CENTRE_TEXELS:
+        covered &= _shaded_at_centre(obj, resolution, samples)
+    return rgb, covered
+
+
+def _shaded_at_centre(obj, resolution, samples) -> np.ndarray:
+    """H x W mask of the texels a bake shades at their centre (``texel_uv``): where it bakes the
+    UV map it rasterises (the active one) as the texel's own (u, v)."""
+    layer = obj.data.uv_layers.active.name
+
+    def uv_of(tree):
+        node = tree.nodes.new("ShaderNodeUVMap")
+        node.uv_map = layer
+        return node.outputs["UV"]
+
+    shaded, _ = bake_emission(obj, uv_of, resolution, samples=samples, _centres_only=False)
+    u, v = texel_uv(resolution)
+    w, h = _size(resolution)
+    tol = CENTRE_TOL / max(w, h)
+    return (np.abs(shaded[..., 0] - u) <= tol) & (np.abs(shaded[..., 1] - v) <= tol)
 
 
 __all__ = ["grid_object", "texel_uv", "new_material", "bake_emission"]
