@@ -20,6 +20,7 @@ from ..nodes.bump_group import EXACT, FIRST_ORDER, MODELS, bump_group
 from ..nodes.height_group import GRADIENT, HEIGHT, height_group
 from ..nodes.patch_frame_group import patch_frame_group
 from ..mesh.build import CONTROL_POINTS
+from ..studio import compat
 
 ANALYTIC = "ANALYTIC"
 BUMP_NODE = "BUMP_NODE"
@@ -69,8 +70,7 @@ def missing_attributes(mesh, frame: str = FRAME_MESH, bump_model: str = FIRST_OR
 
 def new_material(name: str, method: str = ANALYTIC):
     material = bpy.data.materials.new(name)
-    if bpy.app.version < (5, 0, 0):
-        material.use_nodes = True  # a new 4.x material has no node tree until this
+    compat.node_tree(material)  # a new 4.x material has none until asked
     material[METHOD_KEY] = method
     return material
 

@@ -9,7 +9,7 @@ import bpy
 import numpy as np
 
 from ..core import heatmap
-from ..studio import engines, stage
+from ..studio import compat, engines, stage
 
 UNIT = 0.01  # scene units per image pixel
 
@@ -33,9 +33,7 @@ def _image(name, rgb: np.ndarray):
 
 def _emission_material(name, image=None, color=(1, 1, 1, 1)):
     mat = bpy.data.materials.new(name)
-    if bpy.app.version < (5, 0, 0):
-        mat.use_nodes = True
-    tree = mat.node_tree
+    tree = compat.node_tree(mat)
     for n in list(tree.nodes):
         if n.bl_idname != "ShaderNodeOutputMaterial":
             tree.nodes.remove(n)

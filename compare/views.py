@@ -20,6 +20,7 @@ import numpy as np
 from ..core import normal_error
 from ..bump import material as bump_material
 from ..nodes.emit import input_socket
+from ..studio import compat
 from .scene import METHODS
 
 VIEW_NODE_PREFIX = "AB View"
@@ -127,7 +128,7 @@ def data_render_settings(scene):
         (scene.view_settings, "look", "None"), (img, "file_format", "OPEN_EXR"),
         (img, "color_depth", "32"), (img, "color_mode", "RGBA"), (img, "exr_codec", "ZIP"),
     ]
-    if bpy.app.version >= (5, 0, 0):
+    if compat.HAS_MEDIA_TYPE:
         plan.insert(8, (img, "media_type", "IMAGE"))
     try:
         for owner, attr, value in plan:

@@ -327,9 +327,7 @@ def picture(addon, scene, twin, plan, path):
     attr = mesh.attributes.get("ab_rate") or mesh.attributes.new("ab_rate", "FLOAT", "FACE")
     attr.data.foreach_set("value", value.astype(np.float32))
     mat = bpy.data.materials.new("AB Rates")
-    if bpy.app.version < (5, 0, 0):
-        mat.use_nodes = True
-    tree = mat.node_tree
+    tree = addon.studio.compat.node_tree(mat)
     tree.nodes.clear()
     out = tree.nodes.new("ShaderNodeOutputMaterial")
     read = tree.nodes.new("ShaderNodeAttribute")

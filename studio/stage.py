@@ -5,6 +5,8 @@ import math
 import bpy
 from mathutils import Vector
 
+from . import compat
+
 STUDIO_TAG = "analytic_bump_studio"  # custom property on what this module adds
 
 
@@ -78,8 +80,7 @@ def add_lights(scene, strength: float = 3.0):
     scene.collection.objects.link(key)
     world = scene.world or bpy.data.worlds.new("AB World")
     scene.world = world
-    if bpy.app.version < (5, 0, 0):
-        world.use_nodes = True
+    compat.node_tree(world)
     background = next((n for n in world.node_tree.nodes if n.type == "BACKGROUND"), None)
     if background is None:
         background = world.node_tree.nodes.new("ShaderNodeBackground")
@@ -96,8 +97,7 @@ def set_output(scene, width: int, height: int) -> None:
     scene.render.resolution_y = height
     scene.render.resolution_percentage = 100
     settings = scene.render.image_settings
-    if bpy.app.version >= (5, 0, 0):
-        settings.media_type = "IMAGE"
+    compat.use_still_image(settings)
     settings.file_format = "PNG"
     settings.color_mode = "RGBA"
     settings.color_depth = "8"

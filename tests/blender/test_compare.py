@@ -83,7 +83,7 @@ def test_cycles_terminator_corrections_are_off_on_every_teapot(comparison, ab, a
         assert all(v == 0.0 for v in found.values()), (ob.name, found)
         assert len(engines.shadow_terminator_offsets(ob)) == len(found)
         for slot in ob.material_slots:
-            if slot.material is not None and slot.material.use_nodes:
+            if slot.material is not None and slot.material.node_tree is not None:
                 assert slot.material.cycles.use_bump_map_correction is False, (ob.name, slot.material.name)
     bumped = [ob for ob in objects if ob[ab.scene.COMPARE_TAG] in ("bump", "bump_node")]
     assert len(bumped) == 2 and all(ob.material_slots and ob.material_slots[0].material for ob in bumped)
