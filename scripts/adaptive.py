@@ -267,10 +267,10 @@ def main(argv=None) -> int:
         measured_cell_plans(addon, settings, cam, matrix, args.samples, uniform_cells, uniform_rows,
                             (adaptive["p99"], 0.5, 0.75, 1.0, 1.4))
 
-    # Build time at equal triangles, interleaved.
+    # Build time at equal triangles, and against the uniform twin of equal p99, interleaved.
     build, adaptive_mesh = addon.mesh.build, addon.mesh.adaptive
     n_eq = min(range(2, 513), key=lambda n: abs(planner.uniform(n).triangles - plan.triangles))
-    ta, tu = [], []
+    ta, tu, te = [], [], []
     stages = {"adaptive": [], "uniform": []}  # per build, seconds per stage (mesh.build's names)
 
     def build_adaptive():
@@ -282,14 +282,23 @@ def main(argv=None) -> int:
         stages["uniform"].append({})
         bpy.data.meshes.remove(build.teapot_mesh(n_eq, name="AB bench", timings=stages["uniform"][-1]))
 
+    def build_equal_error():
+        bpy.data.meshes.remove(build.teapot_mesh(match[0], name="AB bench"))
+
     build_adaptive(), build_uniform()  # warm-up
     for _ in range(args.repeat):
         ta += timed(build_adaptive, 1)
         tu += timed(build_uniform, 1)
+        if match is not None:
+            te += timed(build_equal_error, 1)
     ma, mu = statistics.median(ta), statistics.median(tu)
     print(f"build (Blender mesh, median of {args.repeat}, interleaved): adaptive {ma * 1000:.0f} ms for "
           f"{plan.triangles:,} triangles; uniform {n_eq} {mu * 1000:.0f} ms for {planner.uniform(n_eq).triangles:,}: "
           f"ratio {ma / mu:.2f}")
+    if match is not None:
+        me = statistics.median(te)
+        print(f"  at equal p99: uniform {match[0]} (its {match[1]:,} triangles) {me * 1000:.0f} ms: the adaptive "
+              f"twin builds in {ma / me:.2f}x its time")
     for kind, runs in stages.items():
         names = sorted({k for r in runs[1:] for k in r})
         print(f"  {kind} stages (median ms): " + ", ".join(
