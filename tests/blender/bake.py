@@ -190,13 +190,14 @@ def bake_emission(obj, source, resolution, *, samples: int = 1, _centres_only: b
     pixels = pixels.reshape(h, w, 4).astype(np.float64)
     rgb, covered = pixels[..., :3].copy(), pixels[..., 3] > 0.5
     if _centres_only and OFF_CENTRE_TEXELS:
-        covered &= _shaded_at_centre(obj, resolution, samples)
+        covered &= _shaded_at_centre(obj, resolution)
     return rgb, covered
 
 
-def _shaded_at_centre(obj, resolution, samples) -> np.ndarray:
+def _shaded_at_centre(obj, resolution) -> np.ndarray:
     """H x W mask of the texels a bake shades at their centre (``texel_uv``): where it bakes the
-    UV map it rasterises (the active one) as the texel's own (u, v)."""
+    UV map it rasterises (the active one) as the texel's own (u, v).  One sample: the shading
+    point itself (more would average UVs jittered within the texel)."""
     layer = obj.data.uv_layers.active.name
 
     def uv_of(tree):
@@ -204,7 +205,7 @@ def _shaded_at_centre(obj, resolution, samples) -> np.ndarray:
         node.uv_map = layer
         return node.outputs["UV"]
 
-    shaded, _ = bake_emission(obj, uv_of, resolution, samples=samples, _centres_only=False)
+    shaded, _ = bake_emission(obj, uv_of, resolution, samples=1, _centres_only=False)
     u, v = texel_uv(resolution)
     w, h = _size(resolution)
     tol = CENTRE_TOL / max(w, h)
