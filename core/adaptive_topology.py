@@ -298,10 +298,9 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
     if len(corner_verts) > np.iinfo(INDEX).max:
         raise ValueError("mesh too large for 32-bit indices")
     if edges:
-        ne_c = np.array([len(t["edges"]) for t in per_cell], dtype=np.int64)
+        edge_list, ne_c = tiled("edges", v_off[:-1], kind="edge")
         e_off = np.concatenate([[0], np.cumsum(ne_c)])
         corner_edges, _ = tiled("corner_edges", e_off[:-1], kind="corner")
-        edge_list, _ = tiled("edges", v_off[:-1], kind="edge")
         shareable, _ = tiled("shareable", kind="edge")
     sizes, nf_c = tiled("sizes")
     fpatch = np.repeat(cell_patch, nf_c)

@@ -72,4 +72,3 @@ def test_runs_of_patches_match_one_patch_at_a_time():
     r_u, r_v = shape.teapot_point_derivatives(ids, uu, vv, ref)
     assert np.isfinite(n_u).all() and np.isfinite(n_v).all()
     assert np.abs(n_u - r_u).max() <= 1e-12 and np.abs(n_v - r_v).max() <= 1e-12
-
