@@ -263,47 +263,34 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
         keys.append((nu, nv, tuple(er), col, dg, bool(quads)))
     index_of = {}
     tid = np.array([index_of.setdefault(k, len(index_of)) for k in keys])
-    unique_keys = list(index_of)
-    bank = [_template(*k) for k in unique_keys]
-
+    bank = [_template(*k) for k in index_of]
     per_cell = [bank[t] for t in tid.tolist()]
-    lengths = {}
 
-    def tiled(field, per_cell_offset=None, kind=None):
-        """Concatenate each cell's template array ``field`` (plus a per-cell offset); fields of
-        one ``kind`` (same lengths per template) share their per-cell lengths."""
-        arrays = [t[field] for t in per_cell]
-        kind = kind or field
-        if kind not in lengths:
-            lengths[kind] = np.array([len(a) for a in arrays], dtype=np.int64)
-        n = lengths[kind]
-        out = np.concatenate(arrays)
+    def count(field):
+        """Per cell: the length of its template's ``field``."""
+        return np.array([len(t[field]) for t in bank], dtype=np.int64)[tid]
+
+    def tiled(field, per_cell_offset=None, n=None):
+        """Each cell's template array ``field`` one after another, plus a per-cell offset
+        (int32 like the templates' index arrays: half the memory traffic of int64)."""
+        out = np.concatenate([t[field] for t in per_cell])
         if per_cell_offset is not None:
-            offset = np.repeat(per_cell_offset, n)
+            offset = np.repeat(per_cell_offset.astype(INDEX), n)
             out += offset[:, None] if out.ndim == 2 else offset
-        return out, n
+        return out
 
-    uv, nv_c = tiled("uv", kind="vertex")
+    nv_c, nc_c, nf_c = count("uv"), count("corners"), count("sizes")
     v_off = np.concatenate([[0], np.cumsum(nv_c)])
-    V = len(uv)
-    if V > np.iinfo(INDEX).max // 4:
+    V = int(v_off[-1])
+    if V > np.iinfo(INDEX).max // 4 or int(nc_c.sum()) > np.iinfo(INDEX).max:
         raise ValueError("mesh too large for 32-bit indices")
+    uv = tiled("uv")
     vcell = np.repeat(np.arange(C), nv_c)
     uv *= np.repeat(scale, nv_c)[:, None]
     uv += np.repeat(origin, nv_c, axis=0)
     vp = cell_patch[vcell]
     nb = np.array([t["nb"] for t in bank], dtype=np.int64)[tid]
     boundary = (np.arange(V) - v_off[vcell]) < nb[vcell]
-    corner_verts, _ = tiled("corners", v_off[:-1], kind="corner")
-    if len(corner_verts) > np.iinfo(INDEX).max:
-        raise ValueError("mesh too large for 32-bit indices")
-    if edges:
-        edge_list, ne_c = tiled("edges", v_off[:-1], kind="edge")
-        e_off = np.concatenate([[0], np.cumsum(ne_c)])
-        corner_edges, _ = tiled("corner_edges", e_off[:-1], kind="corner")
-        shareable, _ = tiled("shareable", kind="edge")
-    sizes, nf_c = tiled("sizes")
-    fpatch = np.repeat(cell_patch, nf_c)
     # Weld boundary vertices of one patch at the same (u, v): cells place them at the same
     # parameters, equal to within rounding (origin + scale t from two cells), so they are
     # compared on a grid of 2^-WELD_BITS, far finer than any two of a patch's vertices are apart.
@@ -315,32 +302,38 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
     _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
     remap[bidx] = bidx[first][inverse.reshape(-1)]  # each to its first occurrence
     keep = remap == np.arange(V)
-    new_index = np.cumsum(keep) - 1
-    remap = new_index[remap]
-    corner_verts = remap[corner_verts]
+    vertex_map = (np.cumsum(keep, dtype=np.int64) - 1).astype(INDEX)[remap]  # unwelded -> welded index
+    corner_verts = vertex_map[tiled("corners", v_off[:-1], nc_c)]
     uv, vp = uv[keep], vp[keep]
-    edge_verts = corner_edge_index = None
+    edge_verts = corner_edges = None
     if edges:
-        # Edges: those between two boundary-loop vertices may be shared by two cells.
-        edge_list = remap[edge_list]
-        e_remap = np.arange(len(edge_list))
-        sidx = np.flatnonzero(shareable)
+        # Edges: only those between two boundary-loop vertices may be shared by two cells.
+        ne_c = count("edges")
+        edge_list = vertex_map[tiled("edges", v_off[:-1], ne_c)]  # (E, 2), welded vertices
+        edge_map = np.arange(len(edge_list), dtype=INDEX)
+        sidx = np.flatnonzero(tiled("shareable"))
         if len(sidx):
-            a, b = edge_list[sidx, 0], edge_list[sidx, 1]
-            key = np.minimum(a, b) * len(uv) + np.maximum(a, b)
-            _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-            e_remap[sidx] = sidx[first][inverse.reshape(-1)]
-        e_keep = e_remap == np.arange(len(edge_list))
-        e_new = np.cumsum(e_keep) - 1
-        corner_edge_index = e_new[e_remap[corner_edges]].astype(INDEX)
-        edge_verts = edge_list[e_keep].astype(INDEX)
-    loop_starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+            a, b = edge_list[sidx, 0].astype(np.int64), edge_list[sidx, 1].astype(np.int64)
+            _, first, inverse = np.unique(np.minimum(a, b) * len(uv) + np.maximum(a, b), return_index=True,
+                                          return_inverse=True)
+            edge_map[sidx] = sidx[first][inverse.reshape(-1)]
+        e_keep = edge_map == np.arange(len(edge_list), dtype=INDEX)
+        edge_index = (np.cumsum(e_keep, dtype=np.int64) - 1).astype(INDEX)[edge_map]  # unwelded -> kept edge
+        e_off = np.concatenate([[0], np.cumsum(ne_c)])
+        corner_edges = edge_index[tiled("corner_edges", e_off[:-1], nc_c)]
+        # Rows compressed as single 64-bit words (a boolean row gather is several times slower).
+        edge_verts = edge_list.view(np.int64).reshape(-1)[e_keep].view(INDEX).reshape(-1, 2)
+    if quads:
+        sizes = tiled("sizes")
+        loop_starts = np.zeros(len(sizes), dtype=INDEX)
+        np.cumsum(sizes[:-1], out=loop_starts[1:])
+    else:  # every face a triangle
+        loop_starts = np.arange(0, 3 * int(nf_c.sum()), 3, dtype=INDEX)
     starts = np.searchsorted(vp, np.arange(int(vp.max()) + 2)) if len(vp) else np.zeros(1, np.int64)
     return AdaptiveTopology(
         rates=rates, edge_rates=edge_rates, collapsed=collapsed, vertex_uv=uv, vertex_patch=vp.astype(INDEX),
-        corner_verts=corner_verts.astype(INDEX), corner_edges=corner_edge_index,
-        edge_verts=edge_verts, loop_starts=loop_starts.astype(INDEX), face_patch=fpatch.astype(INDEX),
-        patch_vertex_starts=starts)
+        corner_verts=corner_verts, corner_edges=corner_edges, edge_verts=edge_verts, loop_starts=loop_starts,
+        face_patch=np.repeat(cell_patch, nf_c).astype(INDEX), patch_vertex_starts=starts)
 
 
 @functools.lru_cache(maxsize=4096)
@@ -364,8 +357,8 @@ def _template(nu, nv, edges, collapsed, diagonal=1, quads=True) -> dict:
     unique, corner_edges = np.unique(key, return_inverse=True)
     edge_verts = np.stack(np.divmod(unique, n), axis=1)
     nb = sum(edges)
-    out = {"uv": uv, "corners": corners, "sizes": sizes, "edges": edge_verts, "corner_edges": corner_edges.reshape(-1),
-           "shareable": (edge_verts < nb).all(axis=1), "nb": nb}
+    out = {"uv": uv, "corners": corners.astype(INDEX), "sizes": sizes.astype(INDEX), "edges": edge_verts.astype(INDEX),
+           "corner_edges": corner_edges.reshape(-1).astype(INDEX), "shareable": (edge_verts < nb).all(axis=1), "nb": nb}
     for x in out.values():
         if isinstance(x, np.ndarray):
             x.setflags(write=False)

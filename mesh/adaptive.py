@@ -37,7 +37,9 @@ def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Tea
     ids = np.asarray(plan.patches)
     check_memory(plan)
     clock = build._Clock(timings)
-    topo = plan.topology(edges=False)  # Blender derives the edges (faster than numpy here)
+    # With its edges, welded across cells: on the comparison's twin (250,931 edges) building them
+    # takes 8 ms and writing them 0.6, against 12.9 ms for Blender's calc_edges (interleaved medians).
+    topo = plan.topology()
     clock.lap("topology")
     arrays = build.point_arrays(ids[topo.vertex_patch], topo.vertex_uv, size)
     clock.lap("evaluation")

@@ -255,14 +255,6 @@ def _set_geometry(mesh, topo, position) -> None:
     """Elements, positions and connectivity: edges and corner edges come from the topology, so
     neither ``update(calc_edges=True)`` nor ``validate`` is needed."""
     mesh.vertices.add(topo.vertex_count)
-    if topo.edge_verts is None:  # a topology without edges (the adaptive twin's): Blender finds them
-        mesh.loops.add(topo.corner_count)
-        mesh.polygons.add(topo.face_count)
-        _write(mesh, "position", "vector", position, mesh.vertices, "co")
-        _write(mesh, ".corner_vert", "value", topo.corner_verts, mesh.loops, "vertex_index")
-        mesh.polygons.foreach_set("loop_start", topo.loop_starts)
-        mesh.update(calc_edges=True)
-        return
     mesh.edges.add(topo.edge_count)
     mesh.loops.add(topo.corner_count)
     mesh.polygons.add(topo.face_count)

@@ -109,6 +109,50 @@ def test_triangle_count_and_attributes_match(clean_scene, ab):
     assert not [m for m in bpy.data.meshes if m.users == 0]
 
 
+def edge_sets(mesh):
+    """The mesh's edges as a set of sorted vertex pairs, and every face corner's edge as the pair
+    of the corner's vertex and the next corner's (each must be the corner's edge)."""
+    n, c = len(mesh.edges), len(mesh.loops)
+    ev, cv, ce = np.empty(2 * n, np.int32), np.empty(c, np.int32), np.empty(c, np.int32)
+    mesh.edges.foreach_get("vertices", ev)
+    mesh.loops.foreach_get("vertex_index", cv)
+    mesh.loops.foreach_get("edge_index", ce)
+    starts = np.empty(len(mesh.polygons), np.int32)
+    mesh.polygons.foreach_get("loop_start", starts)
+    nxt = np.arange(c) + 1
+    nxt[np.append(starts[1:], c) - 1] = starts
+    ev = np.sort(ev.reshape(-1, 2), axis=1)
+    corner_pairs = np.sort(np.stack([cv, cv[nxt]], axis=1), axis=1)
+    return {tuple(e) for e in ev.tolist()}, bool((ev[ce] == corner_pairs).all())
+
+
+def test_written_edges_are_the_ones_blender_derives(clean_scene, ab):
+    """The adaptive twin writes its edges (core.adaptive_topology, welded across its cells) instead
+    of letting Blender derive them: the mesh must validate unchanged, every corner's edge must
+    join its two vertices, and Blender's own edges of the same faces must be the same set."""
+    add_camera(clean_scene)
+    ob, twin = adaptive_twin(pattern="SCALES", amplitude=0.02)
+    mesh = twin.data
+    written, corners_ok = edge_sets(mesh)
+    assert corners_ok and len(written) == len(mesh.edges)  # no edge twice
+    cv = np.empty(len(mesh.loops), np.int32)
+    starts = np.empty(len(mesh.polygons), np.int32)
+    mesh.loops.foreach_get("vertex_index", cv)
+    mesh.polygons.foreach_get("loop_start", starts)
+    derived = bpy.data.meshes.new("derived")  # the same faces, no edges: Blender derives them
+    try:
+        derived.vertices.add(len(mesh.vertices))
+        derived.loops.add(len(cv))
+        derived.polygons.add(len(starts))
+        derived.loops.foreach_set("vertex_index", cv)
+        derived.polygons.foreach_set("loop_start", starts)
+        derived.update(calc_edges=True)
+        assert edge_sets(derived)[0] == written
+    finally:
+        bpy.data.meshes.remove(derived)
+    assert mesh.validate(verbose=True) is False
+
+
 def test_blender_renders_the_planned_cuts(clean_scene, ab, addon):
     """The planner's choice of diagonal only helps if Blender (and so Cycles) cuts where the plan
     does.  The twin is all triangles, so its evaluated, displaced mesh has exactly the planned
