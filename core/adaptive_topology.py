@@ -63,8 +63,8 @@ _ROW_VIEWS = {4: np.uint32, 8: np.uint64}
 
 @dataclass(frozen=True)
 class AdaptiveTopology(ElementCounts):
-    """All patches' faces; the interface ``mesh.build`` writes from (like MeshTopology's;
-    ``edge_count`` needs edges built: ``build(edges=True)``)."""
+    """All patches' faces and edges; the interface ``mesh.build`` writes from (like
+    MeshTopology's)."""
 
     rates: np.ndarray  # (K, 2) interior (n_u, n_v)
     edge_rates: np.ndarray  # (K, 4) per EDGES
@@ -234,7 +234,7 @@ def _patch(nu: int, nv: int, e: dict, collapsed, diagonal: int = 1):
 
 
 def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None,
-          edges: bool = True, diagonals=None, quads: bool = False) -> AdaptiveTopology:
+          diagonals=None, quads: bool = False) -> AdaptiveTopology:
     """The mesh topology of len(rates) cells: interior rates (C, 2), edge rates (C, 4) per
     EDGES, and per cell its collapsed edge or None.  A cell is a patch (the default) or the
     rectangle ``origin + scale [0, 1]^2`` of patch position ``cell_patch``: its vertices get
@@ -243,8 +243,7 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
 
     Fast path: one cached template per distinct (rates, edge rates, collapsed edge), tiled
     with offsets; only boundary-loop vertices and edges (the few that cells can share) are
-    searched for duplicates.  ``edges=False`` leaves edge_verts and corner_edges None (for a
-    consumer that derives them itself, as Blender's ``Mesh.update(calc_edges=True)`` does).
+    searched for duplicates.
     ``diagonals``: per cell +1 or -1, the diagonal its quads split along (default all +1).
     ``quads``: keep quads as quads (see the module docstring; default: their two triangles)."""
     rates, edge_rates, collapsed = check_rates(rates, edge_rates, collapsed)
@@ -305,24 +304,22 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
     vertex_map = (np.cumsum(keep, dtype=np.int64) - 1).astype(INDEX)[remap]  # unwelded -> welded index
     corner_verts = vertex_map[tiled("corners", v_off[:-1], nc_c)]
     uv, vp = uv[keep], vp[keep]
-    edge_verts = corner_edges = None
-    if edges:
-        # Edges: only those between two boundary-loop vertices may be shared by two cells.
-        ne_c = count("edges")
-        edge_list = vertex_map[tiled("edges", v_off[:-1], ne_c)]  # (E, 2), welded vertices
-        edge_map = np.arange(len(edge_list), dtype=INDEX)
-        sidx = np.flatnonzero(tiled("shareable"))
-        if len(sidx):
-            a, b = edge_list[sidx, 0].astype(np.int64), edge_list[sidx, 1].astype(np.int64)
-            _, first, inverse = np.unique(np.minimum(a, b) * len(uv) + np.maximum(a, b), return_index=True,
-                                          return_inverse=True)
-            edge_map[sidx] = sidx[first][inverse.reshape(-1)]
-        e_keep = edge_map == np.arange(len(edge_list), dtype=INDEX)
-        edge_index = (np.cumsum(e_keep, dtype=np.int64) - 1).astype(INDEX)[edge_map]  # unwelded -> kept edge
-        e_off = np.concatenate([[0], np.cumsum(ne_c)])
-        corner_edges = edge_index[tiled("corner_edges", e_off[:-1], nc_c)]
-        # Rows compressed as single 64-bit words (a boolean row gather is several times slower).
-        edge_verts = edge_list.view(np.int64).reshape(-1)[e_keep].view(INDEX).reshape(-1, 2)
+    # Edges: only those between two boundary-loop vertices may be shared by two cells.
+    ne_c = count("edges")
+    edge_list = vertex_map[tiled("edges", v_off[:-1], ne_c)]  # (E, 2), welded vertices
+    edge_map = np.arange(len(edge_list), dtype=INDEX)
+    sidx = np.flatnonzero(tiled("shareable"))
+    if len(sidx):
+        a, b = edge_list[sidx, 0].astype(np.int64), edge_list[sidx, 1].astype(np.int64)
+        _, first, inverse = np.unique(np.minimum(a, b) * len(uv) + np.maximum(a, b), return_index=True,
+                                      return_inverse=True)
+        edge_map[sidx] = sidx[first][inverse.reshape(-1)]
+    e_keep = edge_map == np.arange(len(edge_list), dtype=INDEX)
+    edge_index = (np.cumsum(e_keep, dtype=np.int64) - 1).astype(INDEX)[edge_map]  # unwelded -> kept edge
+    e_off = np.concatenate([[0], np.cumsum(ne_c)])
+    corner_edges = edge_index[tiled("corner_edges", e_off[:-1], nc_c)]
+    # Rows compressed as single 64-bit words (a boolean row gather is several times slower).
+    edge_verts = edge_list.view(np.int64).reshape(-1)[e_keep].view(INDEX).reshape(-1, 2)
     if quads:
         sizes = tiled("sizes")
         loop_starts = np.zeros(len(sizes), dtype=INDEX)

@@ -157,14 +157,13 @@ class Plan:
                 "triangles": int(self.triangles), "visible_cells": int(self.visible.sum()),
                 "cells": int(len(self.rates)), "saturated_cells": int(self.saturated.sum())}
 
-    def topology(self, edges: bool = True, quads: bool = False):
-        """The twin's ``adaptive_topology.AdaptiveTopology`` for this plan (``edges=False``:
-        without edge arrays, for Blender to derive; ``quads=True``: quads kept, as Blender would
-        triangulate them, for comparisons: the twin itself is all triangles)."""
+    def topology(self, quads: bool = False):
+        """The twin's ``adaptive_topology.AdaptiveTopology`` for this plan (``quads=True``: quads
+        kept, as Blender would triangulate them, for comparisons: the twin itself is all
+        triangles)."""
         cell_patch, origin, scale = cells(self.patches, self.split)
         return adaptive_topology.build(self.rates, self.edge_rates, self.collapsed, cell_patch, origin,
-                                       np.full(len(cell_patch), scale), edges=edges, diagonals=self.diagonals,
-                                       quads=quads)
+                                       np.full(len(cell_patch), scale), diagonals=self.diagonals, quads=quads)
 
     def to_dict(self) -> dict:
         """Plain lists and numbers (for a custom property or JSON)."""
