@@ -109,16 +109,23 @@ def test_triangle_count_and_attributes_match(clean_scene, ab):
     assert not [m for m in bpy.data.meshes if m.users == 0]
 
 
-def edge_sets(mesh):
-    """The mesh's edges as a set of sorted vertex pairs, and every face corner's edge as the pair
-    of the corner's vertex and the next corner's (each must be the corner's edge)."""
-    n, c = len(mesh.edges), len(mesh.loops)
-    ev, cv, ce = np.empty(2 * n, np.int32), np.empty(c, np.int32), np.empty(c, np.int32)
-    mesh.edges.foreach_get("vertices", ev)
-    mesh.loops.foreach_get("vertex_index", cv)
-    mesh.loops.foreach_get("edge_index", ce)
+def faces(mesh):
+    """Every corner's vertex and every face's first corner (int32 arrays)."""
+    cv = np.empty(len(mesh.loops), np.int32)
     starts = np.empty(len(mesh.polygons), np.int32)
+    mesh.loops.foreach_get("vertex_index", cv)
     mesh.polygons.foreach_get("loop_start", starts)
+    return cv, starts
+
+
+def edge_sets(mesh):
+    """The mesh's edges as a set of sorted vertex pairs, and whether every face corner's edge is
+    the pair of the corner's vertex and the next corner's."""
+    cv, starts = faces(mesh)
+    c = len(cv)
+    ev, ce = np.empty(2 * len(mesh.edges), np.int32), np.empty(c, np.int32)
+    mesh.edges.foreach_get("vertices", ev)
+    mesh.loops.foreach_get("edge_index", ce)
     nxt = np.arange(c) + 1
     nxt[np.append(starts[1:], c) - 1] = starts
     ev = np.sort(ev.reshape(-1, 2), axis=1)
@@ -135,10 +142,7 @@ def test_written_edges_are_the_ones_blender_derives(clean_scene, ab):
     mesh = twin.data
     written, corners_ok = edge_sets(mesh)
     assert corners_ok and len(written) == len(mesh.edges)  # no edge twice
-    cv = np.empty(len(mesh.loops), np.int32)
-    starts = np.empty(len(mesh.polygons), np.int32)
-    mesh.loops.foreach_get("vertex_index", cv)
-    mesh.polygons.foreach_get("loop_start", starts)
+    cv, starts = faces(mesh)
     derived = bpy.data.meshes.new("derived")  # the same faces, no edges: Blender derives them
     try:
         derived.vertices.add(len(mesh.vertices))
