@@ -78,7 +78,7 @@ ab_venv() {  # ab_venv 5.2 -> prints the venv's python, creating or completing i
     fi
     # bpy installed is not bpy working: import it (errors shown, not hidden) and check the version.
     local got
-    got="$(ab_bpy_version "$dir/bin/python")" || { echo "error: bpy $pin is installed in $dir but does not import (see above)" >&2; return 1; }
+    got="$(ab_bpy_version "$dir/bin/python")" || { echo "error: bpy $pin is installed in $dir but does not import (see above); an install cut short (a full disk, Ctrl-C) leaves it so: remove $dir and run again" >&2; return 1; }
     if [ "$got" != "$pin" ]; then
         echo "error: $dir has bpy $got, expected $pin" >&2; return 1
     fi
