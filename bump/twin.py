@@ -17,8 +17,15 @@ TWIN_SUFFIX = " · Displaced"
 # which the AB Displace modifier keeps (evaluated at the undisplaced parameters; only P moves):
 # the UV map and the control points, through the PATCH frame (bump.sync), so that the normal
 # depends on neither the twin's resolution nor its interpolation (tests/blender/test_exact_bump.py).
+# A 'MESH' twin's mesh goes without the 16 control-point face attributes (192 B a face, nearly
+# half of a uniform twin's memory; only the PATCH frame reads them): ``needs_control_points``.
 SHADINGS = ("MESH", "ANALYTIC")
 ANALYTIC_PREFIX = "AB Twin · "
+
+
+def needs_control_points(shading: str) -> bool:
+    """Whether a twin shaded ``shading`` reads the control-point face attributes."""
+    return shading == "ANALYTIC"
 
 
 def teapot_parameters(mesh) -> dict:
@@ -61,10 +68,12 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
         plan = twin_plan.plan_for(source, placed if twin is None else (lambda: twin.matrix_world),
                                   scene or bpy.context.scene, pixel_size, frames)
         mesh = mesh_adaptive.adaptive_mesh(plan, params["parts"], params["size"],
-                                           name=source.data.name + TWIN_SUFFIX)
+                                           name=source.data.name + TWIN_SUFFIX,
+                                           control_points=needs_control_points(shading))
     else:
         mesh = mesh_build.teapot_mesh(resolution, params["parts"], params["size"],
-                                      name=source.data.name + TWIN_SUFFIX)
+                                      name=source.data.name + TWIN_SUFFIX,
+                                      control_points=needs_control_points(shading))
     if twin is None:
         twin = bpy.data.objects.new(source.name + TWIN_SUFFIX, mesh)
         for coll in source.users_collection or (bpy.context.scene.collection,):

@@ -119,7 +119,8 @@ def replan(twin, scene, frames=None, pixel_size: float | None = None) -> planner
     pixel_size = float(pixel_size if pixel_size is not None else twin.get(PIXEL_SIZE_KEY, 1.0))
     params = bump_twin.teapot_parameters(source.data)
     plan = plan_for(source, lambda: twin.matrix_world, scene, pixel_size, frames)
-    mesh = mesh_adaptive.adaptive_mesh(plan, params["parts"], params["size"], name=twin.data.name)
+    mesh = mesh_adaptive.adaptive_mesh(plan, params["parts"], params["size"], name=twin.data.name,
+                                       control_points=bump_twin.needs_control_points(bump_twin.shading_of(twin)))
     old = twin.data
     for mat in old.materials:
         mesh.materials.append(mat)

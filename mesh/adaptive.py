@@ -17,25 +17,27 @@ from . import build, memory
 PLAN_KEY = "analytic_bump_plan"
 
 
-def check_memory(plan: planner.Plan) -> int:
+def check_memory(plan: planner.Plan, control_points: bool = True) -> int:
     """Estimated bytes (MeshTooLarge if they do not fit), from the plan's counts alone."""
     faces, triangles = plan.faces, plan.triangles
     corners = triangles + 2 * faces  # quads q and triangles t: T = 2q + t, F = q + t
     edges = plan.vertices + faces  # Euler's formula for a disc per patch, plus slack
-    return memory.check(plan.vertices, edges, corners, faces, what="The adaptive twin")
+    return memory.check(plan.vertices, edges, corners, faces, what="The adaptive twin",
+                        control_points=control_points)
 
 
 def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Teapot · Adaptive",
-                  timings: dict | None = None) -> bpy.types.Mesh:
+                  timings: dict | None = None, control_points: bool = True) -> bpy.types.Mesh:
     """A new Mesh datablock of the plan's patches at its rates, scaled by ``size``; the plan is
     stored as ``PLAN_KEY`` and the teapot's parameters as ``build.PARAMETERS_KEY``.  Refused
-    before anything is allocated when it would not fit in memory."""
+    before anything is allocated when it would not fit in memory.  ``control_points``: as in
+    ``build.teapot_mesh``."""
     parts = build.part_names(parts)
     size = float(size)
     if not (math.isfinite(size) and size > 0.0):
         raise ValueError(f"size must be a positive number, got {size!r}")
     ids = np.asarray(plan.patches)
-    check_memory(plan)
+    check_memory(plan, control_points)
     clock = build._Clock(timings)
     # With its edges, welded across cells: on the comparison's twin (250,931 edges) building them
     # takes 8 ms and writing them 0.6, against 12.9 ms for Blender's calc_edges (interleaved medians).
@@ -45,7 +47,7 @@ def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Tea
     clock.lap("evaluation")
     mesh = bpy.data.meshes.new(name)
     try:
-        build.write_mesh(mesh, topo, arrays, ids, size, clock)
+        build.write_mesh(mesh, topo, arrays, ids, size, clock, control_points)
         mesh[build.PARAMETERS_KEY] = {"resolution": int(plan.patch_rates().max()), "parts": parts, "size": size}
         mesh[PLAN_KEY] = json.dumps(plan.to_dict())
     except BaseException:

@@ -4,8 +4,8 @@ int32, contiguous) and written with ``foreach_set`` straight into Blender's attr
 The mesh: every patch its own (N+1) x (N+1) vertex grid (not welded), quads, triangles along
 collapsed edges (see ``core.mesh_topology``), smooth shading with the exact unit normals as
 custom normals, a UV map, the per-point attributes listed in ``ATTRIBUTES``, each face's patch
-control points (``CONTROL_POINTS``, face attributes) and a checksum of the positions (for
-``checksum.is_edited``).
+control points (``CONTROL_POINTS``, face attributes; left out where no material reads them: a
+twin shaded with its mesh normals) and a checksum of the positions (for ``checksum.is_edited``).
 
 Steps and their names in ``timings``: ``evaluation`` (the Bezier grids and their float32
 copies), ``topology`` (index arrays, and the mesh's positions, edges, corners and faces),
@@ -97,15 +97,16 @@ def check_memory(resolution: int, parts=teapot.PARTS) -> int:
     return _check_memory(check_resolution(resolution), _collapsed(patch_list(parts)))
 
 
-def _check_memory(resolution: int, collapsed) -> int:
+def _check_memory(resolution: int, collapsed, control_points: bool = True) -> int:
     counts = mesh_topology.counts(resolution, collapsed)
-    return memory.check(*counts, what=f"A teapot at resolution {resolution}")
+    return memory.check(*counts, what=f"A teapot at resolution {resolution}", control_points=control_points)
 
 
 def teapot_mesh(resolution: int = 16, parts=teapot.PARTS, size: float = 1.0, name: str = "Teapot",
-                timings: dict | None = None) -> bpy.types.Mesh:
+                timings: dict | None = None, control_points: bool = True) -> bpy.types.Mesh:
     """A new Mesh datablock of the teapot's patches in ``parts``, scaled by ``size``; its
-    ``PARAMETERS_KEY`` custom property records the three.
+    ``PARAMETERS_KEY`` custom property records the three.  ``control_points=False`` leaves out
+    the ``CONTROL_POINTS`` face attributes (192 B a face; only the PATCH frame reads them).
 
     Raises ValueError for bad arguments and MeshTooLarge (a MemoryError) when the mesh would
     not fit in the available memory -- both before anything is allocated.  ``timings``, if
@@ -121,7 +122,7 @@ def teapot_mesh(resolution: int = 16, parts=teapot.PARTS, size: float = 1.0, nam
     if not (math.isfinite(size) and size > 0.0):
         raise ValueError(f"size must be a positive number, got {size!r}")
     collapsed = _collapsed(ids)
-    _check_memory(resolution, collapsed)
+    _check_memory(resolution, collapsed, control_points)
     clock = _Clock(timings)
 
     arrays = vertex_arrays(resolution, ids, size)
@@ -130,7 +131,7 @@ def teapot_mesh(resolution: int = 16, parts=teapot.PARTS, size: float = 1.0, nam
     topo = mesh_topology.build(resolution, collapsed)
     mesh = bpy.data.meshes.new(name)
     try:
-        write_mesh(mesh, topo, arrays, ids, size, clock)
+        write_mesh(mesh, topo, arrays, ids, size, clock, control_points)
         mesh[PARAMETERS_KEY] = {"resolution": resolution, "parts": parts, "size": size}
     except BaseException:
         bpy.data.meshes.remove(mesh)
@@ -138,10 +139,11 @@ def teapot_mesh(resolution: int = 16, parts=teapot.PARTS, size: float = 1.0, nam
     return mesh
 
 
-def write_mesh(mesh, topo, arrays, ids, size: float, clock=None) -> None:
+def write_mesh(mesh, topo, arrays, ids, size: float, clock=None, control_points: bool = True) -> None:
     """Everything a teapot mesh holds, written into the empty ``mesh`` from a topology
     (``core.mesh_topology``'s or ``core.adaptive_topology``'s) and the vertex arrays of
-    ``vertex_arrays`` or ``point_arrays`` (consumed): the one writer of both builders."""
+    ``vertex_arrays`` or ``point_arrays`` (consumed): the one writer of both builders.  The
+    ``CONTROL_POINTS`` face attributes only with ``control_points``."""
     clock = clock or _Clock(None)
     # Each array is dropped once Blender has its copy (a lower peak for large meshes).
     position = arrays.pop("position")
@@ -150,7 +152,8 @@ def write_mesh(mesh, topo, arrays, ids, size: float, clock=None) -> None:
     del position
     clock.lap("topology")
     _set_attributes(mesh, topo, arrays, ids)
-    write_control_points(mesh, np.asarray(ids)[topo.face_patch], size)
+    if control_points:
+        write_control_points(mesh, np.asarray(ids)[topo.face_patch], size)
     clock.lap("attributes")
     _set_normals(mesh, arrays.pop("patch_normal"))
     clock.lap("normals")

@@ -24,10 +24,12 @@ PER_EDGE = 8 + 8 + 1
 # numpy and Blender each: corner vertex and edge (2 x 4 B) and UV (8 B); Blender later: corner
 # normals (12 B) and viewport draw buffers (~24 B).
 PER_CORNER = 16 + 16 + 12 + 24
-# numpy loop_starts, face_patch, patch_index (3 x 4 B) and one control-point array at a time
-# (12 B); Blender offsets, patch_index (2 x 4 B), selection 1 B, face normals 12 B, and the 16
+# numpy loop_starts, face_patch, patch_index (3 x 4 B); Blender offsets, patch_index (2 x 4 B),
+# selection 1 B and face normals 12 B.
+PER_FACE = 12 + 8 + 1 + 12
+# Where the mesh carries them: one control-point array at a time in numpy (12 B) and the 16
 # control-point face attributes (16 x 12 B, build.CONTROL_POINTS).
-PER_FACE = 12 + 12 + 9 + 12 + 16 * 12
+PER_FACE_CONTROL_POINTS = 12 + 16 * 12
 # The float64 evaluation's working set, counted for at most this many points (the builders
 # evaluate blocks of build.BLOCK_POINTS = 16,384, far fewer: a margin), each
 # ~430 B with its temporaries (9 vectors x 24 B: p, its five derivatives, n, n_u, n_v; the
@@ -44,9 +46,11 @@ class MeshTooLarge(MemoryError):
     """The requested mesh would not fit in the memory available."""
 
 
-def estimate_bytes(vertices: int, edges: int, corners: int, faces: int) -> int:
-    """Peak bytes needed to build and keep a mesh of these element counts."""
-    raw = vertices * PER_VERTEX + edges * PER_EDGE + corners * PER_CORNER + faces * PER_FACE
+def estimate_bytes(vertices: int, edges: int, corners: int, faces: int, control_points: bool = True) -> int:
+    """Peak bytes needed to build and keep a mesh of these element counts (``control_points``:
+    with the 16 control-point face attributes)."""
+    per_face = PER_FACE + (PER_FACE_CONTROL_POINTS if control_points else 0)
+    raw = vertices * PER_VERTEX + edges * PER_EDGE + corners * PER_CORNER + faces * per_face
     raw += min(vertices, CHUNK_POINTS) * PER_CHUNK_POINT
     return int(raw * SAFETY)
 
@@ -87,9 +91,10 @@ def available_bytes() -> int | None:
         return None
 
 
-def check(vertices: int, edges: int, corners: int, faces: int, what: str = "mesh") -> int:
+def check(vertices: int, edges: int, corners: int, faces: int, what: str = "mesh",
+          control_points: bool = True) -> int:
     """Raise MeshTooLarge unless the estimate fits in the available memory; returns the estimate."""
-    need = estimate_bytes(vertices, edges, corners, faces)
+    need = estimate_bytes(vertices, edges, corners, faces, control_points)
     have = available_bytes()
     if have is not None and need > have:
         raise MeshTooLarge(

@@ -18,8 +18,9 @@ a unit teapot.  It prints
   uniform twin); then the same for uniform twins cut as the adaptive twin is, along the plan's
   diagonals and as triangles (the uniform twin itself does neither), to tell the cut's share
   from the plan's;
-* the Blender build time of the adaptive mesh and of the uniform mesh with the nearest
-  triangle count (interleaved, median of --repeat);
+* the Blender build time of the adaptive mesh, of the uniform mesh with the nearest triangle
+  count and of the uniform mesh of equal p99 (interleaved, median of --repeat), each as a twin
+  shaded MESH builds it (no control-point attributes) and as one shaded ANALYTIC (with them);
 and with --picture writes a false-colour render of the twin's per-cell rates.
 
 With --measured-cells it also asks what per-cell rates could do on this scene if every cell's
@@ -267,42 +268,52 @@ def main(argv=None) -> int:
         measured_cell_plans(addon, settings, cam, matrix, args.samples, uniform_cells, uniform_rows,
                             (adaptive["p99"], 0.5, 0.75, 1.0, 1.4))
 
-    # Build time at equal triangles, and against the uniform twin of equal p99, interleaved.
+    # Build time at equal triangles, and against the uniform twin of equal p99, interleaved: as
+    # the operator's default twin (shaded with its mesh normals: no control-point attributes) and
+    # as an analytic twin (with them).
     build, adaptive_mesh = addon.mesh.build, addon.mesh.adaptive
     n_eq = min(range(2, 513), key=lambda n: abs(planner.uniform(n).triangles - plan.triangles))
-    ta, tu, te = [], [], []
-    stages = {"adaptive": [], "uniform": []}  # per build, seconds per stage (mesh.build's names)
+    kinds = (("mesh", False), ("analytic", True))
+    times = {(kind, twin): [] for kind, _ in kinds for twin in ("adaptive", "uniform", "equal")}
+    stages = {(kind, twin): [] for kind, _ in kinds for twin in ("adaptive", "uniform")}  # seconds per stage
 
-    def build_adaptive():
-        stages["adaptive"].append({})
+    def build_adaptive(kind, cps):
+        stages[kind, "adaptive"].append({})
         bpy.data.meshes.remove(adaptive_mesh.adaptive_mesh(plan, build.part_names(), 1.0, name="AB bench",
-                                                           timings=stages["adaptive"][-1]))
+                                                           timings=stages[kind, "adaptive"][-1], control_points=cps))
 
-    def build_uniform():
-        stages["uniform"].append({})
-        bpy.data.meshes.remove(build.teapot_mesh(n_eq, name="AB bench", timings=stages["uniform"][-1]))
+    def build_uniform(kind, cps):
+        stages[kind, "uniform"].append({})
+        bpy.data.meshes.remove(build.teapot_mesh(n_eq, name="AB bench", timings=stages[kind, "uniform"][-1],
+                                                 control_points=cps))
 
-    def build_equal_error():
-        bpy.data.meshes.remove(build.teapot_mesh(match[0], name="AB bench"))
+    def build_equal_error(kind, cps):
+        bpy.data.meshes.remove(build.teapot_mesh(match[0], name="AB bench", control_points=cps))
 
-    build_adaptive(), build_uniform()  # warm-up
+    for kind, cps in kinds:  # warm-up
+        build_adaptive(kind, cps), build_uniform(kind, cps)
     for _ in range(args.repeat):
-        ta += timed(build_adaptive, 1)
-        tu += timed(build_uniform, 1)
+        for kind, cps in kinds:
+            times[kind, "adaptive"] += timed(lambda: build_adaptive(kind, cps), 1)
+            times[kind, "uniform"] += timed(lambda: build_uniform(kind, cps), 1)
+            if match is not None:
+                times[kind, "equal"] += timed(lambda: build_equal_error(kind, cps), 1)
+    print(f"build (Blender mesh, median of {args.repeat}, interleaved; adaptive {plan.triangles:,} triangles, "
+          f"uniform {n_eq} {planner.uniform(n_eq).triangles:,}):")
+    for kind, cps in kinds:
+        ma, mu = statistics.median(times[kind, "adaptive"]), statistics.median(times[kind, "uniform"])
+        what = "shaded ANALYTIC (with the 16 control points)" if cps else "shaded MESH (the default)"
+        line = f"  {what}: adaptive {ma * 1000:.0f} ms, uniform {n_eq} {mu * 1000:.0f} ms: ratio {ma / mu:.2f}"
         if match is not None:
-            te += timed(build_equal_error, 1)
-    ma, mu = statistics.median(ta), statistics.median(tu)
-    print(f"build (Blender mesh, median of {args.repeat}, interleaved): adaptive {ma * 1000:.0f} ms for "
-          f"{plan.triangles:,} triangles; uniform {n_eq} {mu * 1000:.0f} ms for {planner.uniform(n_eq).triangles:,}: "
-          f"ratio {ma / mu:.2f}")
-    if match is not None:
-        me = statistics.median(te)
-        print(f"  at equal p99: uniform {match[0]} (its {match[1]:,} triangles) {me * 1000:.0f} ms: the adaptive "
-              f"twin builds in {ma / me:.2f}x its time")
-    for kind, runs in stages.items():
-        names = sorted({k for r in runs[1:] for k in r})
-        print(f"  {kind} stages (median ms): " + ", ".join(
-            f"{k} {statistics.median(r.get(k, 0.0) for r in runs[1:]) * 1000:.1f}" for k in names))
+            me = statistics.median(times[kind, "equal"])
+            line += (f"; at equal p99, uniform {match[0]} (its {match[1]:,} triangles) {me * 1000:.0f} ms: "
+                     f"the adaptive twin builds in {ma / me:.2f}x its time")
+        print(line)
+        for twin in ("adaptive", "uniform"):
+            runs = stages[kind, twin][1:]
+            names = sorted({k for r in runs for k in r})
+            print(f"    {twin} stages (median ms): " + ", ".join(
+                f"{k} {statistics.median(r.get(k, 0.0) for r in runs) * 1000:.1f}" for k in names))
     if picture_path:
         picture(addon, scene, twin, plan, picture_path)
         print(f"wrote {picture_path}")

@@ -18,7 +18,7 @@ from .conftest import addon_modules  # noqa: E402
 def ab(addon):
     return addon_modules(addon, teapot="core.teapot", topo="core.adaptive_topology", planner="core.planner",
                          adaptive="mesh.adaptive", twin_plan="bump.twin_plan", twin="bump.twin",
-                         twin_panel="ui.twin_panel")
+                         twin_panel="ui.twin_panel", build="mesh.build")
 
 
 def add_camera(scene, location=(0.0, -24.0, 9.0), target=(0.0, 0.0, 1.5)):
@@ -34,12 +34,12 @@ def add_camera(scene, location=(0.0, -24.0, 9.0), target=(0.0, 0.0, 1.5)):
     return cam
 
 
-def adaptive_twin(pixel_size=6.0, **settings):
+def adaptive_twin(pixel_size=6.0, shading="MESH", **settings):
     assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=4) == {"FINISHED"}
     ob = bpy.context.active_object
     assert bpy.ops.analytic_bump.add_bump_material(**settings) == {"FINISHED"}
     assert bpy.ops.analytic_bump.add_displaced_twin(resolution_mode="ADAPTIVE", pixel_size=pixel_size,
-                                                    spacing=0.0) == {"FINISHED"}
+                                                    spacing=0.0, shading=shading) == {"FINISHED"}
     twin = next(o for o in bpy.data.objects if o.analytic_bump.source == ob)
     return ob, twin
 
@@ -93,19 +93,31 @@ def test_adaptive_twin_is_closed_across_every_shared_edge(clean_scene, ab):
     assert differing > 0 and len(np.unique(plan.rates)) > 3, plan.summary()
 
 
-def test_triangle_count_and_attributes_match(clean_scene, ab):
+def attributes(mesh):
+    return {(a.name, a.data_type, a.domain) for a in mesh.attributes if not a.name.startswith(".")}
+
+
+@pytest.mark.parametrize("shading", ["MESH", "ANALYTIC"])
+def test_triangle_count_and_attributes_match(clean_scene, ab, shading):
+    """As many triangles as planned, and the teapot's attributes: all of them for the analytic
+    twin (its PATCH frame reads the control points), all but the 16 control points for a twin
+    shaded with its mesh normals; after a Re-plan too."""
     add_camera(clean_scene)
-    ob, twin = adaptive_twin(pattern="SCALES", amplitude=0.02)
+    ob, twin = adaptive_twin(pattern="SCALES", amplitude=0.02, shading=shading)
     plan = ab.adaptive.stored_plan(twin.data)
     triangles = len(evaluated_mesh(twin)[1])
     assert triangles == plan.triangles
     assert len(twin.data.polygons) == plan.faces
     assert len(twin.data.vertices) == plan.topology().vertex_count <= plan.vertices  # welded cells
 
-    def attributes(mesh):
-        return {(a.name, a.data_type, a.domain) for a in mesh.attributes if not a.name.startswith(".")}
-
-    assert attributes(twin.data) == attributes(ob.data)
+    control_points = {(name, "FLOAT_VECTOR", "FACE") for name in ab.build.CONTROL_POINTS}
+    assert control_points <= attributes(ob.data)
+    expected = attributes(ob.data) - (set() if shading == "ANALYTIC" else control_points)
+    assert attributes(twin.data) == expected
+    clean_scene.camera.location.x += 3.0
+    bpy.context.view_layer.update()
+    ab.twin_plan.replan(twin, clean_scene)
+    assert attributes(twin.data) == expected
     assert not [m for m in bpy.data.meshes if m.users == 0]
 
 

@@ -15,7 +15,7 @@ from .conftest import addon_modules  # noqa: E402
 @pytest.fixture(scope="module")
 def ab(addon):
     return addon_modules(addon, height="core.height", bump="core.bump", teapot="core.teapot", sync="bump.sync", material="bump.material",
-                         normal_error="core.normal_error")
+                         normal_error="core.normal_error", build="mesh.build")
 
 
 def teapot_with_twin(resolution=16, twin_resolution=24, size=1.0, **settings):
@@ -112,6 +112,23 @@ def test_twin_again_reuses_the_twin(clean_scene, ab):
     assert twins == [twin]
     assert len(twin.data.vertices) == 32 * 13 * 13
     assert not [m for m in bpy.data.meshes if m.users == 0]
+
+
+def test_control_points_only_where_the_shading_reads_them(clean_scene, ab):
+    """A twin shaded with its mesh normals goes without the 16 control-point face attributes
+    (192 B a face; only the PATCH frame reads them); the operator again with shading ANALYTIC
+    brings them, and back to MESH drops them."""
+    ob, twin = teapot_with_twin(twin_resolution=8)
+    names = set(ab.build.CONTROL_POINTS)
+    assert names <= set(ob.data.attributes.keys())
+    assert not names & set(twin.data.attributes.keys())
+    bpy.context.view_layer.objects.active = ob
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution=8, shading="ANALYTIC") == {"FINISHED"}
+    assert names <= set(twin.data.attributes.keys())
+    assert not ab.material.missing_attributes(twin.data, frame="PATCH")
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution=8, shading="MESH") == {"FINISHED"}
+    assert not names & set(twin.data.attributes.keys())
+    assert [o for o in bpy.data.objects if o.analytic_bump.source == ob] == [twin]
 
 
 def test_undo_of_material_and_twin(clean_scene, ab):
