@@ -1,6 +1,7 @@
 """The adaptive twin's mesh: the cells and rates of a ``core.planner.Plan`` meshed crack-free
-(``core.adaptive_topology``), with exactly the uniform teapot's attributes, written by the same
-code (``build.point_arrays`` and ``build.write_mesh``)."""
+(``core.adaptive_topology``), with exactly the uniform teapot's attributes (the control points
+only where asked for, as there), written by the same code (``build.point_arrays`` and
+``build.write_mesh``)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,7 @@
 """The camera-adaptive displaced twin (issue 8): crack-free across shared patch edges after
-displacement, as many triangles as planned, the same attributes as the uniform teapot, Re-plan
-after a camera move, and a message (not a traceback) without a camera."""
+displacement, as many triangles as planned, the uniform teapot's attributes (less the control
+points on a twin shaded with its mesh normals), Re-plan after a camera move, and a message (not a
+traceback) without a camera."""
 
 from __future__ import annotations
 
