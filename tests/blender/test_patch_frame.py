@@ -172,11 +172,12 @@ def test_edited_mesh_keeps_rendering_with_mesh_and_patch_says_so(clean_scene, ab
 
 
 def test_control_points_survive_the_twins_modifier(clean_scene, ab):
-    """The twin's shading with frame='PATCH' reads the same face attributes after its AB Displace
-    modifier, unchanged: so it depends on neither the twin's resolution nor its interpolation."""
+    """The analytic twin's shading (frame='PATCH') reads the same face attributes after its AB
+    Displace modifier, unchanged: so it depends on neither the twin's resolution nor its
+    interpolation."""
     ob = add_teapot(4)
     assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES") == {"FINISHED"}
-    assert bpy.ops.analytic_bump.add_displaced_twin(resolution=6) == {"FINISHED"}
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution=6, shading="ANALYTIC") == {"FINISHED"}
     twin = bpy.context.active_object if bpy.context.active_object != ob else ab.sync.twins_of(ob)[0]
     evaluated = twin.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh()
     try:
