@@ -31,6 +31,9 @@ def apply(ob, owner, method: str = bump_material.ANALYTIC):
     material, put it on the mesh and sync.  Returns (material, error message or '')."""
     missing = bump_material.missing_attributes(ob.data, getattr(owner, "frame", bump_material.FRAME_MESH),
                                                getattr(owner, "bump_model", bump_material.FIRST_ORDER))
+    if missing and ob.analytic_bump.source is not None and missing[0] in bump_material.CONTROL_POINTS:
+        return None, (f"{ob.name!r} is a displaced twin shaded Mesh, which goes without the control points "
+                      "the Patch frame reads: use Frame: Mesh, or add the twin again with Shading: Analytic")
     if missing:
         return None, (f"{ob.name!r} lacks {', '.join(missing)}: add a Bézier Teapot (Add › Mesh) — "
                       "the analytic bump needs its exact tangents, normal and patch UVs")

@@ -129,6 +129,11 @@ def test_control_points_only_where_the_shading_reads_them(clean_scene, ab):
     assert bpy.ops.analytic_bump.add_displaced_twin(resolution=8, shading="MESH") == {"FINISHED"}
     assert not names & set(twin.data.attributes.keys())
     assert [o for o in bpy.data.objects if o.analytic_bump.source == ob] == [twin]
+    # The Patch frame's bump on that twin is refused with what to do instead (the Mesh frame works).
+    bpy.context.view_layer.objects.active = twin
+    with pytest.raises(RuntimeError, match="shaded Mesh, which goes without the control points"):
+        bpy.ops.analytic_bump.add_bump_material(frame="PATCH")
+    assert bpy.ops.analytic_bump.add_bump_material(frame="MESH") == {"FINISHED"}
 
 
 def test_undo_of_material_and_twin(clean_scene, ab):
