@@ -64,16 +64,15 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
         placed.translation.x += spacing * max(source.dimensions.x, 1e-9)
     else:
         placed = twin.matrix_world.copy()
+    control_points = needs_control_points(shading)
     if resolution_mode == "ADAPTIVE":  # planned where the twin is (or will be)
         plan = twin_plan.plan_for(source, placed if twin is None else (lambda: twin.matrix_world),
                                   scene or bpy.context.scene, pixel_size, frames)
         mesh = mesh_adaptive.adaptive_mesh(plan, params["parts"], params["size"],
-                                           name=source.data.name + TWIN_SUFFIX,
-                                           control_points=needs_control_points(shading))
+                                           name=source.data.name + TWIN_SUFFIX, control_points=control_points)
     else:
         mesh = mesh_build.teapot_mesh(resolution, params["parts"], params["size"],
-                                      name=source.data.name + TWIN_SUFFIX,
-                                      control_points=needs_control_points(shading))
+                                      name=source.data.name + TWIN_SUFFIX, control_points=control_points)
     if twin is None:
         twin = bpy.data.objects.new(source.name + TWIN_SUFFIX, mesh)
         for coll in source.users_collection or (bpy.context.scene.collection,):
