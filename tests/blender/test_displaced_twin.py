@@ -15,7 +15,7 @@ from .conftest import addon_modules  # noqa: E402
 @pytest.fixture(scope="module")
 def ab(addon):
     return addon_modules(addon, height="core.height", bump="core.bump", teapot="core.teapot", sync="bump.sync", material="bump.material",
-                         normal_error="core.normal_error", build="mesh.build")
+                         normal_error="core.normal_error", build="mesh.build", memory="mesh.memory")
 
 
 def teapot_with_twin(resolution=16, twin_resolution=24, size=1.0, **settings):
@@ -134,6 +134,23 @@ def test_control_points_only_where_the_shading_reads_them(clean_scene, ab):
     with pytest.raises(RuntimeError, match="shaded Mesh, which goes without the control points"):
         bpy.ops.analytic_bump.add_bump_material(frame="PATCH")
     assert bpy.ops.analytic_bump.add_bump_material(frame="MESH") == {"FINISHED"}
+
+
+def test_memory_check_counts_control_points_only_where_written(clean_scene, ab, monkeypatch):
+    """With the memory available between the two estimates, a MESH twin (no control points) is
+    built and an ANALYTIC one refused, with the message, before anything is allocated."""
+    ob, twin = teapot_with_twin(twin_resolution=4)
+    counts = ab.build.mesh_counts(8)
+    lean, full = (ab.memory.estimate_bytes(*counts, control_points=cp) for cp in (False, True))
+    assert lean < full
+    monkeypatch.setenv(ab.memory.LIMIT_ENV, str((lean + full) // 2))
+    bpy.context.view_layer.objects.active = ob
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution=8, shading="MESH") == {"FINISHED"}
+    assert len(twin.data.vertices) == 32 * 9 * 9
+    meshes = len(bpy.data.meshes)
+    with pytest.raises(RuntimeError, match="memory"):
+        bpy.ops.analytic_bump.add_displaced_twin(resolution=8, shading="ANALYTIC")
+    assert len(bpy.data.meshes) == meshes and len(twin.data.vertices) == 32 * 9 * 9
 
 
 def test_undo_of_material_and_twin(clean_scene, ab):
