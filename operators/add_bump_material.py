@@ -1,5 +1,10 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""``analytic_bump.add_bump_material``: shade the active teapot with an analytic bump."""
+"""``analytic_bump.add_bump_material``: shade the active teapot with an analytic bump.
+
+With a displaced twin active, the operator shades the twin's teapot, as the panel (which shows
+the teapot's settings for its twins) and Add Displaced Twin (which rebuilds the twin from its
+teapot) do: a twin's shading is its Shading option (bump.twin), and its object settings hold
+the analytic twin's own material, which ``sync`` rebuilds from the teapot's settings."""
 
 import bpy
 
@@ -26,14 +31,16 @@ def _material_for(ob, method: str):
     return mat
 
 
+def teapot_of(ob):
+    """The object the operator shades: ``ob``, or for a displaced twin its teapot."""
+    return ob if ob is None or ob.analytic_bump.source is None else ob.analytic_bump.source
+
+
 def apply(ob, owner, method: str = bump_material.ANALYTIC):
     """Copy the height properties of ``owner`` into ``ob``'s settings, make or reuse the
     material, put it on the mesh and sync.  Returns (material, error message or '')."""
     missing = bump_material.missing_attributes(ob.data, getattr(owner, "frame", bump_material.FRAME_MESH),
                                                getattr(owner, "bump_model", bump_material.FIRST_ORDER))
-    if missing and ob.analytic_bump.source is not None and missing[0] in bump_material.CONTROL_POINTS:
-        return None, (f"{ob.name!r} is a displaced twin shaded Mesh, which goes without the control points "
-                      "the Patch frame reads: use Frame: Mesh, or add the twin again with Shading: Analytic")
     if missing:
         return None, (f"{ob.name!r} lacks {', '.join(missing)}: add a Bézier Teapot (Add › Mesh) — "
                       "the analytic bump needs its exact tangents, normal and patch UVs")
@@ -58,8 +65,8 @@ def apply(ob, owner, method: str = bump_material.ANALYTIC):
 
 
 class AB_OT_add_bump_material(bpy.types.Operator):
-    """Shade the active teapot with a material whose normal comes from the analytic gradient of
-    a height pattern (reuses the object's material if it has one)"""
+    """Shade the active teapot (or a displaced twin's teapot) with a material whose normal comes
+    from the analytic gradient of a height pattern (reuses the teapot's material if it has one)"""
 
     bl_idname = "analytic_bump.add_bump_material"
     bl_label = "Add Bump Material"
@@ -71,9 +78,10 @@ class AB_OT_add_bump_material(bpy.types.Operator):
         return active_mesh(context) is not None
 
     def invoke(self, context, event):
-        # Start from the object's current settings, so the redo panel edits them.
-        properties.copy_height_properties(context.active_object.analytic_bump, self)
-        properties.copy_shading_properties(context.active_object.analytic_bump, self)
+        # Start from the teapot's current settings, so the redo panel edits them.
+        ob = teapot_of(active_mesh(context))
+        properties.copy_height_properties(ob.analytic_bump, self)
+        properties.copy_shading_properties(ob.analytic_bump, self)
         return self.execute(context)
 
     def draw(self, context):
@@ -83,7 +91,7 @@ class AB_OT_add_bump_material(bpy.types.Operator):
         properties.draw_height_properties(self.layout, self)
 
     def execute(self, context):
-        ob = active_mesh(context)
+        ob = teapot_of(active_mesh(context))
         if ob is None:
             self.report({"ERROR"}, "Select a mesh (a Bézier Teapot) first")
             return {"CANCELLED"}
@@ -95,7 +103,8 @@ class AB_OT_add_bump_material(bpy.types.Operator):
         if warning:
             self.report({"WARNING"}, warning)
         else:
-            self.report({"INFO"}, f"{mat.name}: {ob.analytic_bump.pattern.title()} pattern")
+            via = "" if ob == context.active_object else f" (the teapot of twin {context.active_object.name!r})"
+            self.report({"INFO"}, f"{mat.name}{via}: {ob.analytic_bump.pattern.title()} pattern")
         return {"FINISHED"}
 
 

@@ -129,11 +129,26 @@ def test_control_points_only_where_the_shading_reads_them(clean_scene, ab):
     assert bpy.ops.analytic_bump.add_displaced_twin(resolution=8, shading="MESH") == {"FINISHED"}
     assert not names & set(twin.data.attributes.keys())
     assert [o for o in bpy.data.objects if o.analytic_bump.source == ob] == [twin]
-    # The Patch frame's bump on that twin is refused with what to do instead (the Mesh frame works).
+
+
+def test_bump_material_with_a_twin_active_shades_its_teapot(clean_scene, ab):
+    """Add Bump Material with a displaced twin active works on the twin's teapot (whose settings
+    the panel shows for the twin): the twin keeps its own shading,
+    also after the teapot's settings change.  (Put on the twin, the bump material became the
+    twin's analytic material, which sync rebuilt as the Patch frame's exact bump: on a twin
+    shaded Mesh, without the control points it reads.)"""
+    ob, twin = teapot_with_twin(twin_resolution=8, pattern="SCALES")
+    plain = list(twin.data.materials)
     bpy.context.view_layer.objects.active = twin
-    with pytest.raises(RuntimeError, match="shaded Mesh, which goes without the control points"):
-        bpy.ops.analytic_bump.add_bump_material(frame="PATCH")
-    assert bpy.ops.analytic_bump.add_bump_material(frame="MESH") == {"FINISHED"}
+    for kw in ({"pattern": "DIMPLES"}, {"pattern": "DIMPLES", "frame": "PATCH"}):
+        assert bpy.ops.analytic_bump.add_bump_material(**kw) == {"FINISHED"}
+        assert (ob.analytic_bump.pattern, ob.analytic_bump.frame) == ("DIMPLES", kw.get("frame", "MESH"))
+        assert ab.material.height_node(ob.data.materials[0]).node_tree.name.endswith("Dimples")
+        ob.analytic_bump.amplitude += 0.01
+        assert ab.sync.sync(ob) == ""
+        assert list(twin.data.materials) == plain and twin.analytic_bump.material is None
+        assert not [m for m in bpy.data.materials if twin.name in m.name]
+    assert not set(ab.build.CONTROL_POINTS) & set(twin.data.attributes.keys())
 
 
 def test_memory_check_counts_control_points_only_where_written(clean_scene, ab, monkeypatch):
