@@ -8,7 +8,7 @@ the analytic twin's own material, which ``sync`` rebuilds from the teapot's sett
 
 import bpy
 
-from ..selection import active_mesh
+from ..selection import active_mesh, teapot_of
 from ..bump import material as bump_material
 from ..bump import properties, sync
 from ..core import seams
@@ -29,11 +29,6 @@ def _material_for(ob, method: str):
     else:
         s.bump_node_material = mat
     return mat
-
-
-def teapot_of(ob):
-    """The object the operator shades: ``ob``, or for a displaced twin its teapot."""
-    return ob if ob is None or ob.analytic_bump.source is None else ob.analytic_bump.source
 
 
 def apply(ob, owner, method: str = bump_material.ANALYTIC):

@@ -3,7 +3,7 @@
 
 import bpy
 
-from ..selection import active_mesh
+from ..selection import active_mesh, teapot_of
 from ..bump import twin as bump_twin
 from ..bump import twin_plan
 from ..mesh import build as mesh_build
@@ -46,12 +46,10 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
         return active_mesh(context) is not None
 
     def execute(self, context):
-        source = active_mesh(context)
+        source = teapot_of(active_mesh(context))  # asked on a twin: rebuild that twin
         if source is None:
             self.report({"ERROR"}, "Select a mesh (a Bézier Teapot) first")
             return {"CANCELLED"}
-        if source.analytic_bump.source is not None:
-            source = source.analytic_bump.source  # asked on a twin: rebuild that twin
         try:
             twin = bump_twin.make_twin(source, self.resolution, spacing=self.spacing, shading=self.shading,
                                        resolution_mode=self.resolution_mode, pixel_size=self.pixel_size,

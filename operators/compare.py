@@ -16,6 +16,7 @@ from ..bump import sync
 from ..compare import report, run
 from ..compare import scene as compare_scene
 from ..core import height
+from ..selection import active_mesh, teapot_of
 from ..ui import jobs, preferences
 
 _METHOD_DESCRIPTIONS = {
@@ -122,8 +123,8 @@ class AB_OT_compare(bpy.types.Operator):
         layout.column(heading="Methods").prop(self, "methods")
 
     def _options(self, context):
-        ob = context.active_object
-        hs = sync.height_settings(ob) if ob is not None and ob.type == "MESH" else height.HeightSettings()
+        ob = teapot_of(active_mesh(context))  # a twin: its teapot's settings, as the panel shows
+        hs = sync.height_settings(ob) if ob is not None else height.HeightSettings()
         if not self.methods:
             raise ValueError("choose at least one method")
         return run.Options(out_dir=self._out_dir(context), settings=hs, resolution=self.resolution,

@@ -11,6 +11,7 @@ import bpy
 from bl_operators.presets import AddPresetBase
 
 from ..bump import properties
+from ..selection import teapot_of
 
 PRESET_SUBDIR = os.path.join("analytic_bump", "height")
 SHIPPED_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "presets", "height")
@@ -50,7 +51,7 @@ class AB_OT_height_preset_add(AddPresetBase, bpy.types.Operator):
     def preset_values(self):
         """The pattern first (it picks the groups), then its own parameters and the values."""
         ob = bpy.context.active_object
-        s = (ob.analytic_bump.source or ob).analytic_bump
+        s = teapot_of(ob).analytic_bump
         names = ["pattern"]
         if s.pattern == properties.EXPRESSION:
             names += ["expression", "expression_params"]

@@ -116,6 +116,9 @@ def test_compare_operator_uses_the_active_teapots_settings(clean_scene, ab, addo
     assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=4) == {"FINISHED"}
     ob = bpy.context.active_object
     assert bpy.ops.analytic_bump.add_bump_material(pattern="TILES", amplitude=0.015) == {"FINISHED"}
+    # With the teapot's twin active: the teapot's settings (which the panel shows for the twin).
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution=2) == {"FINISHED"}
+    bpy.context.view_layer.objects.active = next(o for o in bpy.data.objects if o.analytic_bump.source == ob)
     assert bpy.ops.analytic_bump.compare(out_dir=str(tmp_path), resolution=4, twin_resolution=8,
                                          width=128, height=48, samples=1) == {"FINISHED"}
     saved = json.loads((tmp_path / "metrics.json").read_text())
