@@ -306,9 +306,50 @@ def on_save_post(*_args):
 @persistent
 def on_load_post(*_args):
     _set_muted(False)
+    mute_orphaned_drivers()  # a file saved with a twin whose teapot was deleted
+    _object_count[0] = len(bpy.data.objects)
 
 
-HANDLERS = (("save_pre", on_save_pre), ("save_post", on_save_post), ("load_post", on_load_post))
+# -- a twin whose teapot was deleted --------------------------------------------------------------
+
+def mute_orphaned_drivers() -> int:
+    """Mute the drivers this add-on made whose source object is gone (a teapot deleted while its
+    twin or a material of its stays): unresolvable, they would write 0 into the inputs they
+    drive (a twin flattened, its material's pattern gone) and report an error on every frame.
+    Muted, they leave the inputs at the values they had, so the twin stays as it was.  (Muted,
+    not removed: removing F-curves from a depsgraph handler crashes Blender 4.2.)  Returns how
+    many it muted."""
+    muted = 0
+    owners = [ob for ob in bpy.data.objects] + [m.node_tree for m in bpy.data.materials if m.node_tree is not None]
+    for id_data in owners:
+        for fc in _drivers_of(id_data) or ():
+            if not fc.mute and _lost_source(fc.driver):
+                fc.mute = True
+                muted += 1
+    return muted
+
+
+def _lost_source(driver) -> bool:
+    """A driver of ours (its variables read ``analytic_bump.*``) with a variable whose object is gone."""
+    ours = [v for v in driver.variables if v.type == "SINGLE_PROP" and v.targets[0].data_path.startswith(SETTINGS + ".")]
+    return bool(ours) and any(v.targets[0].id is None for v in ours)
+
+
+_object_count = [-1]  # objects at the last depsgraph update: a deletion makes it drop
+
+
+@persistent
+def on_update_pre(*_args):
+    """Before an update or a frame change evaluates the drivers (after it, one would have
+    written its 0)."""
+    count = len(bpy.data.objects)
+    if count < _object_count[0]:
+        mute_orphaned_drivers()
+    _object_count[0] = count
+
+
+HANDLERS = (("save_pre", on_save_pre), ("save_post", on_save_post), ("load_post", on_load_post),
+            ("depsgraph_update_pre", on_update_pre), ("frame_change_pre", on_update_pre))
 
 
 def register_handlers():

@@ -37,6 +37,13 @@ def teapot_parameters(mesh) -> dict:
     raise ValueError(f"{mesh.name!r} is not a Bézier teapot made by Analytic Bump (Add › Mesh › Bézier Teapot)")
 
 
+def is_orphan(ob) -> bool:
+    """A displaced twin whose teapot was deleted: it keeps its AB Displace modifier and its
+    material as they were (``animation.mute_orphaned_drivers``), with no settings to follow."""
+    return (ob is not None and ob.analytic_bump.source is None and ob.type == "MESH"
+            and ob.modifiers.get(sync.MODIFIER_NAME) is not None)
+
+
 def find_twin(source):
     twins = sync.twins_of(source)
     return twins[0] if twins else None

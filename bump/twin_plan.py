@@ -114,6 +114,9 @@ def replan(twin, scene, frames=None, pixel_size: float | None = None) -> planner
     from . import twin as bump_twin
 
     source = twin.analytic_bump.source
+    if bump_twin.is_orphan(twin):
+        raise ValueError(f"{twin.name!r} is the twin of a deleted teapot: with no patches or settings "
+                         "to follow it is kept as it was (add the twin again from a teapot)")
     if source is None or twin.type != "MESH":
         raise ValueError(f"{twin.name!r} is not a displaced twin")
     pixel_size = float(pixel_size if pixel_size is not None else twin.get(PIXEL_SIZE_KEY, 1.0))

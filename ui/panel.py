@@ -6,8 +6,9 @@ import bpy
 from .. import icons
 from ..bump import mapping as bump_mapping
 from ..bump import properties
+from ..bump import twin as bump_twin
 from ..mesh import checksum
-from ..selection import active_mesh
+from ..selection import active_mesh, teapot_of
 from . import jobs, presets, report_cache
 
 
@@ -35,12 +36,18 @@ class _SidebarPanel:
     bl_category = "Analytic Bump"
 
 
+def _shows_settings(context) -> bool:
+    """Whether the sub-panels have settings to show: a mesh, and not a twin whose teapot is gone."""
+    ob = active_mesh(context)
+    return ob is not None and not bump_twin.is_orphan(ob)
+
+
 class _MeshSubPanel(_SidebarPanel):
     bl_parent_id = "AB_PT_main"
 
     @classmethod
     def poll(cls, context):
-        return active_mesh(context) is not None
+        return _shows_settings(context)
 
 
 class AB_PT_main(_SidebarPanel, bpy.types.Panel):
@@ -58,7 +65,12 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
         if ob is None:
             layout.label(text="Select a teapot to shade it", icon="INFO")
             return
-        source = ob.analytic_bump.source or ob
+        if bump_twin.is_orphan(ob):
+            box = layout.box()
+            box.label(text="Displaced twin of a deleted teapot:", icon="UNLINKED")
+            box.label(text="kept as it was, with no settings to follow")
+            return
+        source = teapot_of(ob)
         if source != ob:
             layout.label(text=f"Twin of {source.name}: its settings", icon="LINKED")
         s = source.analytic_bump
@@ -106,7 +118,7 @@ class AB_PT_height(_MeshSubPanel, bpy.types.Panel):
 
     def draw(self, context):
         ob = context.active_object
-        source = ob.analytic_bump.source or ob
+        source = teapot_of(ob)
         layout = self.layout
         layout.use_property_split = True
         properties.draw_pattern_properties(layout, source.analytic_bump)
@@ -123,11 +135,11 @@ class AB_PT_mapping(_SidebarPanel, bpy.types.Panel):
 
     @classmethod
     def poll(cls, context):
-        return active_mesh(context) is not None
+        return _shows_settings(context)
 
     def draw(self, context):
         ob = context.active_object
-        s = (ob.analytic_bump.source or ob).analytic_bump
+        s = teapot_of(ob).analytic_bump
         layout = self.layout
         layout.use_property_split = True
         properties.draw_period_properties(layout, s)
@@ -144,7 +156,7 @@ class AB_PT_seams(_MeshSubPanel, bpy.types.Panel):
 
     def draw(self, context):
         ob = context.active_object
-        source = ob.analytic_bump.source or ob
+        source = teapot_of(ob)
         report = report_cache.seam_report_for(source)
         if report is None:
             self.layout.label(text="No valid settings", icon="ERROR")

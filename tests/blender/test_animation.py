@@ -88,6 +88,49 @@ def test_animated_scale_reaches_the_matrix_inputs(clean_scene, ab):
     np.testing.assert_allclose(got, L, atol=1e-6)  # float32 driver output; measured 7e-8
 
 
+def _evaluated_positions(ob):
+    ev = ob.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    mesh = ev.to_mesh()
+    pos = np.empty(3 * len(mesh.vertices))
+    mesh.vertices.foreach_get("co", pos)
+    ev.to_mesh_clear()
+    return pos.reshape(-1, 3)
+
+
+def test_deleting_the_teapot_keeps_its_twin_as_it_was(clean_scene, ab, addon):
+    """The twin's inputs are driven by its teapot's settings; with the teapot deleted those
+    drivers cannot resolve and would write 0 (the twin flattened: measured, 0.0 displacement
+    left, and an error on every frame).  They are muted before the next evaluation, so the
+    twin keeps its displacement and its exact material keeps its pattern, frame after frame."""
+    from importlib import import_module
+
+    animation = import_module(f"{addon.__name__}.bump.animation")
+    twin_module = import_module(f"{addon.__name__}.bump.twin")
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=4) == {"FINISHED"}
+    ob = bpy.context.active_object
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="SCALES", amplitude=0.05) == {"FINISHED"}
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution=8, shading="ANALYTIC") == {"FINISHED"}
+    twin = next(o for o in bpy.data.objects if o.analytic_bump.source == ob)
+    shading = twin.analytic_bump.material
+    rest = np.empty(3 * len(twin.data.vertices))
+    twin.data.vertices.foreach_get("co", rest)
+    before = _evaluated_positions(twin)
+    moved = np.abs(before - rest.reshape(-1, 3)).max()
+    assert moved > 0.01  # measured 0.015
+    amplitude = ab.material.height_node(shading).inputs["Amplitude"].default_value
+    assert amplitude == pytest.approx(0.05)
+    bpy.data.objects.remove(ob)
+    for frame in (1, 3):
+        bpy.context.scene.frame_set(frame)
+        np.testing.assert_allclose(_evaluated_positions(twin), before, atol=1e-6)  # the same floats: 0 measured
+        assert ab.material.height_node(shading).inputs["Amplitude"].default_value == amplitude
+    lost = [fc for fc in twin.animation_data.drivers if animation._lost_source(fc.driver)]
+    assert lost and all(fc.mute for fc in lost)
+    assert twin_module.is_orphan(twin)
+    with pytest.raises(ValueError, match="twin of a deleted teapot"):
+        twin_module.replan(twin, bpy.context.scene)
+
+
 def _render(path):
     bpy.ops.render.render(write_still=False)
     img = bpy.data.images["Render Result"]

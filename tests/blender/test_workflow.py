@@ -234,18 +234,25 @@ def _draw_all(ab, context):
     return drawn
 
 
-@pytest.mark.parametrize("what", ["teapot", "twin", "plain", "none"])
+@pytest.mark.parametrize("what", ["teapot", "twin", "plain", "none", "orphan"])
 def test_every_panel_draws(clean_scene, ab, what):
-    if what in ("teapot", "twin"):
+    if what in ("teapot", "twin", "orphan"):
         ob = _teapot("SCALES", twin=True)
-        if what == "twin":
+        if what in ("twin", "orphan"):
             bpy.context.view_layer.objects.active = next(o for o in bpy.data.objects if o.analytic_bump.source == ob)
+        if what == "orphan":
+            bpy.data.objects.remove(ob)
     elif what == "plain":
         bpy.ops.mesh.primitive_cube_add()
     drawn = _draw_all(ab, bpy.context)
     assert "AB_PT_main" in drawn
     if what == "none":
         assert set(drawn) == {"AB_PT_main"}
+        return
+    if what == "orphan":  # a twin whose teapot was deleted: nothing to edit, and why
+        assert set(drawn) <= {"AB_PT_main", "AB_PT_adaptive_twin"}
+        assert not [p for log in drawn.values() for kind, p in log if kind == "prop"]
+        assert any("deleted teapot" in str(text) for kind, text in drawn["AB_PT_main"] if kind == "label")
         return
     props = {p for log in drawn.values() for kind, p in log if kind == "prop"}
     assert {"pattern", "amplitude", "scale", "rotation", "shear", "offset", "use_raw_matrix"} <= props
