@@ -67,8 +67,9 @@ def managed_materials(source, twins) -> set:
     shading material included)."""
     s = source.analytic_bump
     mats = {m for m in (s.material, s.bump_node_material) if m is not None}
-    for twin in twins:
-        mats.update(m for m in (twin.analytic_bump.material, *twin.data.materials) if m is not None)
+    for twin in twins:  # the slots' materials: an object-linked one (after Alt+D) over the mesh's
+        mats.update(m for m in (twin.analytic_bump.material, *(slot.material for slot in twin.material_slots))
+                    if m is not None)
     return mats
 
 

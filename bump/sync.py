@@ -22,6 +22,11 @@ from . import material as bump_material
 from . import properties
 
 MODIFIER_NAME = "AB Displace"
+# Custom property of a managed material: the object whose settings hold it (``_own``).
+OWNER_KEY = "analytic_bump_owner"
+# The settings' material pointers ``_own`` looks after: a source's (its bump material, and the
+# Bump-node one of a comparison) and a twin's (its analytic material, under "material" too).
+MATERIAL_SLOTS = ("material", "bump_node_material")
 _suspended = 0
 # {object name: the structural settings of its last successful sync}: what a cancelled group
 # build goes back to
@@ -83,6 +88,41 @@ def height_graph_of(ob, hs: core_height.HeightSettings) -> core_height.HeightGra
     return core_height.height_graph(hs.pattern_obj(), fade=_fade_in_graph(ob, hs))
 
 
+def _own(ob, attr: str = "material") -> bool:
+    """Make the material ``ob.analytic_bump.<attr>`` ob's own.  Duplicating an object (Shift+D,
+    Alt+D) shares its materials, while the settings that build them are per object: without
+    this, editing the copy would rebuild the original's material too.  The material's recorded
+    owner keeps it; any other object still holding it gets a copy (in its material slots too,
+    linked to the object where the mesh is shared).  A material with no owner, or whose owner
+    let go of it, is claimed.  True when it made a copy."""
+    s = settings_of(ob)
+    mat = getattr(s, attr)
+    if mat is None:
+        return False
+    owner = mat.get(OWNER_KEY)
+    if owner == ob:
+        return False
+    if not isinstance(owner, bpy.types.Object) or getattr(owner.analytic_bump, attr) != mat:
+        mat[OWNER_KEY] = ob
+        return False
+    own = mat.copy()
+    own[OWNER_KEY] = ob
+    setattr(s, attr, own)
+    for slot in ob.material_slots:
+        if slot.material == mat:
+            if slot.link == "DATA" and ob.data.users > 1:
+                slot.link = "OBJECT"  # the mesh is shared (Alt+D): the copy on this object only
+            slot.material = own
+    return True
+
+
+def _own_all(ob, twins) -> bool:
+    """``_own`` for ``ob``'s materials and its twins' analytic materials; True if any was copied."""
+    copied = [_own(ob, attr) for attr in MATERIAL_SLOTS]
+    copied += [_own(twin) for twin in twins]
+    return any(copied)
+
+
 def _failed(s, message: str) -> str:
     """Record why the last change was not applied (only when it changed) and return it."""
     if s.error != message:
@@ -100,13 +140,15 @@ def sync(ob) -> str:
     except ValueError as exc:
         return _failed(s, str(exc))
     values = hs.socket_values()  # exactly the sockets a user sets: not UV / Pole Axis (the mesh's)
+    twins = twins_of(ob)
+    _own_all(ob, twins)
     for mat in {m for m in (s.material, s.bump_node_material) if m is not None}:
         bump_material.build(mat, hg, mat.get(bump_material.METHOD_KEY, bump_material.ANALYTIC),
                             frame=s.frame,
                             bump_model=s.bump_model if mat == s.material else None)
         node = bump_material.height_node(mat)
         set_inputs(node, values)
-    for twin in twins_of(ob):
+    for twin in twins:
         mod = twin.modifiers.get(MODIFIER_NAME)
         if mod is None or mod.type != "NODES":
             continue
@@ -120,7 +162,7 @@ def sync(ob) -> str:
             bump_material.build(shading, hg, bump_material.ANALYTIC, frame=bump_material.FRAME_PATCH,
                                 bump_model=bump_material.EXACT)
             set_inputs(bump_material.height_node(shading), values)
-    animation.ensure_drivers(ob, twins_of(ob))
+    animation.ensure_drivers(ob, twins)
     _fade_variant[ob.name_full] = hg.fade
     last_structure[ob.name_full] = {n: getattr(s, n) for n in properties.STRUCTURE_PROPERTY_NAMES}
     if s.error:
@@ -153,6 +195,8 @@ def push_values(ob) -> str:
         return _failed(s, str(exc))
     if _fade_variant.get(ob.name_full) != _fade_in_graph(ob, hs):
         return sync(ob)  # the pole fade crossed 0: the other group variant
+    if _own_all(ob, twins_of(ob)):
+        return sync(ob)  # a duplicate's first edit: its own materials, and drivers reading it
     try:
         for target in _value_targets(ob):
             set_inputs(target, values)

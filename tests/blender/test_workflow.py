@@ -265,6 +265,39 @@ def test_every_panel_draws(clean_scene, ab, what):
     assert "matrix" in props and "scale" not in props
 
 
+@pytest.mark.parametrize("linked", [False, True])
+def test_a_duplicated_teapot_gets_its_own_materials(clean_scene, ab, linked):
+    """Shift+D (and Alt+D, sharing the mesh) share the teapot's materials, and a teapot and its
+    twin duplicated together share the twin's analytic material; the settings stay per object.
+    Editing the copy gives it its own materials (on the object where the mesh is shared), and
+    the original keeps its pattern, values and drivers."""
+    ob = _teapot("SCALES", amplitude=0.05)
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution=2, shading="ANALYTIC") == {"FINISHED"}
+    twin = next(o for o in bpy.data.objects if o.analytic_bump.source == ob)
+    originals = {o: o.analytic_bump.material for o in (ob, twin)}
+    bpy.ops.object.select_all(action="DESELECT")
+    for o in (ob, twin):
+        o.select_set(True)
+    bpy.context.view_layer.objects.active = ob
+    assert bpy.ops.object.duplicate(linked=linked) == {"FINISHED"}
+    copy = bpy.context.active_object
+    copy_twin = next(o for o in bpy.context.selected_objects if o != copy)
+    assert copy_twin.analytic_bump.source == copy  # Blender remaps the pointer to the copy
+    assert copy.analytic_bump.material == originals[ob]  # shared, as Blender duplicates
+    copy.analytic_bump.amplitude = 0.01  # a value edit: the push path
+    copy.analytic_bump.pattern = "DIMPLES"  # a structural one: the full sync
+    for o, c in ((ob, copy), (twin, copy_twin)):
+        mat = o.analytic_bump.material
+        assert mat == originals[o] and o.material_slots[0].material == mat
+        assert c.analytic_bump.material not in (None, mat) and c.material_slots[0].material == c.analytic_bump.material
+        node = ab.material.height_node(mat)
+        assert node.node_tree.name.endswith("Scales") and node.inputs["Amplitude"].default_value == pytest.approx(0.05)
+        assert {v.targets[0].id for fc in mat.node_tree.animation_data.drivers for v in fc.driver.variables} == {ob}
+        node = ab.material.height_node(c.analytic_bump.material)
+        assert node.node_tree.name.endswith("Dimples") and node.inputs["Amplitude"].default_value == pytest.approx(0.01)
+    assert (copy.material_slots[0].link == "OBJECT") == linked
+
+
 def test_comparison_stopped_between_stages_leaves_nothing(clean_scene, ab, addon, tmp_path):
     """What Esc does to the comparison job: close the stage generator, clean up."""
     from importlib import import_module
