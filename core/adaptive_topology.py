@@ -158,28 +158,58 @@ def counts(rates, edge_rates, collapsed, quads: bool = False) -> tuple[int, int,
 
 def _patch(nu: int, nv: int, e: dict, collapsed, diagonal: int = 1):
     """One patch: (uv (v, 2), triangles (t, 3), quads (q, 4)) in local vertex indices; quads
-    start at the corner their ``diagonal`` (+1 or -1, see the module docstring) splits from."""
-    # Boundary loop.
+    start at the corner their ``diagonal`` (+1 or -1, see the module docstring) splits from.
+    Assembled from cached parts (each side's parameters and strip, the inner grid and its
+    quads): a new combination of rates costs a few array operations, not a meshing."""
+    # Boundary loop, then the inner grid.
     uv_parts, side_start = [], {}
     start = 0
     for side, _ in _SIDES:
-        m = e[side]
-        t = np.arange(m, dtype=np.float64) / m
-        r = (m - np.arange(m, dtype=np.float64)) / m  # the same floats as i / m, reversed
-        side_uv = {"v0": (t, 0.0), "u1": (1.0, t), "v1": (r, 1.0), "u0": (0.0, r)}[side]
-        uv_parts.append(np.stack(np.broadcast_arrays(*side_uv), axis=-1))
+        uv_parts.append(_side_uv(side, e[side]))
         side_start[side] = start
-        start += m
+        start += e[side]
     nb = start
-    # Inner grid.
+    inner_uv, quads, ring = _inner(nu, nv, diagonal)
+    uv = np.concatenate(uv_parts + [inner_uv])
+    tris, strip_quads = [], [quads + nb]
+    order = [s for s, _ in _SIDES]
+    for idx, (side, axis) in enumerate(_SIDES):
+        m, n = e[side], (nu, nv)[axis]
+        nxt = order[(idx + 1) % 4]
+        # The strip's vertices: its boundary segment's m + 1 (the next side's first closes it),
+        # then the inner ring side's n - 1.
+        ends = np.empty(m + n, dtype=np.int64)
+        ends[:m] = np.arange(side_start[side], side_start[side] + m)
+        ends[m] = side_start[nxt]
+        ends[m + 1:] = ring[side] + nb
+        tri, quad = _strip(m, n, _STRIP_DIAGONAL[side] != diagonal, side == collapsed)
+        tris.append(ends[tri])
+        strip_quads.append(ends[quad])
+    return uv, np.concatenate(tris), np.concatenate(strip_quads)
+
+
+@functools.lru_cache(maxsize=4096)
+def _side_uv(side: str, m: int) -> np.ndarray:
+    """(u, v) of a boundary side's m vertices, from its first corner on (read-only)."""
+    t = np.arange(m, dtype=np.float64) / m
+    r = (m - np.arange(m, dtype=np.float64)) / m  # the same floats as i / m, reversed
+    side_uv = {"v0": (t, 0.0), "u1": (1.0, t), "v1": (r, 1.0), "u0": (0.0, r)}[side]
+    out = np.stack(np.broadcast_arrays(*side_uv), axis=-1)
+    out.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=1024)
+def _inner(nu: int, nv: int, diagonal: int):
+    """The inner grid of interior rates (nu, nv): its (u, v), its quads and the inner ring's four
+    sides (in the boundary's direction of travel), in indices from the grid's first vertex."""
     iu = np.arange(1, nu)
     jv = np.arange(1, nv)
     gu, gv = np.meshgrid(iu / nu, jv / nv)
-    uv_parts.append(np.stack([gu.ravel(), gv.ravel()], axis=-1))
-    uv = np.concatenate(uv_parts)
+    uv = np.stack([gu.ravel(), gv.ravel()], axis=-1)
 
     def inner(i, j):
-        return nb + (j - 1) * (nu - 1) + (i - 1)
+        return (j - 1) * (nu - 1) + (i - 1)
 
     # Interior quads (i, j)-(i+1, j)-(i+1, j+1)-(i, j+1), i, j in 1..n-2.
     qj, qi = np.meshgrid(np.arange(1, nv - 1), np.arange(1, nu - 1), indexing="ij")
@@ -187,50 +217,56 @@ def _patch(nu: int, nv: int, e: dict, collapsed, diagonal: int = 1):
     quads = np.stack([inner(qi, qj), inner(qi + 1, qj), inner(qi + 1, qj + 1), inner(qi, qj + 1)], axis=1)
     if diagonal < 0:
         quads = quads[:, [1, 2, 3, 0]]  # the same quad, counter-clockwise, from (i + 1, j)
-
-    # Inner ring sides, in the boundary's direction of travel.
     ring = {
         "v0": inner(iu, np.ones_like(iu)),
         "u1": inner(np.full_like(jv, nu - 1), jv),
         "v1": inner(iu[::-1], np.full_like(iu, nv - 1)),
         "u0": inner(np.ones_like(jv), jv[::-1]),
     }
-    tris, strip_quads = [], []
-    order = [s for s, _ in _SIDES]
-    for idx, (side, axis) in enumerate(_SIDES):
-        m, n = e[side], (nu, nv)[axis]
-        nxt = order[(idx + 1) % 4]
-        outer = np.concatenate([side_start[side] + np.arange(m), [side_start[nxt]]])  # m + 1
-        b = ring[side]  # n - 1 vertices
-        mid_a, mid_b = _strip_midpoints(m, n)
-        # Ties (where the strip's rows line up) pair a boundary step with a ring step: their
-        # quad's cut is the cell's diagonal when the boundary goes first on sides whose
-        # _STRIP_DIAGONAL it is, the inner ring first on the others.
-        ring_first = _STRIP_DIAGONAL[side] != diagonal
-        tie = np.concatenate([np.full(m, int(ring_first)), np.full(n - 2, int(not ring_first))])
-        mids = np.concatenate([mid_a, mid_b])
-        events = np.lexsort((tie, mids))
-        is_a = events < m
-        i_before = np.cumsum(is_a) - is_a  # A steps taken before each event
-        j_before = np.cumsum(~is_a) - (~is_a)
-        a_tri = np.stack([outer[i_before], outer[i_before + 1], b[j_before]], axis=1)
-        b_tri = np.stack([outer[i_before], b[np.minimum(j_before + 1, n - 2)], b[j_before]], axis=1)
-        tri = np.where(is_a[:, None], a_tri, b_tri)
-        if side == collapsed:
-            tris.append(tri[~is_a])  # two corners at the pole: zero area in space
-            continue
+    for a in (uv, quads, *ring.values()):
+        a.setflags(write=False)
+    return uv, quads, ring
+
+
+@functools.lru_cache(maxsize=4096)
+def _strip(m: int, n: int, ring_first: bool, collapsed: bool):
+    """One side's transition strip between its m boundary segments (strip vertices 0..m) and the
+    inner ring's n - 2 (strip vertices m + 1 .. m + n - 1): (triangles (t, 3), quads (q, 4)) in
+    those strip indices (read-only).  The two polylines are zipped by merging their segments'
+    midpoints; ties (where the rows line up) pair a boundary step with a ring step into a quad,
+    whose cut is the cell's diagonal when the boundary goes first on sides whose
+    _STRIP_DIAGONAL it is, the inner ring first on the others (``ring_first``).  A collapsed
+    side keeps only the triangles with one corner on it (the others have zero area)."""
+    outer = np.arange(m + 1)
+    b = m + 1 + np.arange(n - 1)
+    mid_a, mid_b = _strip_midpoints(m, n)
+    tie = np.concatenate([np.full(m, int(ring_first)), np.full(n - 2, int(not ring_first))])
+    mids = np.concatenate([mid_a, mid_b])
+    events = np.lexsort((tie, mids))
+    is_a = events < m
+    i_before = np.cumsum(is_a) - is_a  # A steps taken before each event
+    j_before = np.cumsum(~is_a) - (~is_a)
+    a_tri = np.stack([outer[i_before], outer[i_before + 1], b[j_before]], axis=1)
+    b_tri = np.stack([outer[i_before], b[np.minimum(j_before + 1, n - 2)], b[j_before]], axis=1)
+    tri = np.where(is_a[:, None], a_tri, b_tri)
+    if collapsed:
+        tri, quads = tri[~is_a], np.zeros((0, 4), dtype=np.int64)  # two corners at the pole: zero area in space
+    else:
         sorted_mids = mids[events]
         first = np.flatnonzero(sorted_mids[1:] == sorted_mids[:-1])  # a tied pair starts here
         i, j = i_before[first], j_before[first]
         a_first = is_a[first][:, None]
         # Boundary first: (A_i+1, B_j+1, B_j, A_i), cut A_i+1 - B_j; ring first: (A_i, A_i+1,
         # B_j+1, B_j), cut A_i - B_j+1 (each the diagonal its two triangles share).
-        strip_quads.append(np.where(a_first, np.stack([outer[i + 1], b[j + 1], b[j], outer[i]], axis=1),
-                                    np.stack([outer[i], outer[i + 1], b[j + 1], b[j]], axis=1)))
+        quads = np.where(a_first, np.stack([outer[i + 1], b[j + 1], b[j], outer[i]], axis=1),
+                         np.stack([outer[i], outer[i + 1], b[j + 1], b[j]], axis=1))
         paired = np.zeros(len(events), dtype=bool)
         paired[first] = paired[first + 1] = True
-        tris.append(tri[~paired])
-    return uv, np.concatenate(tris), np.concatenate([quads] + strip_quads)
+        tri = tri[~paired]
+    tri, quads = np.ascontiguousarray(tri), np.ascontiguousarray(quads)
+    tri.setflags(write=False)
+    quads.setflags(write=False)
+    return tri, quads
 
 
 def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None,
@@ -351,7 +387,13 @@ def _template(nu, nv, edges, collapsed, diagonal=1, quads=True) -> dict:
     a, b = corners, corners[nxt]
     n = len(uv)
     key = np.minimum(a, b) * n + np.maximum(a, b)
-    unique, corner_edges = np.unique(key, return_inverse=True)
+    if n * n <= np.iinfo(np.int32).max:
+        key = key.astype(np.int32)  # sorts faster
+    # np.unique's result, 2-3x faster on the large cells' keys (its argsort and scatter):
+    # sorted, deduplicated, and each key found in that list.
+    unique = np.sort(key)
+    unique = unique[np.concatenate(([True], unique[1:] != unique[:-1]))]
+    corner_edges = np.searchsorted(unique, key)
     edge_verts = np.stack(np.divmod(unique, n), axis=1)
     nb = sum(edges)
     out = {"uv": uv, "corners": corners.astype(INDEX), "sizes": sizes.astype(INDEX), "edges": edge_verts.astype(INDEX),
@@ -360,6 +402,12 @@ def _template(nu, nv, edges, collapsed, diagonal=1, quads=True) -> dict:
         if isinstance(x, np.ndarray):
             x.setflags(write=False)
     return out
+
+
+def clear_caches() -> None:
+    """Forget every cached template and part (a first build's cost, for measurements and tests)."""
+    for cached in (_template, _strip, _inner, _side_uv, _strip_quads):
+        cached.cache_clear()
 
 
 def edge_rates_for(rates, shared_edges, collapsed=None) -> np.ndarray:

@@ -21,6 +21,8 @@ a unit teapot.  It prints
 * the Blender build time of the adaptive mesh, of the uniform mesh with the nearest triangle
   count and of the uniform mesh of equal p99 (interleaved, median of --repeat), each as a twin
   shaded MESH builds it (no control-point attributes) and as one shaded ANALYTIC (with them);
+  and the first two as a first build (shaded MESH, every cached template forgotten: the cost of
+  a new plan, which a Re-plan after a camera move mostly is, and of a resolution not built before);
 and with --picture writes a false-colour render of the twin's per-cell rates.
 
 With --measured-cells it also asks what per-cell rates could do on this scene if every cell's
@@ -290,9 +292,19 @@ def main(argv=None) -> int:
     def build_equal_error(kind, cps):
         bpy.data.meshes.remove(build.teapot_mesh(match[0], name="AB bench", control_points=cps))
 
+    def first_build(builder):  # as the first build of a plan (or a resolution): no cached templates
+        core.adaptive_topology.clear_caches()
+        core.mesh_topology.patch_template.cache_clear()
+        builder("first", False)
+
+    first_builds = {"adaptive": [], "uniform": []}
+    stages["first", "adaptive"], stages["first", "uniform"] = [], []
     for kind, cps in kinds:  # warm-up
         build_adaptive(kind, cps), build_uniform(kind, cps)
     for _ in range(args.repeat):
+        first_builds["adaptive"] += timed(lambda: first_build(build_adaptive), 1)
+        first_builds["uniform"] += timed(lambda: first_build(build_uniform), 1)
+        build_adaptive("first", False), build_uniform("first", False)  # the caches warm again
         for kind, cps in kinds:
             times[kind, "adaptive"] += timed(lambda: build_adaptive(kind, cps), 1)
             times[kind, "uniform"] += timed(lambda: build_uniform(kind, cps), 1)
@@ -314,6 +326,9 @@ def main(argv=None) -> int:
             names = sorted({k for r in runs for k in r})
             print(f"    {twin} stages (median ms): " + ", ".join(
                 f"{k} {statistics.median(r.get(k, 0.0) for r in runs) * 1000:.1f}" for k in names))
+    ma, mu = (statistics.median(first_builds[twin]) for twin in ("adaptive", "uniform"))
+    print(f"  first build (shaded MESH, no cached templates: a new plan, or a resolution not built before): "
+          f"adaptive {ma * 1000:.0f} ms, uniform {n_eq} {mu * 1000:.0f} ms: ratio {ma / mu:.2f}")
     if picture_path:
         picture(addon, scene, twin, plan, picture_path)
         print(f"wrote {picture_path}")

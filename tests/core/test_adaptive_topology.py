@@ -242,3 +242,17 @@ def test_corner_values_copy_each_corners_vertex_row(built):
         assert np.array_equal(got[:2000], expected)
         out = np.empty_like(got)
         assert topo.corner_values(values, out=out) is out and np.array_equal(out, got)
+
+
+def test_cached_parts_do_not_depend_on_what_was_built_before():
+    """Templates are assembled from cached parts (sides, strips, inner grids) shared between
+    cells and plans: a plan built after others, from a warm cache, is the same mesh as built
+    alone from a cold one (a part changed in place by one build would show here)."""
+    fields = ("vertex_uv", "corner_verts", "corner_edges", "edge_verts", "loop_starts", "face_patch")
+    warm = [random_plan(seed, 2).topology(quads=quads) for seed in (5, 6) for quads in (False, True)]
+    at.clear_caches()
+    # built in the opposite order: (6, quads), (6, triangles), (5, quads), (5, triangles)
+    cold = [random_plan(seed, 2).topology(quads=quads) for seed in (6, 5) for quads in (True, False)][::-1]
+    for a, b in zip(warm, cold):
+        for f in fields:
+            assert np.array_equal(getattr(a, f), getattr(b, f)), f
