@@ -26,7 +26,7 @@ MODIFIER_NAME = "AB Displace"
 OWNER_KEY = "analytic_bump_owner"
 # The settings' material pointers ``_own`` looks after: a source's (its bump material, and the
 # Bump-node one of a comparison) and a twin's (its analytic material, under "material" too).
-MATERIAL_SLOTS = ("material", "bump_node_material")
+MATERIAL_POINTERS = ("material", "bump_node_material")
 _suspended = 0
 # {object name: the structural settings of its last successful sync}: what a cancelled group
 # build goes back to
@@ -118,7 +118,7 @@ def _own(ob, attr: str = "material") -> bool:
 
 def _own_all(ob, twins) -> bool:
     """``_own`` for ``ob``'s materials and its twins' analytic materials; True if any was copied."""
-    copied = [_own(ob, attr) for attr in MATERIAL_SLOTS]
+    copied = [_own(ob, attr) for attr in MATERIAL_POINTERS]
     copied += [_own(twin) for twin in twins]
     return any(copied)
 
@@ -170,9 +170,9 @@ def sync(ob) -> str:
     return ""
 
 
-def _value_targets(ob):
-    """Every AB Height node and AB Displace modifier that shows ``ob``'s settings."""
-    twins = twins_of(ob)
+def _value_targets(ob, twins):
+    """Every AB Height node and AB Displace modifier that shows ``ob``'s settings (``twins``: its
+    twins)."""
     for mat in animation.managed_materials(ob, twins):
         node = bump_material.height_node(mat)
         if node is not None:
@@ -195,10 +195,11 @@ def push_values(ob) -> str:
         return _failed(s, str(exc))
     if _fade_variant.get(ob.name_full) != _fade_in_graph(ob, hs):
         return sync(ob)  # the pole fade crossed 0: the other group variant
-    if _own_all(ob, twins_of(ob)):
+    twins = twins_of(ob)
+    if _own_all(ob, twins):
         return sync(ob)  # a duplicate's first edit: its own materials, and drivers reading it
     try:
-        for target in _value_targets(ob):
+        for target in _value_targets(ob, twins):
             set_inputs(target, values)
     except KeyError:  # the inputs are not this pattern's (e.g. after an undo): rebuild
         return sync(ob)
