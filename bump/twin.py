@@ -58,7 +58,8 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     add another twin, as the comparison does for its two).  ``shading``: see ``SHADINGS``.
     ``resolution_mode`` 'ADAPTIVE' plans the mesh for the camera of ``scene`` (default: the
     context's) at its render size, within ``pixel_size`` pixels of p + h n (``twin_plan``; with
-    ``frames``, the union of one plan per frame), instead of using ``resolution``.
+    ``frames``, the union of one plan per frame), instead of using ``resolution``.  A twin shaded
+    'MESH' that is rebuilt keeps a material the user put on it (``user_materials``).
     """
     if shading not in SHADINGS:
         raise ValueError(f"shading must be one of {SHADINGS}, not {shading!r}")
@@ -80,6 +81,7 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     else:
         mesh = mesh_build.teapot_mesh(resolution, params["parts"], params["size"],
                                       name=source.data.name + TWIN_SUFFIX, control_points=control_points)
+    kept = []
     if twin is None:
         twin = bpy.data.objects.new(source.name + TWIN_SUFFIX, mesh)
         for coll in source.users_collection or (bpy.context.scene.collection,):
@@ -88,10 +90,15 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
         twin.analytic_bump.source = source
     else:
         old = twin.data
+        kept = user_materials(old) if shading == "MESH" else []
         twin.data = mesh
         if old.users == 0:
             bpy.data.meshes.remove(old)
-    mesh.materials.append(plain_material() if shading == "MESH" else analytic_material(twin))
+    if kept:  # the user's own, in their slots: a rebuild at another resolution keeps them
+        for mat in kept:
+            mesh.materials.append(mat)
+    else:
+        mesh.materials.append(plain_material() if shading == "MESH" else analytic_material(twin))
     if shading == "MESH":
         twin.analytic_bump.material = None  # sync then leaves the twin's own material alone
     mod = twin.modifiers.get(sync.MODIFIER_NAME)
@@ -107,6 +114,15 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
 def replan(twin, scene, frames=None):
     """Re-plan an adaptive twin for the scene camera now (``twin_plan.replan``)."""
     return twin_plan.replan(twin, scene, frames)
+
+
+def user_materials(mesh) -> list:
+    """The twin mesh's materials, slot by slot, if the user put one of their own there (one the
+    add-on did not make), else []."""
+    mats = list(mesh.materials)
+    if any(m is not None and m.get(bump_material.METHOD_KEY) is None for m in mats):
+        return mats
+    return []
 
 
 def plain_material():

@@ -151,6 +151,20 @@ def test_bump_material_with_a_twin_active_shades_its_teapot(clean_scene, ab):
     assert not set(ab.build.CONTROL_POINTS) & set(twin.data.attributes.keys())
 
 
+def test_a_rebuilt_twin_keeps_the_users_material(clean_scene, ab):
+    """A material the user put on a twin shaded Mesh stays through a rebuild at another
+    resolution (Add Displaced Twin again); asking for the Analytic shading replaces it, as asked."""
+    ob, twin = teapot_with_twin(twin_resolution=4)
+    gold = bpy.data.materials.new("Gold")
+    twin.data.materials[0] = gold
+    bpy.context.view_layer.objects.active = ob
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution=6) == {"FINISHED"}
+    assert len(twin.data.vertices) == 32 * 7 * 7 and list(twin.data.materials) == [gold]
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution=6, shading="ANALYTIC") == {"FINISHED"}
+    assert list(twin.data.materials) == [twin.analytic_bump.material]
+    assert not [m for m in bpy.data.meshes if m.users == 0]
+
+
 def test_memory_check_counts_control_points_only_where_written(clean_scene, ab, monkeypatch):
     """With the memory available between the two estimates, a MESH twin (no control points) is
     built and an ANALYTIC one refused, with the message, before anything is allocated."""
