@@ -44,6 +44,12 @@ def is_orphan(ob) -> bool:
             and ob.modifiers.get(sync.MODIFIER_NAME) is not None)
 
 
+def orphan_message(ob) -> str:
+    """What the operators say when asked to work on a twin whose teapot was deleted."""
+    return (f"{ob.name!r} is the twin of a deleted teapot: with no patches or settings to follow it "
+            "is kept as it was (add the twin again from a teapot)")
+
+
 def find_twin(source):
     twins = sync.twins_of(source)
     return twins[0] if twins else None
@@ -65,6 +71,8 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
         raise ValueError(f"shading must be one of {SHADINGS}, not {shading!r}")
     if resolution_mode not in twin_plan.RESOLUTION_MODES:
         raise ValueError(f"resolution_mode must be one of {twin_plan.RESOLUTION_MODES}, not {resolution_mode!r}")
+    if is_orphan(source):
+        raise ValueError(orphan_message(source))
     params = teapot_parameters(source.data)
     twin = None if new else find_twin(source)
     if twin is None:

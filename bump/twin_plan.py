@@ -115,8 +115,7 @@ def replan(twin, scene, frames=None, pixel_size: float | None = None) -> planner
 
     source = twin.analytic_bump.source
     if bump_twin.is_orphan(twin):
-        raise ValueError(f"{twin.name!r} is the twin of a deleted teapot: with no patches or settings "
-                         "to follow it is kept as it was (add the twin again from a teapot)")
+        raise ValueError(bump_twin.orphan_message(twin))
     if source is None or twin.type != "MESH":
         raise ValueError(f"{twin.name!r} is not a displaced twin")
     pixel_size = float(pixel_size if pixel_size is not None else twin.get(PIXEL_SIZE_KEY, 1.0))

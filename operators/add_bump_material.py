@@ -11,6 +11,7 @@ import bpy
 from ..selection import active_mesh, teapot_of
 from ..bump import material as bump_material
 from ..bump import properties, sync
+from ..bump import twin as bump_twin
 from ..core import seams
 
 MATERIAL_PREFIX = "AB Bump · "
@@ -34,6 +35,8 @@ def _material_for(ob, method: str):
 def apply(ob, owner, method: str = bump_material.ANALYTIC):
     """Copy the height properties of ``owner`` into ``ob``'s settings, make or reuse the
     material, put it on the mesh and sync.  Returns (material, error message or '')."""
+    if bump_twin.is_orphan(ob):
+        return None, bump_twin.orphan_message(ob)
     missing = bump_material.missing_attributes(ob.data, getattr(owner, "frame", bump_material.FRAME_MESH),
                                                getattr(owner, "bump_model", bump_material.FIRST_ORDER))
     if missing:

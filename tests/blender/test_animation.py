@@ -129,6 +129,13 @@ def test_deleting_the_teapot_keeps_its_twin_as_it_was(clean_scene, ab, addon):
     assert twin_module.is_orphan(twin)
     with pytest.raises(ValueError, match="twin of a deleted teapot"):
         twin_module.replan(twin, bpy.context.scene)
+    # Nor does it become a teapot of its own (its settings are the defaults): the operators say so.
+    bpy.context.view_layer.objects.active = twin
+    materials = len(bpy.data.materials)
+    for op in (bpy.ops.analytic_bump.add_bump_material, bpy.ops.analytic_bump.add_displaced_twin):
+        with pytest.raises(RuntimeError, match="twin of a deleted teapot"):
+            op()
+    assert len(bpy.data.materials) == materials and len(bpy.data.objects) == 1
 
 
 def _render(path):
