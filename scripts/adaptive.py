@@ -21,8 +21,10 @@ a unit teapot.  It prints
 * the Blender build time of the adaptive mesh, of the uniform mesh with the nearest triangle
   count and of the uniform mesh of equal p99 (interleaved, median of --repeat), each as a twin
   shaded MESH builds it (no control-point attributes) and as one shaded ANALYTIC (with them);
-  and the first two as a first build (shaded MESH, every cached template forgotten: the cost of
-  a new plan, which a Re-plan after a camera move mostly is, and of a resolution not built before);
+  and the first two as a first build (shaded MESH, every cached template forgotten: the session's
+  first adaptive twin, or one for a view unlike those planned before, and a uniform resolution not
+  built before; a Re-plan after a camera move reuses most templates: 1 to 11 of about 107 new
+  for a camera moved 5 cm to 1 m on this scene);
 and with --picture writes a false-colour render of the twin's per-cell rates.
 
 With --measured-cells it also asks what per-cell rates could do on this scene if every cell's
@@ -292,7 +294,7 @@ def main(argv=None) -> int:
     def build_equal_error(kind, cps):
         bpy.data.meshes.remove(build.teapot_mesh(match[0], name="AB bench", control_points=cps))
 
-    def first_build(builder):  # as the first build of a plan (or a resolution): no cached templates
+    def first_build(builder):  # as the session's first build: no cached templates
         core.adaptive_topology.clear_caches()
         core.mesh_topology.patch_template.cache_clear()
         builder("first", False)
@@ -327,7 +329,7 @@ def main(argv=None) -> int:
             print(f"    {twin} stages (median ms): " + ", ".join(
                 f"{k} {statistics.median(r.get(k, 0.0) for r in runs) * 1000:.1f}" for k in names))
     ma, mu = (statistics.median(first_builds[twin]) for twin in ("adaptive", "uniform"))
-    print(f"  first build (shaded MESH, no cached templates: a new plan, or a resolution not built before): "
+    print(f"  first build (shaded MESH, no cached templates: the session's first twin, or an unseen view): "
           f"adaptive {ma * 1000:.0f} ms, uniform {n_eq} {mu * 1000:.0f} ms: ratio {ma / mu:.2f}")
     if picture_path:
         picture(addon, scene, twin, plan, picture_path)
