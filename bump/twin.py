@@ -89,7 +89,8 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     else:
         mesh = mesh_build.teapot_mesh(resolution, params["parts"], params["size"],
                                       name=source.data.name + TWIN_SUFFIX, control_points=control_points)
-    kept = []
+    # A rebuilt twin shaded MESH keeps the user's own materials (read before its mesh goes).
+    kept = user_materials(twin.data) if twin is not None and shading == "MESH" else []
     if twin is None:
         twin = bpy.data.objects.new(source.name + TWIN_SUFFIX, mesh)
         for coll in source.users_collection or (bpy.context.scene.collection,):
@@ -98,11 +99,10 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
         twin.analytic_bump.source = source
     else:
         old = twin.data
-        kept = user_materials(old) if shading == "MESH" else []
         twin.data = mesh
         if old.users == 0:
             bpy.data.meshes.remove(old)
-    if kept:  # the user's own, in their slots: a rebuild at another resolution keeps them
+    if kept:  # in their slots, as they were
         for mat in kept:
             mesh.materials.append(mat)
     else:

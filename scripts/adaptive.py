@@ -37,6 +37,7 @@ twin reaching it.  (Equalising the per-cell maxima is a construction, not an opt
 where a planner that measured instead of bounding would land, not a proof of the best.)
 """
 
+import collections
 import os
 import statistics
 import sys
@@ -279,7 +280,7 @@ def main(argv=None) -> int:
     n_eq = min(range(2, 513), key=lambda n: abs(planner.uniform(n).triangles - plan.triangles))
     kinds = (("mesh", False), ("analytic", True))
     times = {(kind, twin): [] for kind, _ in kinds for twin in ("adaptive", "uniform", "equal")}
-    stages = {(kind, twin): [] for kind, _ in kinds for twin in ("adaptive", "uniform")}  # seconds per stage
+    stages = collections.defaultdict(list)  # (kind, twin): per build, seconds per stage
 
     def build_adaptive(kind, cps):
         stages[kind, "adaptive"].append({})
@@ -300,7 +301,6 @@ def main(argv=None) -> int:
         builder("first", False)
 
     first_builds = {"adaptive": [], "uniform": []}
-    stages["first", "adaptive"], stages["first", "uniform"] = [], []
     for kind, cps in kinds:  # warm-up
         build_adaptive(kind, cps), build_uniform(kind, cps)
     for _ in range(args.repeat):
