@@ -69,17 +69,17 @@ def _loc_rot(loc, rot):
 def plan_for(source, matrix_world, scene, pixel_size: float = 1.0, frames=None) -> planner.Plan:
     """The plan for a twin of ``source`` placed at ``matrix_world``, seen by the scene camera at
     the render size; with ``frames`` (an iterable of frame numbers) the union of one plan per
-    frame (the camera and the twin may be animated).  The scene's frame is restored."""
+    frame (the camera, the twin and the height settings may be animated: each frame's own).  The scene's frame is restored."""
     from . import twin as bump_twin
 
     params = bump_twin.teapot_parameters(source.data)
-    hs = sync.height_settings(source)
     ids = tuple(int(k) for k in mesh_build.patch_list(params["parts"]))
-    planner_camera(scene)  # the message before any frame changes
+    planner_camera(scene)  # the messages before any frame changes
+    sync.height_settings(source)
 
-    def one():
-        return planner.plan(hs, planner_camera(scene), np.array(matrix_world() if callable(matrix_world)
-                                                                 else matrix_world), params["size"],
+    def one():  # at the scene's frame: the settings may be animated, like the camera and the twin
+        return planner.plan(sync.height_settings(source), planner_camera(scene),
+                            np.array(matrix_world() if callable(matrix_world) else matrix_world), params["size"],
                             tolerance_px=pixel_size, patches=ids)
 
     if frames is None:

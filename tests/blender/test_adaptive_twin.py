@@ -275,6 +275,26 @@ def test_frame_range_plans_the_union(clean_scene, ab):
     assert len(evaluated_mesh(twin)[1]) == union.triangles
 
 
+def test_frame_range_plans_each_frames_own_settings(clean_scene, ab):
+    """An animated amplitude: the plan for frames 1-3 is at least as fine as frame 3's, where
+    the amplitude is 30 times frame 1's (the union once used the settings of the frame it was
+    asked at for every frame: 5,707 triangles, frame 1's plan, against 63,855 for frame 3)."""
+    add_camera(clean_scene)
+    ob, twin = adaptive_twin(pixel_size=1.0, pattern="WAVES", amplitude=0.002)
+    s = ob.analytic_bump
+    s.keyframe_insert("amplitude", frame=1)
+    s.amplitude = 0.06
+    s.keyframe_insert("amplitude", frame=3)
+    clean_scene.frame_set(3)
+    last = ab.twin_plan.replan(twin, clean_scene)
+    clean_scene.frame_set(1)
+    first = ab.twin_plan.replan(twin, clean_scene)
+    union = ab.twin_plan.replan(twin, clean_scene, frames=range(1, 4))
+    assert last.triangles > 5 * first.triangles, (first.triangles, last.triangles)
+    assert (union.rates >= np.maximum(first.rates, last.rates)).all()
+    assert clean_scene.frame_current == 1 and s.amplitude == pytest.approx(0.002)  # restored
+
+
 def test_no_camera_gives_the_message(clean_scene, ab):
     assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=4) == {"FINISHED"}
     with pytest.raises(RuntimeError, match="has no camera") as info:
