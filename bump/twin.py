@@ -115,7 +115,7 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     error = sync.sync(source)
     if error:
         raise ValueError(error)
-    twin_plan.record(twin, pixel_size if resolution_mode == "ADAPTIVE" else None)
+    twin_plan.record(twin, pixel_size if resolution_mode == "ADAPTIVE" else None, scene, frames)
     return twin
 
 

@@ -5,9 +5,13 @@ re-planning an existing twin after the camera moved (``replan``, also for script
 
 from __future__ import annotations
 
+import dataclasses
+import json
+
 import bpy
 import numpy as np
 
+from ..core import plan_inputs as core_plan_inputs
 from ..core import planner
 from ..mesh import adaptive as mesh_adaptive
 from ..mesh import build as mesh_build
@@ -16,6 +20,9 @@ from . import sync
 RESOLUTION_MODES = ("UNIFORM", "ADAPTIVE")
 # Object custom property of an adaptive twin: the pixel size (tolerance) it was planned for.
 PIXEL_SIZE_KEY = "analytic_bump_pixel_size"
+# Object custom property of an adaptive twin: what its plan was made from (``plan_inputs`` as
+# JSON), for ``out_of_date``.
+INPUTS_KEY = "analytic_bump_plan_inputs"
 
 
 class NoCamera(ValueError):
@@ -98,13 +105,82 @@ def plan_for(source, matrix_world, scene, pixel_size: float = 1.0, frames=None) 
     return planner.union(plans)
 
 
-def record(twin, pixel_size) -> None:
-    """Mark a twin adaptive (planned for ``pixel_size``) or, with None, uniform."""
+def record(twin, pixel_size, scene=None, frames=None) -> None:
+    """Mark a twin adaptive (planned for ``pixel_size``, in ``scene`` as it is now, over
+    ``frames`` if given: ``plan_inputs``) or, with None, uniform."""
     if pixel_size is None:
-        if PIXEL_SIZE_KEY in twin:
-            del twin[PIXEL_SIZE_KEY]
-    else:
-        twin[PIXEL_SIZE_KEY] = float(pixel_size)
+        for key in (PIXEL_SIZE_KEY, INPUTS_KEY):
+            if key in twin:
+                del twin[key]
+        return
+    twin[PIXEL_SIZE_KEY] = float(pixel_size)
+    twin[INPUTS_KEY] = json.dumps(plan_inputs(twin, scene or bpy.context.scene, frames))
+
+
+def plan_inputs(twin, scene, frames=None) -> dict:
+    """What a plan for ``twin`` in ``scene`` is made from, as plain values (keys as
+    ``core.plan_inputs.CHANGES``): the scene camera, the frame size, the twin's placement, its
+    teapot's height settings and size and parts.  For a plan over ``frames`` (kept as 'frames'),
+    only what the frames cannot animate: the frame size, the teapot, and the pattern."""
+    from . import twin as bump_twin
+
+    source = twin.analytic_bump.source
+    r = scene.render
+    out = {"frame": [*render_size(scene), float(r.pixel_aspect_x), float(r.pixel_aspect_y)]}
+    try:
+        params = bump_twin.teapot_parameters(source.data)
+        out["teapot"] = {"size": params["size"], "parts": sorted(params["parts"])}
+        height = dataclasses.asdict(sync.height_settings(source))
+    except (ValueError, AttributeError, TypeError):  # no teapot, or settings it cannot use now
+        height = None
+    if frames is not None:
+        out["frames"] = [int(f) for f in frames]
+        if height is not None:
+            out["height"] = {"pattern": height["pattern"], "expression": height["expression"]}
+        return out
+    if height is not None:
+        out["height"] = height
+    cam = scene.camera
+    if cam is not None and cam.type == "CAMERA":
+        d = cam.data
+        out["camera"] = {"name": cam.name, "matrix": _flat(cam.matrix_world), "type": d.type, "lens": d.lens,
+                         "sensor": [d.sensor_width, d.sensor_height], "fit": d.sensor_fit,
+                         "ortho_scale": d.ortho_scale, "shift": [d.shift_x, d.shift_y], "clip_start": d.clip_start}
+    out["twin"] = _flat(twin.matrix_world)
+    return out
+
+
+def _flat(matrix) -> list[float]:
+    return [float(x) for row in matrix for x in row]
+
+
+def recorded_inputs(twin) -> dict | None:
+    """The ``plan_inputs`` recorded when ``twin`` was last planned, or None (a uniform twin, or
+    one planned before they were recorded)."""
+    text = twin.get(INPUTS_KEY) if twin is not None else None
+    try:
+        recorded = json.loads(text) if isinstance(text, str) else None
+    except ValueError:
+        return None
+    return recorded if isinstance(recorded, dict) else None
+
+
+def recorded_frames(twin) -> list[int] | None:
+    """The frames an adaptive twin was last planned over (their union), or None (one frame)."""
+    frames = (recorded_inputs(twin) or {}).get("frames")
+    return [int(f) for f in frames] if isinstance(frames, list) and frames else None
+
+
+def out_of_date(twin, scene) -> list[str]:
+    """What changed since ``twin``'s plan was made, in words (``core.plan_inputs.CHANGES``):
+    empty when nothing did, or nothing is known (a uniform twin, a twin planned before this
+    was recorded, a twin whose teapot was deleted)."""
+    from . import twin as bump_twin
+
+    recorded = recorded_inputs(twin)
+    if recorded is None or bump_twin.is_orphan(twin) or twin.analytic_bump.source is None:
+        return []
+    return core_plan_inputs.differences(recorded, plan_inputs(twin, scene, recorded.get("frames")))
 
 
 def replan(twin, scene, frames=None, pixel_size: float | None = None) -> planner.Plan:
@@ -129,7 +205,7 @@ def replan(twin, scene, frames=None, pixel_size: float | None = None) -> planner
     twin.data = mesh
     if old.users == 0:
         bpy.data.meshes.remove(old)
-    record(twin, pixel_size)
+    record(twin, pixel_size, scene, frames)
     error = sync.sync(source)
     if error:
         raise ValueError(error)
@@ -139,9 +215,9 @@ def replan(twin, scene, frames=None, pixel_size: float | None = None) -> planner
 def summary(twin) -> dict | None:
     """{'min', 'median', 'max' (segments per patch edge), 'triangles', ...} of an adaptive
     twin's plan, or None for a uniform one."""
-    plan = mesh_adaptive.stored_plan(twin.data) if twin is not None and twin.type == "MESH" else None
-    if plan is None:
+    out = mesh_adaptive.stored_summary(twin.data) if twin is not None and twin.type == "MESH" else None
+    if out is None:
         return None
-    out = plan.summary()
-    out["pixel_size"] = float(twin.get(PIXEL_SIZE_KEY, plan.tolerance_px))
+    out["pixel_size"] = float(twin.get(PIXEL_SIZE_KEY, out["tolerance_px"]))
+    out["frames"] = recorded_frames(twin)
     return out

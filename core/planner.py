@@ -155,7 +155,8 @@ class Plan:
         r = self.rates * self.split
         return {"min": int(r.min()), "median": float(np.median(r)), "max": int(r.max()),
                 "triangles": int(self.triangles), "visible_cells": int(self.visible.sum()),
-                "cells": int(len(self.rates)), "saturated_cells": int(self.saturated.sum())}
+                "cells": int(len(self.rates)), "saturated_cells": int(self.saturated.sum()),
+                "tolerance_px": float(self.tolerance_px)}
 
     def topology(self, quads: bool = False):
         """The twin's ``adaptive_topology.AdaptiveTopology`` for this plan (``quads=True``: quads

@@ -5,6 +5,7 @@ only where asked for, as there), written by the same code (``build.point_arrays`
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 
@@ -60,8 +61,25 @@ def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Tea
 def stored_plan(mesh) -> planner.Plan | None:
     """The plan a twin's mesh was built from, or None (a uniform twin)."""
     text = mesh.get(PLAN_KEY) if mesh is not None else None
-    if not text:
-        return None
+    return _plan(text) if text else None
+
+
+def stored_summary(mesh) -> dict | None:
+    """``stored_plan(mesh).summary()``, remembered per stored plan: the sidebar asks on every
+    redraw (its poll, its draw, Re-plan's poll), and reading a plan back takes 2-3 ms (its
+    counts are recounted from the rates; 512 cells), its summary then 0.02 ms."""
+    text = mesh.get(PLAN_KEY) if mesh is not None else None
+    summary = _summary(text) if text else None
+    return None if summary is None else dict(summary)
+
+
+@functools.lru_cache(maxsize=16)
+def _summary(text: str) -> dict | None:
+    plan = _plan(text)
+    return None if plan is None else plan.summary()
+
+
+def _plan(text) -> planner.Plan | None:
     try:
         return planner.Plan.from_dict(json.loads(text))
     except (ValueError, KeyError, TypeError):

@@ -69,7 +69,8 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
 
 class AB_OT_replan_twin(bpy.types.Operator):
     """Re-plan the active adaptive displaced twin for the scene camera as it is now (after the
-    camera or the twin moved, or the render size changed)"""
+    camera or the twin moved, the render size or the height settings changed), over the frames
+    it was planned for if it was planned for several"""
 
     bl_idname = "analytic_bump.replan_twin"
     bl_label = "Re-plan"
@@ -86,7 +87,7 @@ class AB_OT_replan_twin(bpy.types.Operator):
             self.report({"ERROR"}, "Select an adaptive displaced twin first")
             return {"CANCELLED"}
         try:
-            plan = twin_plan.replan(twin, context.scene)
+            plan = twin_plan.replan(twin, context.scene, frames=twin_plan.recorded_frames(twin))
         except (ValueError, MemoryError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}

@@ -20,18 +20,36 @@ class AB_PT_adaptive_twin(bpy.types.Panel):
 
     def draw(self, context):
         layout = self.layout
-        for line in summary_lines(twin_plan.summary(context.active_object)):
-            layout.label(text=line)
-        layout.operator("analytic_bump.replan_twin", icon="FILE_REFRESH")
+        twin = context.active_object
+        changes = twin_plan.out_of_date(twin, context.scene)
+        for line in summary_lines(twin_plan.summary(twin), changes):
+            row = layout.row()
+            row.alert = line in changes or line == OUT_OF_DATE
+            row.label(text=line)
+        row = layout.row()
+        row.alert = bool(changes)
+        row.operator("analytic_bump.replan_twin", icon="FILE_REFRESH")
 
 
-def summary_lines(s: dict) -> list[str]:
-    """The panel's lines for a ``twin_plan.summary`` (layout-independent, tested headless)."""
-    return [f"Planned for {s['pixel_size']:g} px at the render size",
-            f"Segments per patch edge: min {s['min']}, median {s['median']:g}, max {s['max']}",
-            f"Triangles: {s['triangles']:,}",
-            f"Cells in view: {s['visible_cells']} of {s['cells']}"
-            + (f", {s['saturated_cells']} at the rate cap" if s["saturated_cells"] else "")]
+OUT_OF_DATE = "Out of date since it was planned:"
+
+
+def summary_lines(s: dict, changes=()) -> list[str]:
+    """The panel's lines for a ``twin_plan.summary`` and what changed since the plan was made
+    (``twin_plan.out_of_date``); layout-independent, tested headless."""
+    frames = s.get("frames")
+    over = ""
+    if frames:
+        lo, hi = min(frames), max(frames)
+        over = f", frames {lo}–{hi}" if len(set(frames)) == hi - lo + 1 else f", {len(set(frames))} frames"
+    lines = [f"Planned for {s['pixel_size']:g} px at the render size{over}",
+             f"Segments per patch edge: min {s['min']}, median {s['median']:g}, max {s['max']}",
+             f"Triangles: {s['triangles']:,}",
+             f"Cells in view: {s['visible_cells']} of {s['cells']}"
+             + (f", {s['saturated_cells']} at the rate cap" if s["saturated_cells"] else "")]
+    if changes:
+        lines += [OUT_OF_DATE, *changes]
+    return lines
 
 
 CLASSES = (AB_PT_adaptive_twin,)

@@ -251,6 +251,34 @@ def test_camera_move_and_replan_change_the_rates(clean_scene, ab):
     assert len([o for o in bpy.data.objects if o.analytic_bump.source == ob]) == 1
 
 
+def test_the_panel_says_what_changed_since_the_plan(clean_scene, ab):
+    """Each input of the plan, changed, is named (camera, render size, the twin's place, the
+    height settings); nothing is while they are as planned; Re-plan clears it."""
+    cam = add_camera(clean_scene)
+    ob, twin = adaptive_twin(pattern="WAVES", amplitude=0.02)
+    bpy.context.view_layer.update()  # recomputed, not changed
+    assert ab.twin_plan.out_of_date(twin, clean_scene) == []
+    cam.location.x += 0.5
+    bpy.context.view_layer.update()
+    assert ab.twin_plan.out_of_date(twin, clean_scene) == ["the camera moved or changed"]
+    clean_scene.render.resolution_percentage = 50
+    twin.location.z += 0.25
+    ob.analytic_bump.amplitude = 0.03
+    bpy.context.view_layer.update()
+    changes = ab.twin_plan.out_of_date(twin, clean_scene)
+    assert changes == ["the camera moved or changed", "the render size changed", "the twin moved",
+                       "the height settings changed"]
+    lines = ab.twin_panel.summary_lines(ab.twin_plan.summary(twin), changes)
+    assert lines[-5:] == [ab.twin_panel.OUT_OF_DATE, *changes]
+    bpy.context.view_layer.objects.active = twin
+    assert bpy.ops.analytic_bump.replan_twin() == {"FINISHED"}
+    assert ab.twin_plan.out_of_date(twin, clean_scene) == []
+    clean_scene.camera = None
+    assert ab.twin_plan.out_of_date(twin, clean_scene) == ["the camera moved or changed"]
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution_mode="UNIFORM", resolution=4) == {"FINISHED"}
+    assert ab.twin_plan.out_of_date(twin, clean_scene) == []  # a uniform twin has no plan to date
+
+
 def test_frame_range_plans_the_union(clean_scene, ab):
     """A camera going round the pot: frame 1 sees its front, frame 3 its back, so the plan for
     frames 1-3 is finer than either (per cell the larger rate of each frame's plan)."""
@@ -273,6 +301,16 @@ def test_frame_range_plans_the_union(clean_scene, ab):
     assert union.triangles > 1.2 * max(p.triangles for p in plans), [p.triangles for p in (*plans, union)]
     assert clean_scene.frame_current == 3  # restored
     assert len(evaluated_mesh(twin)[1]) == union.triangles
+    # The panel's Re-plan re-plans over the same frames; moving the animated camera along them
+    # does not make the plan out of date (it is not compared), another pattern does.
+    assert "frames 1–3" in ab.twin_panel.summary_lines(ab.twin_plan.summary(twin))[0]
+    bpy.context.view_layer.objects.active = twin
+    assert bpy.ops.analytic_bump.replan_twin() == {"FINISHED"}
+    assert (ab.adaptive.stored_plan(twin.data).rates == union.rates).all()
+    clean_scene.frame_set(2)
+    assert ab.twin_plan.out_of_date(twin, clean_scene) == []
+    ob.analytic_bump.pattern = "SCALES"
+    assert ab.twin_plan.out_of_date(twin, clean_scene) == ["the height settings changed"]
 
 
 def test_frame_range_plans_each_frames_own_settings(clean_scene, ab):

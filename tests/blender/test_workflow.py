@@ -18,7 +18,8 @@ from .conftest import addon_modules  # noqa: E402
 def ab(addon):
     return addon_modules(addon, groups="nodes.groups", sync="bump.sync", material="bump.material",
                          mapping="core.mapping", panel="ui.panel", presets="ui.presets", jobs="ui.jobs",
-                         group_builds="ui.group_builds", prefs="ui.preferences", memory="mesh.memory")
+                         group_builds="ui.group_builds", prefs="ui.preferences", memory="mesh.memory",
+                         twin_panel="ui.twin_panel")
 
 
 def _teapot(pattern="WAVES", twin=False, **kw):
@@ -222,7 +223,7 @@ class _Layout:
 
 def _draw_all(ab, context):
     drawn = {}
-    for cls in ab.panel.CLASSES:
+    for cls in (*ab.panel.CLASSES, *ab.twin_panel.CLASSES):
         if hasattr(cls, "poll") and not cls.poll(context):
             continue
         log = []
@@ -263,6 +264,27 @@ def test_every_panel_draws(clean_scene, ab, what):
     s.use_raw_matrix = True
     props = {p for log in _draw_all(ab, bpy.context).values() for kind, p in log if kind == "prop"}
     assert "matrix" in props and "scale" not in props
+
+
+def test_the_adaptive_twin_panel_says_its_plan_is_out_of_date(clean_scene, ab):
+    """Drawn as the sidebar draws it: the plan's lines, then, once the camera has moved, what
+    changed (marked) and Re-plan."""
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    clean_scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0.0, -24.0, 9.0), (1.2, 0.0, 0.0)
+    clean_scene.camera = cam
+    clean_scene.render.resolution_x, clean_scene.render.resolution_y = 320, 180
+    ob = _teapot("WAVES")
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution_mode="ADAPTIVE", pixel_size=8.0) == {"FINISHED"}
+    bpy.context.view_layer.objects.active = next(o for o in bpy.data.objects if o.analytic_bump.source == ob)
+    labels = [t for kind, t in _draw_all(ab, bpy.context)["AB_PT_adaptive_twin"] if kind == "label"]
+    assert labels[0].startswith("Planned for 8 px") and not any("Out of date" in t for t in labels)
+    cam.location.z += 1.0
+    bpy.context.view_layer.update()
+    log = _draw_all(ab, bpy.context)["AB_PT_adaptive_twin"]
+    labels = [t for kind, t in log if kind == "label"]
+    assert labels[-2:] == ["Out of date since it was planned:", "the camera moved or changed"]
+    assert ("operator", "analytic_bump.replan_twin") in log
 
 
 @pytest.mark.parametrize("linked", [False, True])
