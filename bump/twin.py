@@ -98,10 +98,7 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
         twin.matrix_world = placed
         twin.analytic_bump.source = source
     else:
-        old = twin.data
-        twin.data = mesh
-        if old.users == 0:
-            bpy.data.meshes.remove(old)
+        twin_plan.replace_mesh(twin, mesh)
     if kept:  # in their slots, as they were
         for mat in kept:
             mesh.materials.append(mat)

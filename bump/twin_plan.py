@@ -199,17 +199,26 @@ def replan(twin, scene, frames=None, pixel_size: float | None = None) -> planner
     plan = plan_for(source, lambda: twin.matrix_world, scene, pixel_size, frames)
     mesh = mesh_adaptive.adaptive_mesh(plan, params["parts"], params["size"], name=twin.data.name,
                                        control_points=bump_twin.needs_control_points(bump_twin.shading_of(twin)))
-    old = twin.data
-    for mat in old.materials:
+    for mat in twin.data.materials:
         mesh.materials.append(mat)
-    twin.data = mesh
-    if old.users == 0:
-        bpy.data.meshes.remove(old)
+    replace_mesh(twin, mesh)
     record(twin, pixel_size, scene, frames)
     error = sync.sync(source)
     if error:
         raise ValueError(error)
     return plan
+
+
+def replace_mesh(ob, mesh) -> None:
+    """Give ``ob`` the new ``mesh``; the old one goes if nothing else uses it, and the new one
+    takes its name (made while the old one held it, it was given a ".001": rebuilt twins and
+    re-plans would otherwise count up in the Outliner)."""
+    old = ob.data
+    ob.data = mesh
+    if old.users == 0:
+        name = old.name
+        bpy.data.meshes.remove(old)
+        mesh.name = name
 
 
 def summary(twin) -> dict | None:

@@ -249,6 +249,9 @@ def test_camera_move_and_replan_change_the_rates(clean_scene, ab):
     assert after.triangles > 1.5 * before.triangles, (before.summary(), after.summary())
     assert len(evaluated_mesh(twin)[1]) == after.triangles
     assert len([o for o in bpy.data.objects if o.analytic_bump.source == ob]) == 1
+    assert bpy.ops.analytic_bump.replan_twin() == {"FINISHED"}
+    assert twin.data.name == ob.data.name + " · Displaced"  # not ".002" after two re-plans
+    assert not [m for m in bpy.data.meshes if m.users == 0]
 
 
 def test_the_panel_says_what_changed_since_the_plan(clean_scene, ab):

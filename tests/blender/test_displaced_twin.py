@@ -163,6 +163,7 @@ def test_a_rebuilt_twin_keeps_the_users_material(clean_scene, ab):
     assert bpy.ops.analytic_bump.add_displaced_twin(resolution=6, shading="ANALYTIC") == {"FINISHED"}
     assert list(twin.data.materials) == [twin.analytic_bump.material]
     assert not [m for m in bpy.data.meshes if m.users == 0]
+    assert twin.data.name == "Teapot · Displaced"  # the rebuilt meshes' names did not count up
 
 
 def test_memory_check_counts_control_points_only_where_written(clean_scene, ab, monkeypatch):
