@@ -268,11 +268,13 @@ def main(argv=None) -> int:
     twin = shown[0] if args.mode.startswith("displacement") else None
     if args.replan == "union" and twin is not None:
         _replan(addon, twin, scene, list(frames))
+    warned = set()
     for i, frame in enumerate(frames):
         t0 = time.perf_counter()
         scene.frame_set(frame)
         if args.replan == "each" and twin is not None:
             _replan(addon, twin, scene, None)
+        _warn_out_of_date(addon, twin, scene, frame, warned)
         path = frame_path(out, frame)
         _render(studio, scene, path)
         print(f"frame {frame} ({i + 1}/{len(frames)}): wrote {path} in {time.perf_counter() - t0:.2f} s", flush=True)
@@ -319,6 +321,17 @@ def _replan(addon, twin, scene, frames):
         replan(twin, scene, frames)
     except ValueError as exc:
         raise _bootstrap.ScriptError(str(exc)) from None
+
+
+def _warn_out_of_date(addon, twin, scene, frame, warned) -> None:
+    """One line, the first time at each new set of reasons, when an adaptive twin's plan no
+    longer holds at this frame (an animated setting or camera, without --replan)."""
+    out_of_date = getattr(addon.bump.twin_plan, "out_of_date", None)
+    changes = tuple(out_of_date(twin, scene)) if twin is not None and out_of_date is not None else ()
+    if changes and changes not in warned:
+        warned.add(changes)
+        print(f"warning: frame {frame}: the adaptive twin's plan is out of date ({'; '.join(changes)}); "
+              "--replan each or --replan union plans it for the frames", flush=True)
 
 
 def frame_path(out: str, frame: int) -> str:

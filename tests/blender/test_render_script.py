@@ -61,6 +61,23 @@ def test_displacement_mode_renders_the_twin(tmp_path):
     assert out.stat().st_size > 500
 
 
+def test_an_adaptive_twin_out_of_date_at_a_frame_is_said_and_replan_plans_it(tmp_path):
+    """An animated amplitude with an adaptive twin (planned before the keys, at the default
+    amplitude): without --replan the frames say, once, that the plan no longer holds; --replan
+    union plans for both frames, and says nothing."""
+    shot = ["--mode", "displacement", "--twin-mode", "ADAPTIVE", "--pixel-size", "4", "--frames", "1-2",
+            "--pattern", "WAVES", "--key", "amplitude=1:0.002,2:0.06", *_TINY]
+    r = run_script("render.py", "--out", str(tmp_path / "a_##.png"), *shot)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    warnings = [ln for ln in r.stdout.splitlines() if ln.startswith("warning: frame")]
+    assert warnings == ["warning: frame 1: the adaptive twin's plan is out of date (the height settings changed); "
+                        "--replan each or --replan union plans it for the frames"], r.stdout[-2000:]
+    r = run_script("render.py", "--out", str(tmp_path / "b_##.png"), "--replan", "union", *shot)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    assert "warning: frame" not in r.stdout
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_01.png", "a_02.png", "b_01.png", "b_02.png"]
+
+
 @pytest.mark.parametrize("content,message", [
     ("{not json", "is not JSON"),
     ('["pattern"]', "must hold a JSON object"),
