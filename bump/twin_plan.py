@@ -76,13 +76,13 @@ def _loc_rot(loc, rot):
 def plan_for(source, matrix_world, scene, pixel_size: float = 1.0, frames=None) -> planner.Plan:
     """The plan for a twin of ``source`` placed at ``matrix_world``, seen by the scene camera at
     the render size; with ``frames`` (an iterable of frame numbers) the union of one plan per
-    frame (the camera, the twin and the height settings may be animated: each frame's own).  The scene's frame is restored."""
+    frame, each with that frame's camera, placement and height settings (any may be animated).
+    The scene's frame is restored."""
     from . import twin as bump_twin
 
     params = bump_twin.teapot_parameters(source.data)
     ids = tuple(int(k) for k in mesh_build.patch_list(params["parts"]))
-    planner_camera(scene)  # the messages before any frame changes
-    sync.height_settings(source)
+    planner_camera(scene), sync.height_settings(source)  # their messages before any frame changes
 
     def one():  # at the scene's frame: the settings may be animated, like the camera and the twin
         return planner.plan(sync.height_settings(source), planner_camera(scene),
@@ -143,7 +143,7 @@ def plan_inputs(twin, scene, frames=None) -> dict:
     cam = scene.camera
     if cam is not None and cam.type == "CAMERA":
         d = cam.data
-        out["camera"] = {"name": cam.name, "matrix": _flat(cam.matrix_world), "type": d.type, "lens": d.lens,
+        out["camera"] = {"matrix": _flat(cam.matrix_world), "type": d.type, "lens": d.lens,  # the view, not the name
                          "sensor": [d.sensor_width, d.sensor_height], "fit": d.sensor_fit,
                          "ortho_scale": d.ortho_scale, "shift": [d.shift_x, d.shift_y], "clip_start": d.clip_start}
     out["twin"] = _flat(twin.matrix_world)

@@ -10,7 +10,7 @@ RECORD = {
     "frame": [1920, 1080, 1.0, 1.0],
     "teapot": {"size": 1.0, "parts": ["body", "lid"]},
     "height": {"pattern": "WAVES", "amplitude": 0.02, "matrix": (6.0, 0.0, 0.0, 6.0), "params": {"waves_x": 1.0}},
-    "camera": {"name": "Camera", "matrix": [1.0, 0.0, 0.0, 7.3] + [0.0] * 12, "lens": 50.0},
+    "camera": {"matrix": [1.0, 0.0, 0.0, 7.3] + [0.0] * 12, "type": "PERSP", "lens": 50.0},
     "twin": [1.0] + [0.0] * 15,
 }
 
@@ -30,7 +30,7 @@ def test_nothing_changed_through_json_and_within_the_tolerance():
 def test_each_input_is_named_when_it_changes_and_in_one_order():
     assert changed(frame=[960, 540, 1.0, 1.0]) == ["the render size changed"]
     assert changed(camera=lambda c: c["matrix"].__setitem__(3, 7.4)) == ["the camera moved or changed"]
-    assert changed(camera=lambda c: c.__setitem__("name", "Camera.001")) == ["the camera moved or changed"]
+    assert changed(camera=lambda c: c.__setitem__("type", "ORTHO")) == ["the camera moved or changed"]
     assert changed(height=lambda h: h["params"].__setitem__("waves_x", 2.0)) == ["the height settings changed"]
     assert changed(height=lambda h: h.__setitem__("pattern", "SCALES")) == ["the height settings changed"]
     assert changed(teapot=lambda t: t.__setitem__("parts", ["body"])) == ["the teapot's size or parts changed"]
