@@ -107,9 +107,11 @@ def parser():
     p.add_argument("--twin-mode", type=str.upper, choices=("UNIFORM", "ADAPTIVE"), default="UNIFORM",
                    help="displacement modes: a uniform twin at --twin-resolution, or one planned for the camera")
     p.add_argument("--pixel-size", type=b.positive_float, default=1.0,
-                   help="ADAPTIVE twin: the largest triangle edge on screen, in pixels (default 1)")
+                   help="ADAPTIVE twin: the most its triangles may stray from p + h n on screen, in pixels "
+                        "(default 1)")
     p.add_argument("--replan", choices=("each", "union"), default=None,
-                   help="ADAPTIVE twin with --frames: re-plan it for every frame, or once for all of them")
+                   help="ADAPTIVE twin with --frames: plan it for every frame (the default), or once for the "
+                        "union of all of them")
     p.add_argument("--tangent-frame", type=str.upper, choices=("MESH", "PATCH"), default=None,
                    help="the bump's frame: MESH (interpolated attributes) or PATCH (exact)")
     return p
@@ -265,19 +267,21 @@ def main(argv=None) -> int:
         print(f"wrote {out}")
         return 0
     scene.frame_start, scene.frame_end = frames[0], frames[-1]
-    twin = shown[0] if args.mode.startswith("displacement") else None
-    if args.replan == "union" and twin is not None:
+    # An adaptive twin is planned for each frame's camera and settings unless asked for the union
+    # (planned once at set-up, it would hold for none of them once anything is animated).
+    twin = shown[0] if args.mode.startswith("displacement") and args.twin_mode == "ADAPTIVE" else None
+    if twin is not None and args.replan == "union":
         _replan(addon, twin, scene, list(frames))
-    warned = set()
     for i, frame in enumerate(frames):
         t0 = time.perf_counter()
         scene.frame_set(frame)
-        if args.replan == "each" and twin is not None:
+        if twin is not None and args.replan != "union":
             _replan(addon, twin, scene, None)
-        _warn_out_of_date(addon, twin, scene, frame, warned)
         path = frame_path(out, frame)
         _render(studio, scene, path)
-        print(f"frame {frame} ({i + 1}/{len(frames)}): wrote {path} in {time.perf_counter() - t0:.2f} s", flush=True)
+        planned = f", adaptive twin {addon.bump.twin_plan.summary(twin)['triangles']:,} triangles" if twin else ""
+        print(f"frame {frame} ({i + 1}/{len(frames)}): wrote {path} in {time.perf_counter() - t0:.2f} s{planned}",
+              flush=True)
     return 0
 
 
@@ -321,17 +325,6 @@ def _replan(addon, twin, scene, frames):
         replan(twin, scene, frames)
     except ValueError as exc:
         raise _bootstrap.ScriptError(str(exc)) from None
-
-
-def _warn_out_of_date(addon, twin, scene, frame, warned) -> None:
-    """One line, the first time at each new set of reasons, when an adaptive twin's plan no
-    longer holds at this frame (an animated setting or camera, without --replan)."""
-    out_of_date = getattr(addon.bump.twin_plan, "out_of_date", None)
-    changes = tuple(out_of_date(twin, scene)) if twin is not None and out_of_date is not None else ()
-    if changes and changes not in warned:
-        warned.add(changes)
-        print(f"warning: frame {frame}: the adaptive twin's plan is out of date ({'; '.join(changes)}); "
-              "--replan each or --replan union plans it for the frames", flush=True)
 
 
 def frame_path(out: str, frame: int) -> str:

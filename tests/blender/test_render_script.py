@@ -61,21 +61,24 @@ def test_displacement_mode_renders_the_twin(tmp_path):
     assert out.stat().st_size > 500
 
 
-def test_an_adaptive_twin_out_of_date_at_a_frame_is_said_and_replan_plans_it(tmp_path):
-    """An animated amplitude with an adaptive twin (planned before the keys, at the default
-    amplitude): without --replan the frames say, once, that the plan no longer holds; --replan
-    union plans for both frames, and says nothing."""
-    shot = ["--mode", "displacement", "--twin-mode", "ADAPTIVE", "--pixel-size", "4", "--frames", "1-2",
-            "--pattern", "WAVES", "--key", "amplitude=1:0.002,2:0.06", *_TINY]
-    r = run_script("render.py", "--out", str(tmp_path / "a_##.png"), *shot)
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
-    warnings = [ln for ln in r.stdout.splitlines() if ln.startswith("warning: frame")]
-    assert warnings == ["warning: frame 1: the adaptive twin's plan is out of date (the height settings changed); "
-                        "--replan each or --replan union plans it for the frames"], r.stdout[-2000:]
-    r = run_script("render.py", "--out", str(tmp_path / "b_##.png"), "--replan", "union", *shot)
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
-    assert "warning: frame" not in r.stdout
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_01.png", "a_02.png", "b_01.png", "b_02.png"]
+def test_an_adaptive_twin_is_planned_for_each_frame_unless_asked_for_the_union(tmp_path):
+    """An animated amplitude (30 times larger at frame 2) with an adaptive twin: by default each
+    frame gets its own plan, finer at frame 2; --replan union gives both frames the one plan, as
+    fine as frame 2's (it used to keep the plan made at set-up, before the keys, for every frame)."""
+    shot = ["--mode", "displacement", "--twin-mode", "ADAPTIVE", "--pixel-size", "1", "--frames", "1-2",
+            "--pattern", "WAVES", "--scale", "6 6", "--key", "amplitude=1:0.002,2:0.06", *_TINY,
+            "--width", "320", "--height", "240"]  # at 48 x 36 every cell is at the minimum rate
+
+    def triangles(*flags):
+        r = run_script("render.py", "--out", str(tmp_path / "f_##.png"), *flags, *shot)
+        assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+        lines = [ln for ln in r.stdout.splitlines() if ln.startswith("frame ")]
+        assert len(lines) == 2, r.stdout[-2000:]
+        return [int(ln.rsplit("adaptive twin ", 1)[1].split()[0].replace(",", "")) for ln in lines]
+
+    each, union = triangles(), triangles("--replan", "union")
+    assert each[1] > 3 * each[0], each
+    assert union[0] == union[1] >= each[1], (each, union)
 
 
 @pytest.mark.parametrize("content,message", [
