@@ -157,6 +157,21 @@ def analytic_material(twin):
     return mat
 
 
+def build_settings(twin) -> dict:
+    """Add Displaced Twin's settings as ``twin`` was built with them: shading and
+    resolution_mode, with resolution (uniform) or pixel_size (adaptive)."""
+    out = {"shading": shading_of(twin)}
+    plan = twin_plan.summary(twin)
+    if plan is not None:
+        out.update(resolution_mode="ADAPTIVE", pixel_size=plan["pixel_size"])
+        return out
+    out["resolution_mode"] = "UNIFORM"
+    stored = twin.data.get(mesh_build.PARAMETERS_KEY) if twin.type == "MESH" else None
+    if stored is not None:
+        out["resolution"] = int(stored["resolution"])
+    return out
+
+
 def shading_of(twin) -> str:
     """'ANALYTIC' if the twin is shaded with the exact normal, else 'MESH'."""
     return "ANALYTIC" if twin.analytic_bump.material is not None else "MESH"

@@ -282,6 +282,18 @@ def test_the_panel_says_what_changed_since_the_plan(clean_scene, ab):
     assert ab.twin_plan.out_of_date(twin, clean_scene) == []  # a uniform twin has no plan to date
 
 
+def test_the_operator_starts_from_the_twins_own_settings(clean_scene, ab):
+    """What Add Displaced Twin's invoke starts from (and its redo panel shows) for a teapot with a
+    twin: the twin's shading, mode and pixel size or resolution, so that a click does not turn an
+    adaptive twin into a uniform one at the default resolution."""
+    add_camera(clean_scene)
+    ob, twin = adaptive_twin(pixel_size=3.5, shading="ANALYTIC", pattern="WAVES")
+    assert ab.twin.build_settings(twin) == {"shading": "ANALYTIC", "resolution_mode": "ADAPTIVE", "pixel_size": 3.5}
+    bpy.context.view_layer.objects.active = ob
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution=5) == {"FINISHED"}
+    assert ab.twin.build_settings(twin) == {"shading": "MESH", "resolution_mode": "UNIFORM", "resolution": 5}
+
+
 def test_frame_range_plans_the_union(clean_scene, ab):
     """A camera going round the pot: frame 1 sees its front, frame 3 its back, so the plan for
     frames 1-3 is finer than either (per cell the larger rate of each frame's plan)."""
