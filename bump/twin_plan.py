@@ -73,11 +73,12 @@ def _loc_rot(loc, rot):
     return m
 
 
-def plan_for(source, matrix_world, scene, pixel_size: float = 1.0, frames=None) -> planner.Plan:
+def plan_for(source, matrix_world, scene, pixel_size: float = 1.0, frames=None, progress=None) -> planner.Plan:
     """The plan for a twin of ``source`` placed at ``matrix_world``, seen by the scene camera at
     the render size; with ``frames`` (an iterable of frame numbers) the union of one plan per
-    frame, each with that frame's camera, placement and height settings (any may be animated).
-    The scene's frame is restored."""
+    frame, each with that frame's camera, placement and height settings (any may be animated);
+    ``progress(done, total)`` after each frame (each costs a frame change: 50 ms a frame for a
+    Rough twin of 100 k vertices).  The scene's frame is restored."""
     from . import twin as bump_twin
 
     params = bump_twin.teapot_parameters(source.data)
@@ -100,6 +101,8 @@ def plan_for(source, matrix_world, scene, pixel_size: float = 1.0, frames=None) 
         for f in frames:
             scene.frame_set(int(f))
             plans.append(one())
+            if progress is not None:
+                progress(len(plans), len(frames))
     finally:
         scene.frame_set(current[0], subframe=current[1])
     return planner.union(plans)
@@ -183,10 +186,11 @@ def out_of_date(twin, scene) -> list[str]:
     return core_plan_inputs.differences(recorded, plan_inputs(twin, scene, recorded.get("frames")))
 
 
-def replan(twin, scene, frames=None, pixel_size: float | None = None) -> planner.Plan:
+def replan(twin, scene, frames=None, pixel_size: float | None = None, progress=None) -> planner.Plan:
     """Re-plan the adaptive twin ``twin`` for the scene camera now (or the union over
-    ``frames``) and give it the new mesh (materials and modifier kept); returns the plan.
-    ValueError (NoCamera included) with a message, the twin unchanged."""
+    ``frames``, with ``progress`` as ``plan_for``'s) and give it the new mesh (materials and
+    modifier kept); returns the plan.  ValueError (NoCamera included) with a message, the twin
+    unchanged."""
     from . import twin as bump_twin
 
     source = twin.analytic_bump.source
@@ -196,7 +200,7 @@ def replan(twin, scene, frames=None, pixel_size: float | None = None) -> planner
         raise ValueError(f"{twin.name!r} is not a displaced twin")
     pixel_size = float(pixel_size if pixel_size is not None else twin.get(PIXEL_SIZE_KEY, 1.0))
     params = bump_twin.teapot_parameters(source.data)
-    plan = plan_for(source, lambda: twin.matrix_world, scene, pixel_size, frames)
+    plan = plan_for(source, lambda: twin.matrix_world, scene, pixel_size, frames, progress)
     mesh = mesh_adaptive.adaptive_mesh(plan, params["parts"], params["size"], name=twin.data.name,
                                        control_points=bump_twin.needs_control_points(bump_twin.shading_of(twin)))
     for mat in twin.data.materials:

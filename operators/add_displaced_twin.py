@@ -97,11 +97,17 @@ class AB_OT_replan_twin(bpy.types.Operator):
         if twin is None or twin_plan.summary(twin) is None:
             self.report({"ERROR"}, "Select an adaptive displaced twin first")
             return {"CANCELLED"}
+        frames = twin_plan.recorded_frames(twin)
+        wm = context.window_manager
+        wm.progress_begin(0, len(frames) if frames else 1)  # over many frames: seconds (a frame change each)
         try:
-            plan = twin_plan.replan(twin, context.scene, frames=twin_plan.recorded_frames(twin))
+            plan = twin_plan.replan(twin, context.scene, frames=frames,
+                                    progress=lambda done, total: wm.progress_update(done))
         except (ValueError, MemoryError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
+        finally:
+            wm.progress_end()
         s = plan.summary()
         self.report({"INFO"}, f"{twin.name}: re-planned, {s['triangles']:,} triangles, "
                               f"{s['min']}–{s['max']} segments per patch edge")

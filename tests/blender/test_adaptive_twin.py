@@ -311,7 +311,9 @@ def test_frame_range_plans_the_union(clean_scene, ab):
     for f in (1, 3):
         clean_scene.frame_set(f)
         plans.append(ab.twin_plan.replan(twin, clean_scene))
-    union = ab.twin_plan.replan(twin, clean_scene, frames=range(1, 4))
+    reported = []
+    union = ab.twin_plan.replan(twin, clean_scene, frames=range(1, 4), progress=lambda *a: reported.append(a))
+    assert reported == [(1, 3), (2, 3), (3, 3)]  # the Re-plan button shows it on the cursor
     assert (union.rates >= np.maximum(plans[0].rates, plans[1].rates)).all()
     assert union.triangles > 1.2 * max(p.triangles for p in plans), [p.triangles for p in (*plans, union)]
     assert clean_scene.frame_current == 3  # restored
