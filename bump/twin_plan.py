@@ -83,24 +83,23 @@ def plan_for(source, matrix_world, scene, pixel_size: float = 1.0, frames=None, 
 
     params = bump_twin.teapot_parameters(source.data)
     ids = tuple(int(k) for k in mesh_build.patch_list(params["parts"]))
-    planner_camera(scene), sync.height_settings(source)  # their messages before any frame changes
+    now = planner_camera(scene), sync.height_settings(source)  # their messages before any frame changes
 
-    def one():  # at the scene's frame: the settings may be animated, like the camera and the twin
-        return planner.plan(sync.height_settings(source), planner_camera(scene),
-                            np.array(matrix_world() if callable(matrix_world) else matrix_world), params["size"],
-                            tolerance_px=pixel_size, patches=ids)
+    def one(camera, settings):
+        return planner.plan(settings, camera, np.array(matrix_world() if callable(matrix_world) else matrix_world),
+                            params["size"], tolerance_px=pixel_size, patches=ids)
 
     if frames is None:
-        return one()
+        return one(*now)
     frames = list(frames)
     if not frames:
         raise ValueError("no frames to plan for")
     current = scene.frame_current, scene.frame_subframe
     try:
         plans = []
-        for f in frames:
+        for f in frames:  # each frame's own camera, placement and settings: any may be animated
             scene.frame_set(int(f))
-            plans.append(one())
+            plans.append(one(planner_camera(scene), sync.height_settings(source)))
             if progress is not None:
                 progress(len(plans), len(frames))
     finally:
