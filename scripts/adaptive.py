@@ -25,6 +25,9 @@ a unit teapot.  It prints
   first adaptive twin, or one for a view unlike those planned before, and a uniform resolution not
   built before; a Re-plan after a camera move reuses most templates: 1 to 11 of about 107 new
   for a camera moved 5 cm to 1 m on this scene);
+* Blender's own writes of the same arrays (geometry, attributes) apart from the numpy before
+  them (evaluation, topology), and what the build would take if the adaptive twin's numpy were
+  as fast as the uniform's: the cost of its triangles in Blender alone;
 and with --picture writes a false-colour render of the twin's per-cell rates.
 
 With --measured-cells it also asks what per-cell rates could do on this scene if every cell's
@@ -331,10 +334,55 @@ def main(argv=None) -> int:
     ma, mu = (statistics.median(first_builds[twin]) for twin in ("adaptive", "uniform"))
     print(f"  first build (shaded MESH, no cached templates: the session's first twin, or an unseen view): "
           f"adaptive {ma * 1000:.0f} ms, uniform {n_eq} {mu * 1000:.0f} ms: ratio {ma / mu:.2f}")
+    floor = build_floor(addon, plan, n_eq, args.repeat)
+    print(f"  Blender's own writes, the same arrays each time (shaded MESH): geometry {floor['geometry'][0]:.1f} / "
+          f"{floor['geometry'][1]:.1f} ms, attributes {floor['attributes'][0]:.1f} / {floor['attributes'][1]:.1f} ms "
+          f"(adaptive / uniform); numpy: evaluation {floor['evaluation'][0]:.1f} / {floor['evaluation'][1]:.1f} ms, "
+          f"topology arrays {floor['topology'][0]:.1f} / {floor['topology'][1]:.1f} ms")
+    fa, fu = (floor["geometry"][i] + floor["attributes"][i] + floor["evaluation"][1] + floor["topology"][1]
+              for i in (0, 1))
+    print(f"  with the adaptive twin's numpy as fast as the uniform's: {fa:.1f} against {fu:.1f} ms, ratio {fa / fu:.2f} "
+          f"(the triangles' own cost in Blender)")
     if picture_path:
         picture(addon, scene, twin, plan, picture_path)
         print(f"wrote {picture_path}")
     return 0
+
+
+def build_floor(addon, plan, n, repeat) -> dict:
+    """Per stage, (adaptive, uniform n) medians in ms, interleaved: Blender's writes of the same
+    arrays into a new mesh ('geometry': elements, positions, edges, corners, face offsets;
+    'attributes': UV map and named attributes) and the numpy the builders do before them
+    ('evaluation', 'topology': warm)."""
+    import bpy
+    import numpy as np
+
+    build, mesh_topology = addon.mesh.build, addon.core.mesh_topology
+    ids = np.asarray(plan.patches)
+    collapsed = build._collapsed(ids)
+    topo = {"adaptive": plan.topology(), "uniform": mesh_topology.build(n, collapsed)}
+    stages = {
+        "evaluation": {"adaptive": lambda: build.point_arrays(ids[topo["adaptive"].vertex_patch],
+                                                              topo["adaptive"].vertex_uv, 1.0),
+                       "uniform": lambda: build.vertex_arrays(n, ids, 1.0)},
+        "topology": {"adaptive": plan.topology, "uniform": lambda: mesh_topology.build(n, collapsed)},
+    }
+    arrays = {twin: stages["evaluation"][twin]() for twin in topo}
+    out = collections.defaultdict(lambda: ([], []))
+    for _ in range(max(3, repeat)):
+        for i, twin in enumerate(("adaptive", "uniform")):
+            mesh = bpy.data.meshes.new("AB bench")
+            t0 = time.perf_counter()
+            build._set_geometry(mesh, topo[twin], arrays[twin]["position"])
+            t1 = time.perf_counter()
+            build._set_attributes(mesh, topo[twin], dict(arrays[twin]), ids)
+            t2 = time.perf_counter()
+            bpy.data.meshes.remove(mesh)
+            out["geometry"][i].append(t1 - t0)
+            out["attributes"][i].append(t2 - t1)
+            for name, fns in stages.items():
+                out[name][i].append(timed(fns[twin], 1)[0])
+    return {name: tuple(statistics.median(v) * 1000 for v in pair) for name, pair in out.items()}
 
 
 def picture(addon, scene, twin, plan, path):
