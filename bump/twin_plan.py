@@ -133,7 +133,7 @@ def plan_inputs(twin, scene, frames=None) -> dict:
         params = bump_twin.teapot_parameters(source.data)
         out["teapot"] = {"size": params["size"], "parts": sorted(params["parts"])}
         height = dataclasses.asdict(sync.height_settings(source))
-    except (ValueError, AttributeError, TypeError):  # no teapot, or settings it cannot use now
+    except ValueError:  # not a teapot's mesh any more, or settings it cannot use now
         height = None
     if frames is not None:
         out["frames"] = [int(f) for f in frames]

@@ -49,7 +49,7 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
         # Start from the twin's own settings where there is one (the redo panel then edits them):
         # a click on an adaptive twin's teapot would otherwise rebuild it uniform at 64 segments.
         source = teapot_of(active_mesh(context))
-        twin = bump_twin.find_twin(source) if source is not None and not bump_twin.is_orphan(source) else None
+        twin = bump_twin.find_twin(source) if source is not None else None  # an orphan twin has none
         if twin is not None:
             for prop, value in bump_twin.build_settings(twin).items():
                 if not self.properties.is_property_set(prop):
