@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import bpy
 
+from ..core import progress as core_progress
 from ..mesh import adaptive as mesh_adaptive
 from ..mesh import build as mesh_build
 from . import material as bump_material
@@ -56,7 +57,7 @@ def find_twin(source):
 
 
 def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str = "MESH", new: bool = False,
-              resolution_mode: str = "UNIFORM", pixel_size: float = 1.0, scene=None, frames=None):
+              resolution_mode: str = "UNIFORM", pixel_size: float = 1.0, scene=None, frames=None, progress=None):
     """Create (or update) ``source``'s displaced twin at ``resolution``; returns the object.
 
     A new twin is placed beside the source (``spacing`` times its width along world X) in the
@@ -66,6 +67,7 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     context's) at its render size, within ``pixel_size`` pixels of p + h n (``twin_plan``; with
     ``frames``, the union of one plan per frame), instead of using ``resolution``.  A twin shaded
     'MESH' that is rebuilt keeps a material the user put on it (``user_materials``).
+    ``progress(fraction)`` as the work goes (0 to 1): a twin at 256 segments takes seconds.
     """
     if shading not in SHADINGS:
         raise ValueError(f"shading must be one of {SHADINGS}, not {shading!r}")
@@ -81,14 +83,18 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     else:
         placed = twin.matrix_world.copy()
     control_points = needs_control_points(shading)
+    # Planning over frames costs a frame change each (seconds over a range); the build and the
+    # sync that follows then share the rest.
+    planning, building = core_progress.stages(progress, (0.5 if frames else 0.0, 0.95)) if progress else (None, None)
     if resolution_mode == "ADAPTIVE":  # planned where the twin is (or will be)
         plan = twin_plan.plan_for(source, placed if twin is None else (lambda: twin.matrix_world),
-                                  scene or bpy.context.scene, pixel_size, frames)
-        mesh = mesh_adaptive.adaptive_mesh(plan, params["parts"], params["size"],
-                                           name=source.data.name + TWIN_SUFFIX, control_points=control_points)
+                                  scene or bpy.context.scene, pixel_size, frames,
+                                  progress=(lambda done, total: planning(done / total)) if planning else None)
+        mesh = mesh_adaptive.adaptive_mesh(plan, params["parts"], params["size"], name=source.data.name + TWIN_SUFFIX,
+                                           control_points=control_points, progress=building)
     else:
-        mesh = mesh_build.teapot_mesh(resolution, params["parts"], params["size"],
-                                      name=source.data.name + TWIN_SUFFIX, control_points=control_points)
+        mesh = mesh_build.teapot_mesh(resolution, params["parts"], params["size"], name=source.data.name + TWIN_SUFFIX,
+                                      control_points=control_points, progress=building)
     # A rebuilt twin shaded MESH keeps the user's own materials (read before its mesh goes).
     kept = user_materials(twin.data) if twin is not None and shading == "MESH" else []
     if twin is None:
@@ -113,6 +119,8 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     if error:
         raise ValueError(error)
     twin_plan.record(twin, pixel_size if resolution_mode == "ADAPTIVE" else None, scene, frames)
+    if progress is not None:
+        progress(1.0)
     return twin
 
 

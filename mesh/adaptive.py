@@ -29,23 +29,23 @@ def check_memory(plan: planner.Plan, control_points: bool = True) -> int:
 
 
 def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Teapot · Adaptive",
-                  timings: dict | None = None, control_points: bool = True) -> bpy.types.Mesh:
+                  timings: dict | None = None, control_points: bool = True, progress=None) -> bpy.types.Mesh:
     """A new Mesh datablock of the plan's patches at its rates, scaled by ``size``; the plan is
     stored as ``PLAN_KEY`` and the teapot's parameters as ``build.PARAMETERS_KEY``.  Refused
     before anything is allocated when it would not fit in memory.  ``control_points``: as in
-    ``build.teapot_mesh``."""
+    ``build.teapot_mesh``, and so are ``timings`` and ``progress``."""
     parts = build.part_names(parts)
     size = float(size)
     if not (math.isfinite(size) and size > 0.0):
         raise ValueError(f"size must be a positive number, got {size!r}")
     ids = np.asarray(plan.patches)
     check_memory(plan, control_points)
-    clock = build._Clock(timings)
+    clock = build._Clock(timings, progress, build.ADAPTIVE_STEP_ENDS)
     # With its edges, welded across cells: on the comparison's twin (250,931 edges) building them
     # takes 8 ms and writing them 0.6, against 12.9 ms for Blender's calc_edges (interleaved medians).
     topo = plan.topology()
     clock.lap("topology")
-    arrays = build.point_arrays(ids[topo.vertex_patch], topo.vertex_uv, size)
+    arrays = build.point_arrays(ids[topo.vertex_patch], topo.vertex_uv, size, progress=clock.step_progress())
     clock.lap("evaluation")
     mesh = bpy.data.meshes.new(name)
     try:

@@ -21,6 +21,7 @@ import bpy
 import numpy as np
 
 from ..core import bezier, mesh_topology, patch_frame, shape, teapot
+from ..core import progress as core_progress
 from . import checksum, memory
 
 MAX_RESOLUTION = 512
@@ -102,15 +103,24 @@ def _check_memory(resolution: int, collapsed, control_points: bool = True) -> in
     return memory.check(*counts, what=f"A teapot at resolution {resolution}", control_points=control_points)
 
 
+# Where each step of a build ends, as a fraction of the whole (``progress``): the steps' shares
+# of a uniform build at N = 256 (warm, 5.2.4: evaluation 0.29 s, topology 0.22, attributes 0.13,
+# normals 0.01), and of the adaptive twin's (its topology arrays 18 ms, evaluation 30, writes 19).
+UNIFORM_STEP_ENDS = (0.45, 0.8, 0.99, 1.0)  # evaluation, topology, attributes, normals
+ADAPTIVE_STEP_ENDS = (0.25, 0.7, 0.85, 0.99, 1.0)  # topology arrays, evaluation, then as above
+
+
 def teapot_mesh(resolution: int = 16, parts=teapot.PARTS, size: float = 1.0, name: str = "Teapot",
-                timings: dict | None = None, control_points: bool = True) -> bpy.types.Mesh:
+                timings: dict | None = None, control_points: bool = True, progress=None) -> bpy.types.Mesh:
     """A new Mesh datablock of the teapot's patches in ``parts``, scaled by ``size``; its
     ``PARAMETERS_KEY`` custom property records the three.  ``control_points=False`` leaves out
     the ``CONTROL_POINTS`` face attributes (192 B a face; only the PATCH frame reads them).
 
     Raises ValueError for bad arguments and MeshTooLarge (a MemoryError) when the mesh would
     not fit in the available memory -- both before anything is allocated.  ``timings``, if
-    given, receives the seconds spent per step (see the module docstring).
+    given, receives the seconds spent per step (see the module docstring); ``progress``, if
+    given, is called with the fraction done (0 to 1) as the build goes: a build at N = 256
+    takes about a second.
     """
     resolution = check_resolution(resolution)
     parts = part_names(parts)
@@ -123,9 +133,9 @@ def teapot_mesh(resolution: int = 16, parts=teapot.PARTS, size: float = 1.0, nam
         raise ValueError(f"size must be a positive number, got {size!r}")
     collapsed = _collapsed(ids)
     _check_memory(resolution, collapsed, control_points)
-    clock = _Clock(timings)
+    clock = _Clock(timings, progress, UNIFORM_STEP_ENDS)
 
-    arrays = vertex_arrays(resolution, ids, size)
+    arrays = vertex_arrays(resolution, ids, size, progress=clock.step_progress())
     clock.lap("evaluation")
 
     topo = mesh_topology.build(resolution, collapsed)
@@ -166,12 +176,12 @@ POINT_FIELDS = (("position", "position", True), ("dp_du", "dp_du", True), ("dp_d
                 ("patch_normal", "normal", False), ("dn_du", "dn_du", False), ("dn_dv", "dn_dv", False))
 
 
-def vertex_arrays(resolution: int, ids, size: float = 1.0) -> dict[str, np.ndarray]:
+def vertex_arrays(resolution: int, ids, size: float = 1.0, progress=None) -> dict[str, np.ndarray]:
     """Per-vertex float32 arrays, contiguous and flat in Blender's order (patch, v row, u column):
     position, dp_du, dp_dv, patch_normal, dn_du, dn_dv, pole_axis (V*3 floats), patch_uv (V*2),
     and the per-grid-point (u, v) shared by all patches ('grid_uv', ((N+1)^2, 2)).  dn_du, dn_dv
     (the derivatives of the unit normal, limits at collapsed edges included) do not change with
-    ``size``."""
+    ``size``.  ``progress(fraction)`` after each block."""
     ids = np.asarray(ids)
     k, n1 = len(ids), resolution + 1
     fields = tuple((key, src, size if scaled else 1.0) for key, src, scaled in POINT_FIELDS)
@@ -197,6 +207,8 @@ def vertex_arrays(resolution: int, ids, size: float = 1.0) -> dict[str, np.ndarr
                     else:
                         np.multiply(val, scale, out=dst, casting="same_kind")
             del grid
+            if progress is not None:
+                progress((start * n1 + min(first + rows_per_block, n1) * min(step, k - start)) / (k * n1))
     for key, _, _ in fields:
         out[key] = out[key].reshape(-1)
     t = np.linspace(0.0, 1.0, n1)  # the same parameters as teapot.evaluate_grid
@@ -211,12 +223,12 @@ def vertex_arrays(resolution: int, ids, size: float = 1.0) -> dict[str, np.ndarr
     return out
 
 
-def point_arrays(ids, uv, size: float = 1.0) -> dict[str, np.ndarray]:
+def point_arrays(ids, uv, size: float = 1.0, progress=None) -> dict[str, np.ndarray]:
     """``vertex_arrays`` for vertices at any (patch id, u, v) (the adaptive twin): the same keys
     and float32 layouts, from ``teapot.evaluate_patch_points`` and ``shape.point_derivatives``;
     'grid_uv' is per vertex here (V, 2), as ``core.adaptive_topology``'s corner_values expects.
     Points of one patch come in runs (the adaptive twin's do); blocks of ``BLOCK_POINTS`` points
-    are evaluated at a time, as in ``vertex_arrays``."""
+    are evaluated at a time, as in ``vertex_arrays``; ``progress(fraction)`` after each."""
     ids = np.asarray(ids)
     uv = np.asarray(uv, dtype=np.float64)
     out = {key: np.empty((len(ids), 3), dtype=np.float32) for key, _, _ in POINT_FIELDS}
@@ -231,6 +243,8 @@ def point_arrays(ids, uv, size: float = 1.0) -> dict[str, np.ndarray]:
             for c in range(3):  # per component: the core's arrays keep them apart
                 np.multiply(d[src][:, c], size if scaled else 1.0, out=out[key][part, c], casting="same_kind")
         del d
+        if progress is not None:
+            progress(min(start + BLOCK_POINTS, len(ids)) / max(len(ids), 1))
     for key, _, _ in POINT_FIELDS:
         out[key] = out[key].reshape(-1)
     out["grid_uv"] = uv.astype(np.float32)
@@ -336,14 +350,25 @@ def _write(mesh, attribute, prop, values, fallback, fallback_prop) -> None:
 
 
 class _Clock:
-    """Accumulates the seconds between laps into a dict (or does nothing)."""
+    """Accumulates the seconds between laps into a dict (or does nothing), and reports each
+    lap's end as progress: lap i ends at ``ends[i]`` of the build (``UNIFORM_STEP_ENDS``)."""
 
-    def __init__(self, timings):
+    def __init__(self, timings, progress=None, ends=(1.0,)):
         self.timings = timings
         self.last = time.perf_counter()
+        self.steps = core_progress.stages(progress, ends) if progress is not None else []
+        self.done = 0
+
+    def step_progress(self):
+        """The progress callback of the step now under way (None without progress)."""
+        return self.steps[self.done] if self.done < len(self.steps) else None
 
     def lap(self, name):
         now = time.perf_counter()
         if self.timings is not None:
             self.timings[name] = self.timings.get(name, 0.0) + now - self.last
         self.last = now
+        report = self.step_progress()
+        if report is not None:
+            report(1.0)
+            self.done += 1

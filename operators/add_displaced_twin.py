@@ -7,6 +7,7 @@ from ..selection import active_mesh, teapot_of
 from ..bump import twin as bump_twin
 from ..bump import twin_plan
 from ..mesh import build as mesh_build
+from . import cursor_progress
 
 
 class AB_OT_add_displaced_twin(bpy.types.Operator):
@@ -62,9 +63,10 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
             self.report({"ERROR"}, "Select a mesh (a Bézier Teapot) first")
             return {"CANCELLED"}
         try:
-            twin = bump_twin.make_twin(source, self.resolution, spacing=self.spacing, shading=self.shading,
-                                       resolution_mode=self.resolution_mode, pixel_size=self.pixel_size,
-                                       scene=context.scene)
+            with cursor_progress.shown(context) as progress:  # a twin at 256 segments takes seconds
+                twin = bump_twin.make_twin(source, self.resolution, spacing=self.spacing, shading=self.shading,
+                                           resolution_mode=self.resolution_mode, pixel_size=self.pixel_size,
+                                           scene=context.scene, progress=progress)
         except (ValueError, MemoryError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
@@ -98,16 +100,13 @@ class AB_OT_replan_twin(bpy.types.Operator):
             self.report({"ERROR"}, "Select an adaptive displaced twin first")
             return {"CANCELLED"}
         frames = twin_plan.recorded_frames(twin)
-        wm = context.window_manager
-        wm.progress_begin(0, len(frames) if frames else 1)  # over many frames: seconds (a frame change each)
         try:
-            plan = twin_plan.replan(twin, context.scene, frames=frames,
-                                    progress=lambda done, total: wm.progress_update(done))
+            with cursor_progress.shown(context) as progress:  # over many frames: seconds (a frame change each)
+                plan = twin_plan.replan(twin, context.scene, frames=frames,
+                                        progress=lambda done, total: progress(done / total))
         except (ValueError, MemoryError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
-        finally:
-            wm.progress_end()
         s = plan.summary()
         self.report({"INFO"}, f"{twin.name}: re-planned, {s['triangles']:,} triangles, "
                               f"{s['min']}–{s['max']} segments per patch edge")

@@ -7,6 +7,7 @@ from bpy_extras.object_utils import AddObjectHelper, object_data_add
 from .. import icons
 from ..core import teapot
 from ..mesh import build
+from . import cursor_progress
 
 _PART_ITEMS = tuple((p, p.title(), f"Add the teapot's {p.lower()} patches") for p in teapot.PARTS)
 
@@ -45,7 +46,8 @@ class MESH_OT_primitive_bezier_teapot_add(bpy.types.Operator, AddObjectHelper):
 
     def execute(self, context):
         try:
-            mesh = build.teapot_mesh(self.resolution, self.parts, self.size, name="Teapot")
+            with cursor_progress.shown(context) as progress:  # a second at 256 segments, more above
+                mesh = build.teapot_mesh(self.resolution, self.parts, self.size, name="Teapot", progress=progress)
         except MemoryError as exc:  # build.MeshTooLarge, or a real allocation failure
             self.report({"ERROR"}, f"Bézier Teapot not added: {exc or 'out of memory'}")
             return {"CANCELLED"}

@@ -235,6 +235,33 @@ def test_memory_is_checked_from_the_rates_before_anything_is_built(clean_scene, 
     assert len(bpy.data.meshes) == meshes
 
 
+def test_building_a_twin_reports_its_progress(clean_scene, ab):
+    """make_twin (Add Displaced Twin shows it on the cursor): planning over frames first, then
+    the mesh build's steps and blocks, then the sync; non-decreasing to exactly 1."""
+    add_camera(clean_scene)
+    ob, twin = adaptive_twin(pattern="WAVES", amplitude=0.02, pixel_size=0.5)
+    for kw in (dict(resolution_mode="UNIFORM", resolution=40), dict(resolution_mode="ADAPTIVE", frames=range(1, 4))):
+        reported = []
+        ab.twin.make_twin(ob, shading="MESH", scene=clean_scene, pixel_size=0.5, progress=reported.append, **kw)
+        assert reported[-1] == 1.0 and len(reported) > 6, reported
+        assert all(0.0 < a <= b <= 1.0 for a, b in zip(reported, reported[1:])), reported
+        assert any(0.0 < f < 0.95 * ab.build.UNIFORM_STEP_ENDS[0] for f in reported), reported  # during the evaluation
+        if "frames" in kw:
+            assert reported[:3] == pytest.approx([0.5 / 3, 1.0 / 3, 0.5]), reported  # one report per frame planned
+    assert twin.get(ab.twin_plan.PIXEL_SIZE_KEY) is not None  # the last build was adaptive
+    # The adaptive mesh's own steps: its topology arrays, its evaluation block by block, the writes.
+    plan = ab.adaptive.stored_plan(twin.data)
+    vertices = plan.topology().vertex_count
+    assert vertices > ab.build.BLOCK_POINTS, vertices  # two blocks (26,397 vertices on 5.2)
+    reported = []
+    parts = ab.twin.teapot_parameters(ob.data)["parts"]
+    bpy.data.meshes.remove(ab.adaptive.adaptive_mesh(plan, parts, progress=reported.append))
+    ends = ab.build.ADAPTIVE_STEP_ENDS
+    assert reported[-1] == 1.0 and reported[0] == ends[0], reported
+    assert all(a <= b for a, b in zip(reported, reported[1:])), reported
+    assert any(ends[0] < f < ends[1] for f in reported), reported
+
+
 def test_camera_move_and_replan_change_the_rates(clean_scene, ab):
     cam = add_camera(clean_scene)
     ob, twin = adaptive_twin(pixel_size=1.0, pattern="WAVES", amplitude=0.02)

@@ -202,6 +202,23 @@ def test_build_parameters_recorded_on_the_mesh(clean_scene, build):
     assert (stored["resolution"], list(stored["parts"]), stored["size"]) == (3, ["LID", "SPOUT"], 2.0)
 
 
+def check_progress(reported, first_step_end):
+    """A build's progress: non-decreasing from above 0 to exactly 1, with reports inside its
+    first step (the evaluation's blocks), not only at the steps' ends."""
+    assert reported and reported[-1] == 1.0, reported
+    assert all(0.0 < a <= b <= 1.0 for a, b in zip(reported, reported[1:])), reported
+    assert any(0.0 < f < first_step_end for f in reported), reported
+
+
+def test_a_build_reports_its_progress(clean_scene, build):
+    reported = []
+    # 40 segments: 32 x 41^2 = 53,792 points, 4 blocks of BLOCK_POINTS (9 patches each), then 3 writes
+    build.teapot_mesh(40, progress=reported.append)
+    check_progress(reported, build.UNIFORM_STEP_ENDS[0])
+    assert len(reported) == 4 + 4
+    assert reported[3] == build.UNIFORM_STEP_ENDS[0]  # the last block ends the evaluation
+
+
 def test_smooth_shading_and_fast_paths(clean_scene, build):
     mesh = build.teapot_mesh(4)
     sharp = mesh.attributes.get("sharp_face")
