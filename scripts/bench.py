@@ -7,7 +7,9 @@ Prints a table per resolution: the median (or ``--stat min``) over ``--repeat`` 
 warm-up run, of the build's steps as ``mesh.build.teapot_mesh`` times them -- evaluation (Bézier
 grids and their float32 copies), topology (index arrays; positions, edges, corners, faces into
 the mesh), attributes (UV map, named attributes), normals (custom normals, smooth shading) --
-and their sum ("build"); then the whole ``mesh.primitive_bezier_teapot_add`` call as a script
+and their sum ("build"); "first": the first build at that resolution in the process (the
+warm-up: a user's first teapot or twin of that size, before the allocator holds the pages it
+needs; see "huge pages" in the header line and the README's Mesh build); then the whole ``mesh.primitive_bezier_teapot_add`` call as a script
 makes it ("operator": build, object, placement) with vertices per second through it, and as the
 Add menu makes it ("+undo": with the undo push, which writes the undo step).  Times in ms.
 """
@@ -83,11 +85,12 @@ def main(argv=None) -> int:
 
     stat = statistics.median if args.stat == "median" else min
     print(f"Blender {bpy.app.version_string}, Python {sys.version.split()[0]}, numpy {np.__version__}, "
-          f"{os.cpu_count()} CPUs, load {_load()}; {args.stat} of {args.repeat} runs after a warm-up, ms")
-    head = ("N", "vertices", *STEPS, "build", "operator", "Mvert/s", "+undo", "target")
+          f"{os.cpu_count()} CPUs, load {_load()}, huge pages {_huge_pages(np)}; {args.stat} of {args.repeat} runs "
+          f"after a warm-up, ms")
+    head = ("N", "vertices", *STEPS, "build", "first", "operator", "Mvert/s", "+undo", "target")
     print(" ".join(f"{h:>10}" for h in head))
     for n in args.resolutions:
-        time_build(build, n)  # warm-up: caches, allocator, first-touch pages
+        first = time_build(build, n)["build"]  # warm-up: caches, allocator, first-touch pages
         time_operator(n)
         runs = [time_build(build, n) for _ in range(args.repeat)]
         ops = [time_operator(n) for _ in range(args.repeat)]
@@ -99,10 +102,30 @@ def main(argv=None) -> int:
         target = TARGETS_MS.get(n)
         verdict = "" if target is None else f"{'ok' if op * 1e3 <= target else 'SLOW'} <={target:g}"
         cells = [f"{n:>10}", f"{verts:>10,}"] + [f"{1e3 * med[k]:>10.1f}" for k in (*STEPS, "build")]
-        cells += [f"{1e3 * op:>10.1f}", f"{verts / op / 1e6:>10.2f}", f"{1e3 * undo:>10.1f}", f"{verdict:>10}"]
+        cells += [f"{1e3 * first:>10.1f}", f"{1e3 * op:>10.1f}", f"{verts / op / 1e6:>10.2f}", f"{1e3 * undo:>10.1f}", f"{verdict:>10}"]
         print(" ".join(cells), flush=True)
     print(f"load after: {_load()}")
     return 0
+
+
+def _huge_pages(np) -> str:
+    """Whether numpy asks Linux for transparent huge pages on its large arrays (its default
+    where the kernel offers them; NUMPY_MADVISE_HUGEPAGE=0 turns it off), and the kernel's mode."""
+    try:
+        with open("/sys/kernel/mm/transparent_hugepage/enabled") as f:
+            mode = f.read().split("[")[1].split("]")[0]
+    except (OSError, IndexError):
+        return "n/a"
+    try:
+        from numpy._core.multiarray import _set_madvise_hugepage
+    except ImportError:
+        try:
+            from numpy.core.multiarray import _set_madvise_hugepage
+        except ImportError:
+            return f"kernel {mode}"
+    asked = _set_madvise_hugepage(True)  # returns the setting it replaces: put it back
+    _set_madvise_hugepage(asked)
+    return f"{'asked' if asked else 'not asked'} by numpy (kernel {mode})"
 
 
 def _load() -> str:

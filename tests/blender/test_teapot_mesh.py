@@ -388,7 +388,7 @@ def test_bench_script_prints_its_table():
     assert r.returncode == 0, r.stdout + r.stderr
     lines = [ln.split() for ln in r.stdout.splitlines()]
     head = next(ln for ln in lines if ln[:2] == ["N", "vertices"])
-    assert head[2:7] == ["evaluation", "topology", "attributes", "normals", "build"]
+    assert head[2:8] == ["evaluation", "topology", "attributes", "normals", "build", "first"]
     assert head[-1] == "target"
     rows = {ln[0]: ln for ln in lines if ln and ln[0] in ("3", "15")}
     assert [(n, rows[n][1]) for n in ("3", "15")] == [("3", "512"), ("15", "8,192")]
