@@ -188,7 +188,8 @@ def out_of_date(twin, scene) -> list[str]:
 def replan(twin, scene, frames=None, pixel_size: float | None = None, progress=None) -> planner.Plan:
     """Re-plan the adaptive twin ``twin`` for the scene camera now (or the union over
     ``frames``, with ``progress`` as ``plan_for``'s) and give it the new mesh (materials and
-    modifier kept); returns the plan.  ValueError (NoCamera included) with a message, the twin
+    modifier kept), or keep its mesh where the new plan builds the same one
+    (``mesh.adaptive.builds_as``); returns the plan.  ValueError (NoCamera included) with a message, the twin
     unchanged."""
     from . import twin as bump_twin
 
@@ -200,8 +201,15 @@ def replan(twin, scene, frames=None, pixel_size: float | None = None, progress=N
     pixel_size = float(pixel_size if pixel_size is not None else twin.get(PIXEL_SIZE_KEY, 1.0))
     params = bump_twin.teapot_parameters(source.data)
     plan = plan_for(source, lambda: twin.matrix_world, scene, pixel_size, frames, progress)
+    control_points = bump_twin.needs_control_points(bump_twin.shading_of(twin))
+    if mesh_adaptive.builds_as(twin.data, plan, params["parts"], params["size"], control_points):
+        # The same mesh (a still camera, frame after frame): kept, and nothing pushed, so that
+        # the twin is not evaluated again (3.4 M triangles of Rough: 1.2 s rebuilt, 0.5 s evaluated).
+        mesh_adaptive.restamp(twin.data, plan)
+        record(twin, pixel_size, scene, frames)
+        return plan
     mesh = mesh_adaptive.adaptive_mesh(plan, params["parts"], params["size"], name=twin.data.name,
-                                       control_points=bump_twin.needs_control_points(bump_twin.shading_of(twin)))
+                                       control_points=control_points)
     for mat in twin.data.materials:
         mesh.materials.append(mat)
     replace_mesh(twin, mesh)

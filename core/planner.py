@@ -158,6 +158,16 @@ class Plan:
                 "cells": int(len(self.rates)), "saturated_cells": int(self.saturated.sum()),
                 "tolerance_px": float(self.tolerance_px)}
 
+    def same_mesh(self, other: "Plan") -> bool:
+        """Whether ``other`` gives the very same twin mesh: the same patches, cells, rates, edge
+        rates and cuts (its bounds and visibility may differ: they only describe the plan)."""
+        def cuts(plan):
+            return np.ones(len(plan.rates), dtype=np.int64) if plan.diagonals is None else np.asarray(plan.diagonals)
+
+        return (tuple(self.patches) == tuple(other.patches) and self.split == other.split
+                and np.array_equal(self.rates, other.rates) and np.array_equal(self.edge_rates, other.edge_rates)
+                and np.array_equal(cuts(self), cuts(other)))
+
     def topology(self, quads: bool = False):
         """The twin's ``adaptive_topology.AdaptiveTopology`` for this plan (``quads=True``: quads
         kept, as Blender would triangulate them, for comparisons: the twin itself is all

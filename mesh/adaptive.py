@@ -13,7 +13,7 @@ import bpy
 import numpy as np
 
 from ..core import planner
-from . import build, memory
+from . import build, checksum, memory
 
 # Mesh custom property: the plan (``Plan.to_dict()`` as JSON) the mesh was built from.
 PLAN_KEY = "analytic_bump_plan"
@@ -56,6 +56,29 @@ def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Tea
         bpy.data.meshes.remove(mesh)
         raise
     return mesh
+
+
+def builds_as(mesh, plan: planner.Plan, parts, size: float = 1.0, control_points: bool = True) -> bool:
+    """Whether ``mesh`` is already what ``adaptive_mesh(plan, parts, size, control_points=...)``
+    would build (a plan of the same rates, for the same teapot, with the same attributes, its
+    vertices as built): re-planning a twin for a camera that did not move (every frame of a
+    still shot) then keeps its mesh instead of rebuilding it."""
+    stored = stored_plan(mesh)
+    params = mesh.get(build.PARAMETERS_KEY) if stored is not None else None
+    if params is None or not stored.same_mesh(plan):
+        return False
+    if list(params["parts"]) != build.part_names(parts) or float(params["size"]) != float(size):
+        return False
+    if (mesh.attributes.get(build.CONTROL_POINTS[0]) is not None) != bool(control_points):
+        return False
+    # Read now, not through checksum.is_edited's answer of up to a second ago.
+    return mesh.get(checksum.POSITIONS_KEY) == checksum.mesh_checksum(mesh)
+
+
+def restamp(mesh, plan: planner.Plan) -> None:
+    """Store ``plan`` on a mesh that ``builds_as`` it (its bounds and visibility are the new
+    plan's, for the panel)."""
+    mesh[PLAN_KEY] = json.dumps(plan.to_dict())
 
 
 def stored_plan(mesh) -> planner.Plan | None:

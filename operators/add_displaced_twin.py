@@ -100,6 +100,7 @@ class AB_OT_replan_twin(bpy.types.Operator):
             self.report({"ERROR"}, "Select an adaptive displaced twin first")
             return {"CANCELLED"}
         frames = twin_plan.recorded_frames(twin)
+        before = twin.data
         try:
             with cursor_progress.shown(context) as progress:  # over many frames: seconds (a frame change each)
                 plan = twin_plan.replan(twin, context.scene, frames=frames,
@@ -108,6 +109,9 @@ class AB_OT_replan_twin(bpy.types.Operator):
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
         s = plan.summary()
+        if twin.data == before:
+            self.report({"INFO"}, f"{twin.name}: re-planned, the same {s['triangles']:,} triangles (its mesh is kept)")
+            return {"FINISHED"}
         self.report({"INFO"}, f"{twin.name}: re-planned, {s['triangles']:,} triangles, "
                               f"{s['min']}–{s['max']} segments per patch edge")
         return {"FINISHED"}

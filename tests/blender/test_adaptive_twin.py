@@ -276,9 +276,57 @@ def test_camera_move_and_replan_change_the_rates(clean_scene, ab):
     assert after.triangles > 1.5 * before.triangles, (before.summary(), after.summary())
     assert len(evaluated_mesh(twin)[1]) == after.triangles
     assert len([o for o in bpy.data.objects if o.analytic_bump.source == ob]) == 1
+    cam.location = (0.0, -24.0, 9.0)  # back: the second re-plan builds a mesh again
+    bpy.context.view_layer.update()
     assert bpy.ops.analytic_bump.replan_twin() == {"FINISHED"}
+    assert ab.adaptive.stored_plan(twin.data).same_mesh(before)
     assert twin.data.name == ob.data.name + " · Displaced"  # not ".002" after two re-plans
     assert not [m for m in bpy.data.meshes if m.users == 0]
+
+
+def test_replan_keeps_the_mesh_where_the_plan_builds_the_same_one(clean_scene, ab):
+    """A camera that did not move (each frame of a still shot): Re-plan keeps the twin's mesh
+    instead of building it again; a mesh that is not what the plan builds is rebuilt."""
+    add_camera(clean_scene)
+    ob, twin = adaptive_twin(pixel_size=2.0, pattern="WAVES", amplitude=0.02, shading="ANALYTIC")
+    kept = twin.data
+    kept["marker"] = 1
+    bpy.context.view_layer.update()
+    updated = []
+
+    def seen(scene, depsgraph):
+        updated.extend(u.id.name for u in depsgraph.updates if u.is_updated_geometry)
+
+    bpy.app.handlers.depsgraph_update_post.append(seen)
+    try:
+        plan = ab.twin_plan.replan(twin, clean_scene)
+        bpy.context.view_layer.update()
+    finally:
+        bpy.app.handlers.depsgraph_update_post.remove(seen)
+    assert twin.data == kept and "marker" in twin.data
+    assert twin.name not in updated, updated  # not evaluated again (nothing pushed into its modifier)
+    assert ab.twin_plan.out_of_date(twin, clean_scene) == []
+    # Vertices moved by hand (left Edit Mode): rebuilt as planned.
+    twin.data.vertices[0].co.x += 0.1
+    ab.twin_plan.replan(twin, clean_scene)
+    assert "marker" not in twin.data and len(evaluated_mesh(twin)[1]) == plan.triangles
+    # The analytic shading's attributes missing: rebuilt with them.
+    twin.data["marker"] = 1
+    twin.data.attributes.remove(twin.data.attributes[ab.build.CONTROL_POINTS[0]])
+    ab.twin_plan.replan(twin, clean_scene)
+    assert "marker" not in twin.data and twin.data.attributes.get(ab.build.CONTROL_POINTS[0]) is not None
+    # Built for another teapot (its size, or its parts): rebuilt.
+    for key, value in (("size", 2.0), ("parts", ["BODY"])):
+        twin.data["marker"] = 1
+        params = dict(twin.data[ab.build.PARAMETERS_KEY].to_dict(), **{key: value})
+        twin.data[ab.build.PARAMETERS_KEY] = params
+        ab.twin_plan.replan(twin, clean_scene)
+        assert "marker" not in twin.data, key
+    # Another plan: rebuilt.
+    twin.data["marker"] = 1
+    twin[ab.twin_plan.PIXEL_SIZE_KEY] = 1.0
+    assert not ab.twin_plan.replan(twin, clean_scene).same_mesh(plan)
+    assert "marker" not in twin.data
 
 
 def test_the_panel_says_what_changed_since_the_plan(clean_scene, ab):

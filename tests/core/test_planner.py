@@ -122,6 +122,26 @@ def test_union_takes_the_finer_rate_per_cell():
     assert np.array_equal(round_trip.rates, u.rates) and round_trip.triangles == u.triangles
 
 
+def test_same_mesh_compares_what_the_mesh_is_built_from():
+    """Plans of the same rates and cuts build the same mesh whatever their bounds say; a
+    different rate, edge rate or cut does not (``dataclasses.replace`` edits one field)."""
+    import dataclasses
+
+    a = planner.plan(SETTINGS, look_at(elevated(30.0, 10.0, 0.0)), tolerance_px=1.0)
+    nudged = planner.plan(SETTINGS, look_at(elevated(30.0 + 1e-6, 10.0, 0.0)), tolerance_px=1.0)
+    assert not np.array_equal(nudged.bound_px, a.bound_px) and np.array_equal(nudged.rates, a.rates)
+    assert a.same_mesh(nudged) and a.same_mesh(planner.Plan.from_dict(a.to_dict()))
+    rates, edges, cuts = a.rates.copy(), a.edge_rates.copy(), a.diagonals.copy()
+    rates[7, 1] += 1
+    edges[3, 2] += 1
+    cuts[0] = -cuts[0]
+    for changed in (dict(rates=rates), dict(edge_rates=edges), dict(diagonals=cuts), dict(patches=a.patches[::-1])):
+        assert not a.same_mesh(dataclasses.replace(a, **changed)), changed
+    # No cuts recorded (a plan stored before them) means every cell cut +1.
+    ones = dataclasses.replace(a, diagonals=np.ones(len(a.rates), dtype=np.int64))
+    assert ones.same_mesh(dataclasses.replace(a, diagonals=None))
+
+
 def test_features_under_the_tolerance_are_left_to_the_shading():
     """A pattern 100 times finer and lower than the default resolves to far fewer triangles
     than the same pattern tall enough to see: its whole height is under a pixel."""
