@@ -18,6 +18,8 @@ CHANGES = {
     "height": "the height settings changed",
     "teapot": "the teapot's size or parts changed",
 }
+# How the panel says it where an input is gone altogether (the others: as changed).
+GONE = {"camera": "the scene has no camera now"}
 # Floats are compared to within this, relative and absolute: values come back from a JSON custom
 # property exactly (repr round-trips), and matrix_world of an object that did not move is
 # recomputed to the same float32 bits; 1e-6 of a unit is far below anything a plan resolves.
@@ -25,9 +27,10 @@ TOLERANCE = 1e-6
 
 
 def differences(recorded: dict, current: dict) -> list[str]:
-    """The ``CHANGES`` phrases of the inputs in ``recorded`` that ``current`` lacks or holds
-    otherwise (inputs ``recorded`` does not have are not compared: a plan recorded with fewer)."""
-    return [phrase for key, phrase in CHANGES.items()
+    """The ``CHANGES`` phrases of the inputs in ``recorded`` that ``current`` holds otherwise, or
+    lacks (``GONE``'s phrase where it has one); inputs ``recorded`` does not have are not
+    compared (a plan recorded with fewer)."""
+    return [GONE.get(key, phrase) if key not in current else phrase for key, phrase in CHANGES.items()
             if key in recorded and (key not in current or not same(recorded[key], current[key]))]
 
 

@@ -352,7 +352,7 @@ def test_the_panel_says_what_changed_since_the_plan(clean_scene, ab):
     assert bpy.ops.analytic_bump.replan_twin() == {"FINISHED"}
     assert ab.twin_plan.out_of_date(twin, clean_scene) == []
     clean_scene.camera = None
-    assert ab.twin_plan.out_of_date(twin, clean_scene) == ["the camera moved or changed"]
+    assert ab.twin_plan.out_of_date(twin, clean_scene) == ["the scene has no camera now"]
     assert bpy.ops.analytic_bump.add_displaced_twin(resolution_mode="UNIFORM", resolution=4) == {"FINISHED"}
     assert ab.twin_plan.out_of_date(twin, clean_scene) == []  # a uniform twin has no plan to date
 

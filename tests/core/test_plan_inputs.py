@@ -40,7 +40,9 @@ def test_each_input_is_named_when_it_changes_and_in_one_order():
 def test_an_input_gone_counts_as_changed_one_not_recorded_is_not_compared():
     current = dict(RECORD)
     del current["camera"]  # the scene lost its camera
-    assert plan_inputs.differences(RECORD, current) == ["the camera moved or changed"]
+    assert plan_inputs.differences(RECORD, current) == ["the scene has no camera now"]
+    del current["teapot"]  # not a teapot's mesh any more: as changed
+    assert plan_inputs.differences(RECORD, current) == ["the scene has no camera now", "the teapot's size or parts changed"]
     older = {k: v for k, v in RECORD.items() if k != "height"}  # recorded with fewer inputs
     assert plan_inputs.differences(older, {**RECORD, "height": {"pattern": "ROUGH"}}) == []
 
