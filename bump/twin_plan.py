@@ -15,6 +15,7 @@ from ..core import plan_inputs as core_plan_inputs
 from ..core import planner
 from ..mesh import adaptive as mesh_adaptive
 from ..mesh import build as mesh_build
+from ..mesh import checksum
 from . import sync
 
 RESOLUTION_MODES = ("UNIFORM", "ADAPTIVE")
@@ -173,16 +174,21 @@ def recorded_frames(twin) -> list[int] | None:
     return [int(f) for f in frames] if isinstance(frames, list) and frames else None
 
 
-def out_of_date(twin, scene) -> list[str]:
-    """What changed since ``twin``'s plan was made, in words (``core.plan_inputs.CHANGES``):
-    empty when nothing did, or nothing is known (a uniform twin, a twin planned before this
-    was recorded, a twin whose teapot was deleted)."""
+def out_of_date(twin, scene, now: float | None = None) -> list[str]:
+    """What changed since ``twin``'s plan was made, in words (``core.plan_inputs.CHANGES``, and
+    ``EDITED`` where its vertices were moved since it was built: ``mesh.checksum.is_edited``,
+    whose answer may be up to a second old unless ``now`` is given): empty when nothing did, or
+    nothing is known (a uniform twin, a twin planned before this was recorded, a twin whose
+    teapot was deleted)."""
     from . import twin as bump_twin
 
     recorded = recorded_inputs(twin)
     if recorded is None or bump_twin.is_orphan(twin) or twin.analytic_bump.source is None:
         return []
-    return core_plan_inputs.differences(recorded, plan_inputs(twin, scene, recorded.get("frames")))
+    changes = core_plan_inputs.differences(recorded, plan_inputs(twin, scene, recorded.get("frames")))
+    if twin.type == "MESH" and checksum.is_edited(twin.data, now):
+        changes.append(core_plan_inputs.EDITED)
+    return changes
 
 
 def replan(twin, scene, frames=None, pixel_size: float | None = None, progress=None) -> planner.Plan:

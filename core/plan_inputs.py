@@ -20,6 +20,9 @@ CHANGES = {
 }
 # How the panel says it where an input is gone altogether (the others: as changed).
 GONE = {"camera": "the scene has no camera now"}
+# And where the twin's own vertices were moved since it was built (Edit Mode, Apply Scale): the
+# plan's bound no longer holds, and Re-plan builds the mesh again from the patches.
+EDITED = "the twin's mesh was edited (Re-plan builds it again)"
 # Floats are compared to within this, relative and absolute: values come back from a JSON custom
 # property exactly (repr round-trips), and matrix_world of an object that did not move is
 # recomputed to the same float32 bits; 1e-6 of a unit is far below anything a plan resolves.

@@ -6,6 +6,7 @@ traceback) without a camera."""
 from __future__ import annotations
 
 import importlib
+import time
 
 import numpy as np
 import pytest
@@ -19,7 +20,7 @@ from .conftest import addon_modules  # noqa: E402
 def ab(addon):
     return addon_modules(addon, teapot="core.teapot", topo="core.adaptive_topology", planner="core.planner",
                          adaptive="mesh.adaptive", twin_plan="bump.twin_plan", twin="bump.twin",
-                         twin_panel="ui.twin_panel", build="mesh.build")
+                         twin_panel="ui.twin_panel", build="mesh.build", plan_inputs="core.plan_inputs")
 
 
 def add_camera(scene, location=(0.0, -24.0, 9.0), target=(0.0, 0.0, 1.5)):
@@ -351,6 +352,12 @@ def test_the_panel_says_what_changed_since_the_plan(clean_scene, ab):
     bpy.context.view_layer.objects.active = twin
     assert bpy.ops.analytic_bump.replan_twin() == {"FINISHED"}
     assert ab.twin_plan.out_of_date(twin, clean_scene) == []
+    # Its vertices moved by hand (Apply Scale, Edit Mode): named, and Re-plan builds it again.
+    twin.data.vertices[0].co.z += 0.1
+    now = time.monotonic() + 10.0  # past the checksum's cached answer (up to a second old)
+    assert ab.twin_plan.out_of_date(twin, clean_scene, now=now) == [ab.plan_inputs.EDITED]
+    assert bpy.ops.analytic_bump.replan_twin() == {"FINISHED"}
+    assert ab.twin_plan.out_of_date(twin, clean_scene, now=now + 10.0) == []
     clean_scene.camera = None
     assert ab.twin_plan.out_of_date(twin, clean_scene) == ["the scene has no camera now"]
     assert bpy.ops.analytic_bump.add_displaced_twin(resolution_mode="UNIFORM", resolution=4) == {"FINISHED"}
