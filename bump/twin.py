@@ -85,7 +85,7 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     control_points = needs_control_points(shading)
     # Planning over frames costs a frame change each (seconds over a range); the build and the
     # sync that follows then share the rest.
-    planning, building = core_progress.stages(progress, (0.5 if frames else 0.0, 0.95)) if progress else (None, None)
+    planning, building = core_progress.stages(progress, (0.5 if frames else 0.0, 0.95))
     if resolution_mode == "ADAPTIVE":  # planned where the twin is (or will be)
         plan = twin_plan.plan_for(source, placed if twin is None else (lambda: twin.matrix_world),
                                   scene or bpy.context.scene, pixel_size, frames,

@@ -104,8 +104,10 @@ def _check_memory(resolution: int, collapsed, control_points: bool = True) -> in
 
 
 # Where each step of a build ends, as a fraction of the whole (``progress``): the steps' shares
-# of a uniform build at N = 256 (warm, 5.2.4: evaluation 0.29 s, topology 0.22, attributes 0.13,
-# normals 0.01), and of the adaptive twin's (its topology arrays 18 ms, evaluation 30, writes 19).
+# of a uniform build at N = 256 (warm, 5.2.4, without the control points, as a Mesh-shaded twin:
+# evaluation 0.29 s, topology 0.22, attributes 0.13, normals 0.01; the control points add about
+# 0.25 s to attributes), and of the adaptive twin's (its topology arrays 18 ms, evaluation 30,
+# writes 19).
 UNIFORM_STEP_ENDS = (0.45, 0.8, 0.99, 1.0)  # evaluation, topology, attributes, normals
 ADAPTIVE_STEP_ENDS = (0.25, 0.7, 0.85, 0.99, 1.0)  # topology arrays, evaluation, then as above
 
@@ -356,7 +358,7 @@ class _Clock:
     def __init__(self, timings, progress=None, ends=(1.0,)):
         self.timings = timings
         self.last = time.perf_counter()
-        self.steps = core_progress.stages(progress, ends) if progress is not None else []
+        self.steps = core_progress.stages(progress, ends)  # Nones without progress
         self.done = 0
 
     def step_progress(self):
