@@ -89,7 +89,7 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     if resolution_mode == "ADAPTIVE":  # planned where the twin is (or will be)
         plan = twin_plan.plan_for(source, placed if twin is None else (lambda: twin.matrix_world),
                                   scene or bpy.context.scene, pixel_size, frames,
-                                  progress=(lambda done, total: planning(done / total)) if planning else None)
+                                  progress=planning)
         mesh = mesh_adaptive.adaptive_mesh(plan, params["parts"], params["size"], name=source.data.name + TWIN_SUFFIX,
                                            control_points=control_points, progress=building)
     else:

@@ -78,8 +78,8 @@ def plan_for(source, matrix_world, scene, pixel_size: float = 1.0, frames=None, 
     """The plan for a twin of ``source`` placed at ``matrix_world``, seen by the scene camera at
     the render size; with ``frames`` (an iterable of frame numbers) the union of one plan per
     frame, each with that frame's camera, placement and height settings (any may be animated);
-    ``progress(done, total)`` after each frame (each costs a frame change: 50 ms a frame for a
-    Rough twin of 100 k vertices).  The scene's frame is restored."""
+    ``progress(fraction)`` after each frame, as the mesh builders report (each frame costs a
+    frame change: 50 ms a frame for a Rough twin of 100 k vertices).  The scene's frame is restored."""
     from . import twin as bump_twin
 
     params = bump_twin.teapot_parameters(source.data)
@@ -102,7 +102,7 @@ def plan_for(source, matrix_world, scene, pixel_size: float = 1.0, frames=None, 
             scene.frame_set(int(f))
             plans.append(one(planner_camera(scene), sync.height_settings(source)))
             if progress is not None:
-                progress(len(plans), len(frames))
+                progress(len(plans) / len(frames))
     finally:
         scene.frame_set(current[0], subframe=current[1])
     return planner.union(plans)
@@ -211,7 +211,7 @@ def replan(twin, scene, frames=None, pixel_size: float | None = None, progress=N
     if mesh_adaptive.builds_as(twin.data, plan, params["parts"], params["size"], control_points):
         # The same mesh (a still camera, frame after frame): kept, and nothing pushed, so that
         # the twin is not evaluated again (3.4 M triangles of Rough: 1.2 s rebuilt, 0.5 s evaluated).
-        mesh_adaptive.restamp(twin.data, plan)
+        mesh_adaptive.store_plan(twin.data, plan)
         record(twin, pixel_size, scene, frames)
         return plan
     mesh = mesh_adaptive.adaptive_mesh(plan, params["parts"], params["size"], name=twin.data.name,

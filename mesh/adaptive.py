@@ -51,7 +51,7 @@ def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Tea
     try:
         build.write_mesh(mesh, topo, arrays, ids, size, clock, control_points)
         mesh[build.PARAMETERS_KEY] = {"resolution": int(plan.patch_rates().max()), "parts": parts, "size": size}
-        mesh[PLAN_KEY] = json.dumps(plan.to_dict())
+        store_plan(mesh, plan)
     except BaseException:
         bpy.data.meshes.remove(mesh)
         raise
@@ -71,13 +71,12 @@ def builds_as(mesh, plan: planner.Plan, parts, size: float = 1.0, control_points
         return False
     if (mesh.attributes.get(build.CONTROL_POINTS[0]) is not None) != bool(control_points):
         return False
-    # Read now, not through checksum.is_edited's answer of up to a second ago.
-    return mesh.get(checksum.POSITIONS_KEY) == checksum.mesh_checksum(mesh)
+    return checksum.edited_now(mesh) is False  # not is_edited's answer of up to a second ago
 
 
-def restamp(mesh, plan: planner.Plan) -> None:
-    """Store ``plan`` on a mesh that ``builds_as`` it (its bounds and visibility are the new
-    plan's, for the panel)."""
+def store_plan(mesh, plan: planner.Plan) -> None:
+    """Store ``plan`` on the mesh built from it, or on one that ``builds_as`` it (then its
+    bounds and visibility are the new plan's, for the panel)."""
     mesh[PLAN_KEY] = json.dumps(plan.to_dict())
 
 

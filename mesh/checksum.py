@@ -34,6 +34,14 @@ def mesh_checksum(mesh) -> str:
     return positions_checksum(flat)
 
 
+def edited_now(mesh) -> bool | None:
+    """``is_edited`` without its cache: every position read now."""
+    stored = mesh.get(POSITIONS_KEY)
+    if not isinstance(stored, str):
+        return None
+    return mesh_checksum(mesh) != stored
+
+
 def is_edited(mesh, now: float | None = None) -> bool | None:
     """True if the vertices moved since the build, False if not, None if the mesh has no stored
     checksum (not built by the add-on, or before this check existed)."""
@@ -45,7 +53,7 @@ def is_edited(mesh, now: float | None = None) -> bool | None:
     hit = _cache.get(key)
     if hit is not None and hit[1] == stored and now - hit[0] < REFRESH_S:
         return hit[2]
-    edited = mesh_checksum(mesh) != stored
+    edited = edited_now(mesh)
     _cache[key] = (now, stored, edited)
     if len(_cache) > 64:  # meshes come and go; keep the newest answers only
         for old in sorted(_cache, key=lambda k: _cache[k][0])[:32]:

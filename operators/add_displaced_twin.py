@@ -103,8 +103,7 @@ class AB_OT_replan_twin(bpy.types.Operator):
         before = twin.data
         try:
             with cursor_progress.shown(context) as progress:  # over many frames: seconds (a frame change each)
-                plan = twin_plan.replan(twin, context.scene, frames=frames,
-                                        progress=lambda done, total: progress(done / total))
+                plan = twin_plan.replan(twin, context.scene, frames=frames, progress=progress)
         except (ValueError, MemoryError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}

@@ -9,8 +9,8 @@ grids and their float32 copies), topology (index arrays; positions, edges, corne
 the mesh), attributes (UV map, named attributes), normals (custom normals, smooth shading) --
 and their sum ("build"); "first": the first build at that resolution in the process (the
 warm-up: a user's first teapot or twin of that size, before the allocator holds the pages it
-needs; see "huge pages" in the header line and the README's Mesh build); then the whole ``mesh.primitive_bezier_teapot_add`` call as a script
-makes it ("operator": build, object, placement) with vertices per second through it, and as the
+needs; see "huge pages" in the header line and the README's Mesh build); then the whole
+``mesh.primitive_bezier_teapot_add`` call as a script makes it ("operator": build, object, placement) with vertices per second through it, and as the
 Add menu makes it ("+undo": with the undo push, which writes the undo step).  Times in ms.
 """
 
@@ -102,7 +102,8 @@ def main(argv=None) -> int:
         target = TARGETS_MS.get(n)
         verdict = "" if target is None else f"{'ok' if op * 1e3 <= target else 'SLOW'} <={target:g}"
         cells = [f"{n:>10}", f"{verts:>10,}"] + [f"{1e3 * med[k]:>10.1f}" for k in (*STEPS, "build")]
-        cells += [f"{1e3 * first:>10.1f}", f"{1e3 * op:>10.1f}", f"{verts / op / 1e6:>10.2f}", f"{1e3 * undo:>10.1f}", f"{verdict:>10}"]
+        cells += [f"{1e3 * first:>10.1f}", f"{1e3 * op:>10.1f}", f"{verts / op / 1e6:>10.2f}", f"{1e3 * undo:>10.1f}",
+                  f"{verdict:>10}"]
         print(" ".join(cells), flush=True)
     print(f"load after: {_load()}")
     return 0

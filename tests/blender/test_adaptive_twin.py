@@ -394,8 +394,8 @@ def test_frame_range_plans_the_union(clean_scene, ab):
         clean_scene.frame_set(f)
         plans.append(ab.twin_plan.replan(twin, clean_scene))
     reported = []
-    union = ab.twin_plan.replan(twin, clean_scene, frames=range(1, 4), progress=lambda *a: reported.append(a))
-    assert reported == [(1, 3), (2, 3), (3, 3)]  # the Re-plan button shows it on the cursor
+    union = ab.twin_plan.replan(twin, clean_scene, frames=range(1, 4), progress=reported.append)
+    assert reported == [1 / 3, 2 / 3, 1.0]  # the Re-plan button shows it on the cursor
     assert (union.rates >= np.maximum(plans[0].rates, plans[1].rates)).all()
     assert union.triangles > 1.2 * max(p.triangles for p in plans), [p.triangles for p in (*plans, union)]
     assert clean_scene.frame_current == 3  # restored
