@@ -23,6 +23,9 @@ The A_ab are bounded per cell from
   measured once per pattern and settings (``pattern_bounds``, per component) and composed with
   L, the pole fade and the amplitude: |h_uu| <= |A| sum |l_ui l_uj| max |hess_ij d~| and so on,
   l_u, l_v the columns of L;
+* the displaced surface: p^_a = p_a + h_a n + h n_a and p^_ab - h_ab n = p_ab + h_a n_b + h_b n_a
+  + h n_ab, each term bounded by its sampled norm (``displaced_derivative_bounds``; n_ab is not
+  n_a n_b: on the teapot's rim, spout tip and foot it is up to 30 times larger);
 * the projection: |X_ab| <= |D pi| |T| |p^_ab - h_ab n| + |D pi T n| |h_ab| + |D^2 pi| |T|^2 |p^_a| |p^_b|
   (the displacement along n is foreshortened by |D pi T n|: to nothing where the surface faces
   the camera, not at all at a silhouette), with the perspective |D pi| = f/z sqrt(1 + r^2), |D^2 pi| <= 2 f/z^2 sqrt(1 + r^2), r = |(x, y)|/z.
@@ -39,9 +42,11 @@ actually there (for Waves across the diagonal, the interpolation error along +u+
 that along the crests).
 
 Cells with no sample in the frame (with a margin of the samples' own spacing) or facing away
-are planned for ``offscreen_scale`` times the tolerance, with a distance-based pixel size
-(f / distance, as Cycles dices off-screen geometry), never below the minimum rate: they still
-cast shadows and show in reflections.  Rates above ``max_rate`` are clamped (reported in
+(even with the displaced normal tilted as far as it can be: ``displaced_tilt``; a height beyond
+the curvature radius folds the surface over, and it may then face any way) are planned for
+``offscreen_scale`` times the tolerance, with a distance-based pixel size (f / distance, as
+Cycles dices off-screen geometry), never below the minimum rate: they still cast shadows and
+show in reflections.  Rates above ``max_rate`` are clamped (reported in
 ``saturated``).  The total is capped before anything is built (``PlanTooLarge``).
 """
 
@@ -353,8 +358,9 @@ def cell_collapsed(patches, split: int) -> tuple:
 
 @functools.lru_cache(maxsize=8)
 def _cell_samples(patches: tuple, split: int, samples: int):
-    """Per cell, samples x samples interior points: p, |p_a|, |p_ab|, n, |n_a| (object space,
-    size 1, derivatives in patch parameters)."""
+    """Per cell, samples x samples interior points: p, |p_a|, |p_ab|, n, |n_a|, |n_ab|, the
+    largest |principal curvature| and sin of the angle between p_u and p_v (object space, size 1,
+    derivatives in patch parameters)."""
     t = (np.arange(samples) + 0.5) / samples  # interior: no sample exactly on a pole
     tu, tv = np.meshgrid(t, t)
     cell_patch, origin, scale = cells(patches, split)
@@ -363,22 +369,70 @@ def _cell_samples(patches: tuple, split: int, samples: int):
     v = (origin[:, None, 1] + scale * tv.ravel()[None, :]).ravel()
     d = teapot.evaluate_points(k, u, v)
     h = NORMAL_STEP
-    nu = (teapot.evaluate_points(k, u + h, v)["normal"] - teapot.evaluate_points(k, u - h, v)["normal"]) / (2 * h)
-    nv = (teapot.evaluate_points(k, u, v + h)["normal"] - teapot.evaluate_points(k, u, v - h)["normal"]) / (2 * h)
+
+    def n(du, dv):  # the unit normal a step (du, dv) away, in steps of NORMAL_STEP
+        return teapot.evaluate_points(k, u + du * h, v + dv * h)["normal"]
+
+    n0, east, west, north, south = n(0, 0), n(1, 0), n(-1, 0), n(0, 1), n(0, -1)
+    # Central differences; the second ones lose ~4 eps / h^2 ~ 1e-7 to rounding (|n| = 1).
+    nu, nv = (east - west) / (2 * h), (north - south) / (2 * h)
+    nuu, nvv = (east - 2 * n0 + west) / h ** 2, (north - 2 * n0 + south) / h ** 2
+    nuv = (n(1, 1) - n(1, -1) - n(-1, 1) + n(-1, -1)) / (4 * h * h)
     shape = (len(cell_patch), samples * samples)
 
     def norm(a):
         return np.linalg.norm(a, axis=-1).reshape(shape)
 
+    # The largest |principal curvature| (the shape operator's norm), from the fundamental forms,
+    # and sin of the angle between p_u and p_v: the displaced normal's tilt (``plan``) needs both.
+    pu, pv, nrm = d["dp_du"], d["dp_dv"], d["normal"]
+
+    def dot(a, b):
+        return np.einsum("...i,...i->...", a, b)
+
+    E, F, G = dot(pu, pu), dot(pu, pv), dot(pv, pv)
+    gram = np.maximum(E * G - F * F, 1e-300)
+    L, M, N = dot(d["d2p_du2"], nrm), dot(d["d2p_dudv"], nrm), dot(d["d2p_dv2"], nrm)
+    mean = (E * N - 2 * F * M + G * L) / (2 * gram)
+    gauss = (L * N - M * M) / gram
+    kappa = np.abs(mean) + np.sqrt(np.maximum(mean * mean - gauss, 0.0))
+    sin_uv = np.sqrt(gram / np.maximum(E * G, 1e-300))
+
     out = {"position": d["position"].reshape(shape + (3,)), "normal": d["normal"].reshape(shape + (3,)),
            "pu": norm(d["dp_du"]), "pv": norm(d["dp_dv"]), "puu": norm(d["d2p_du2"]), "puv": norm(d["d2p_dudv"]),
-           "pvv": norm(d["d2p_dv2"]), "nu": norm(nu), "nv": norm(nv)}
+           "pvv": norm(d["d2p_dv2"]), "nu": norm(nu), "nv": norm(nv), "nuu": norm(nuu), "nuv": norm(nuv),
+           "nvv": norm(nvv), "kappa": kappa.reshape(shape), "sin_uv": sin_uv.reshape(shape)}
     for a in out.values():
         a.setflags(write=False)
     return out
 
 
 # -- the planner -------------------------------------------------------------------------------
+
+def displaced_derivative_bounds(s: dict, hmax, hu, hv):
+    """Bounds at ``_cell_samples``' points ``s`` on |p^_u|, |p^_v| and on |p^_ab - h_ab n| (the
+    rest of p^_ab, whose h_ab n term ``plan`` projects along n apart), for p^ = p + h n with
+    |h| <= hmax, |h_u| <= hu, |h_v| <= hv: p^_a = p_a + h_a n + h n_a and
+    p^_ab - h_ab n = p_ab + h_a n_b + h_b n_a + h n_ab.  (Pu, Pv, Ruu, Ruv, Rvv)."""
+    Pu = s["pu"] + hu + hmax * s["nu"]
+    Pv = s["pv"] + hv + hmax * s["nv"]
+    Ruu = s["puu"] + 2 * hu * s["nu"] + hmax * s["nuu"]
+    Ruv = s["puv"] + hu * s["nv"] + hv * s["nu"] + hmax * s["nuv"]
+    Rvv = s["pvv"] + 2 * hv * s["nv"] + hmax * s["nvv"]
+    return Pu, Pv, Ruu, Ruv, Rvv
+
+
+def displaced_tilt(s: dict, hmax, hu, hv) -> np.ndarray:
+    """At ``_cell_samples``' points ``s``, a bound (radians) on the angle between n and the
+    normal of p^ = p + h n (|h| <= hmax, |h_u| <= hu, |h_v| <= hv).  The displaced tangents are
+    p^_a = (I - h S) p_a + h_a n (S the shape operator, |S| <= kappa), so the angle is at most
+        atan((1 + k) / (1 - k)^2 (|h_u| / |p_u| + |h_v| / |p_v|) / sin phi),  k = max |h| kappa,
+    phi the angle between p_u and p_v; where k >= 1 (a height beyond the curvature radius) the
+    displaced surface may fold over and face any way: pi."""
+    k = hmax * s["kappa"]
+    slope = (hu / np.maximum(s["pu"], 1e-12) + hv / np.maximum(s["pv"], 1e-12)) / np.maximum(s["sin_uv"], 1e-12)
+    return np.where(k < 1, np.arctan((1 + k) / np.maximum(1 - k, 1e-12) ** 2 * slope), np.pi)
+
 
 def _solve(A_uu, A_uv, A_vv, tol):
     """Smallest n_u n_v (real) with 1/8 (A_uu/n_u^2 + 2 A_uv/(n_u n_v) + A_vv/n_v^2) <= tol:
@@ -456,12 +510,7 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     huu = (hb["uu"] + 2 * hb["u"] * wu + amp * D * wuu)[:, None]
     huv = (hb["uv"] + hb["u"] * wv + hb["v"] * wu + amp * D * wuv)[:, None]
     hvv = (hb["vv"] + 2 * hb["v"] * wv + amp * D * wvv)[:, None]
-    # |p^_a| bounds, and |p^_ab| less its h_ab n term (which is projected along n, below).
-    Pu = s["pu"] + hu + hmax * s["nu"]
-    Pv = s["pv"] + hv + hmax * s["nv"]
-    Ruu = s["puu"] + 2 * hu * s["nu"] + hmax * s["nu"] ** 2
-    Ruv = s["puv"] + hu * s["nv"] + hv * s["nu"] + hmax * s["nu"] * s["nv"]
-    Rvv = s["pvv"] + 2 * hv * s["nv"] + hmax * s["nv"] ** 2
+    Pu, Pv, Ruu, Ruv, Rvv = displaced_derivative_bounds(s, hmax, hu, hv)
     Huu, Huv, Hvv = (np.broadcast_to(x, Pu.shape) for x in (huu, huv, hvv))
 
     # Where the samples are on screen.
@@ -476,9 +525,9 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
         to_cam = camera.position() - world
         dist = np.linalg.norm(to_cam, axis=-1)
         to_cam = to_cam / np.maximum(dist, 1e-300)[..., None]
-    # The displaced surface's normal tilts from n by up to atan(|h_u|/|p_u| + |h_v|/|p_v|): a
-    # sample counts as facing the camera if some tilt that large (plus a margin) turns it so.
-    tilt = np.arctan((hu / np.maximum(s["pu"], 1e-12) + hv / np.maximum(s["pv"], 1e-12)))
+    # A sample counts as facing the camera if some tilt of the normal as large as the displaced
+    # surface's can be (plus a margin) turns it so.
+    tilt = displaced_tilt(s, hmax, hu, hv)
     facing = np.einsum("...i,...i->...", normal_w, to_cam) > -np.sin(np.minimum(tilt + FRONT_MARGIN, np.pi / 2))
     near = max(float(camera.clip_start), 1e-9)
     # Frame margin: the samples' own spacing on screen (a patch peeking in between samples).

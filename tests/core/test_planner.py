@@ -226,3 +226,112 @@ def test_error_triangles_flip_folded_quads_as_blender_does():
     assert tuple(sorted((b, c, d))) in got and tuple(sorted((b, d, a))) in got
     assert tuple(sorted((a, b, c))) not in got
     assert len(got) == len(plain)
+
+
+# p^ = p + h n for closed-form heights h(u, v) on every patch: (h, h_u, h_v, h_uu, h_uv, h_vv) at
+# (u, v), and the bounds the planner would be given (max |h|, max |h_u|, max |h_v|).
+def _offset(u, v):  # a constant height: the offset surface, folded where 0.2 exceeds the curvature radius
+    zero = np.zeros_like(u)
+    return (np.full_like(u, 0.2),) + (zero,) * 5
+
+
+def _ridges(u, v):  # a = 0.05, ridges along u + v, three per patch edge
+    a, w = 0.05, 6 * np.pi
+    s, c = np.sin(w * (u + v)), np.cos(w * (u + v))
+    return a * s, a * w * c, a * w * c, -a * w * w * s, -a * w * w * s, -a * w * w * s
+
+
+def _fine(sign):  # low and steep (a = 0.002, 30 per patch edge) along u + v or u - v
+    def fn(u, v):
+        a, w = 0.002, 60 * np.pi
+        s, c = np.sin(w * (u + sign * v)), np.cos(w * (u + sign * v))
+        return a * s, a * w * c, sign * a * w * c, -a * w * w * s, -sign * a * w * w * s, -a * w * w * s
+    return fn, (0.002, 0.002 * 60 * np.pi, 0.002 * 60 * np.pi)
+
+
+HEIGHTS = {"offset": (_offset, (0.2, 0.0, 0.0)), "ridges": (_ridges, (0.05, 0.05 * 6 * np.pi, 0.05 * 6 * np.pi)),
+           "fine_plus": _fine(1), "fine_minus": _fine(-1)}
+
+
+def _displaced_at_samples(height_fn, step=1e-4):
+    """At the planner's cell samples: n, and p^ = p + h n's first and second derivatives by
+    central differences of p^ itself (teapot.evaluate_points and h; nothing of the planner's)."""
+    from analytic_bump.core import teapot
+
+    S, n = planner.SPLIT, planner.SAMPLES
+    t = (np.arange(n) + 0.5) / n
+    tu, tv = np.meshgrid(t, t)
+    cell_patch, origin, scale = planner.cells(tuple(range(32)), S)
+    k = np.repeat(cell_patch, n * n)
+    u = (origin[:, None, 0] + scale * tu.ravel()[None, :]).ravel()
+    v = (origin[:, None, 1] + scale * tv.ravel()[None, :]).ravel()
+
+    def p_hat(a, b):
+        d = teapot.evaluate_points(k, u + a * step, v + b * step)
+        return d["position"] + height_fn(u + a * step, v + b * step)[0][:, None] * d["normal"]
+
+    c = p_hat(0, 0)
+    e, w_, nn, s_ = p_hat(1, 0), p_hat(-1, 0), p_hat(0, 1), p_hat(0, -1)
+    out = {"u": (e - w_) / (2 * step), "v": (nn - s_) / (2 * step), "uu": (e - 2 * c + w_) / step ** 2,
+           "vv": (nn - 2 * c + s_) / step ** 2,
+           "uv": (p_hat(1, 1) - p_hat(1, -1) - p_hat(-1, 1) + p_hat(-1, -1)) / (4 * step * step)}
+    normal = teapot.evaluate_points(k, u, v)["normal"]
+    shape = (len(cell_patch), n * n)
+    return out, normal, height_fn(u, v), shape
+
+
+@pytest.mark.parametrize("name", list(HEIGHTS))
+def test_displaced_derivative_bounds_hold_at_the_samples(name):
+    """|p^_a| <= P_a and |p^_ab - h_ab n| <= R_ab at every sample, p^'s derivatives by finite
+    differences.  (The h n_ab term: n_ab is up to 30 times |n_a| |n_b| on the teapot, at its rim,
+    spout tip and foot, where the curvature changes fastest.)"""
+    fn, (hmax, hu, hv) = HEIGHTS[name]
+    d, normal, h, shape = _displaced_at_samples(fn)
+    Pu, Pv, Ruu, Ruv, Rvv = planner.displaced_derivative_bounds(
+        planner._cell_samples(tuple(range(32)), planner.SPLIT, planner.SAMPLES), hmax, hu, hv)
+    _, _, _, huu, huv, hvv = h
+    rest = {"uu": d["uu"] - huu[:, None] * normal, "uv": d["uv"] - huv[:, None] * normal,
+            "vv": d["vv"] - hvv[:, None] * normal}
+    # Finite differences err by ~1e-7 here (step 1e-4); the bounds' own slack is far larger.
+    for got, bound in ((d["u"], Pu), (d["v"], Pv), (rest["uu"], Ruu), (rest["uv"], Ruv), (rest["vv"], Rvv)):
+        assert (np.linalg.norm(got, axis=-1).reshape(shape) <= bound * (1 + 1e-6) + 1e-6).all()
+
+
+@pytest.mark.parametrize("name", list(HEIGHTS))
+def test_the_displaced_normals_tilt_stays_within_its_bound(name):
+    """The angle between n and p^_u x p^_v (finite differences) is at most displaced_tilt: the
+    planner's test of which cells may face the camera."""
+    fn, (hmax, hu, hv) = HEIGHTS[name]
+    d, normal, _, shape = _displaced_at_samples(fn)
+    tilt = planner.displaced_tilt(planner._cell_samples(tuple(range(32)), planner.SPLIT, planner.SAMPLES),
+                                  hmax, hu, hv)
+    m = np.cross(d["u"], d["v"])
+    cos = np.einsum("ti,ti->t", m, normal) / np.linalg.norm(m, axis=-1)
+    angle = np.arccos(np.clip(cos, -1.0, 1.0)).reshape(shape)
+    # Finite differences err by up to 7e-6 rad where the tangents nearly vanish (k -> 1).
+    assert (angle <= tilt + 1e-4).all()
+    # Turned inside out (facing away from n): only where the height exceeds the curvature
+    # radius, which the bound calls pi (measured: 666 samples of the offset, 309 of the ridges,
+    # at the rim, spout tip and foot; none of the low fine ridges).
+    folded = angle > np.pi / 2
+    assert (tilt[folded] == np.pi).all()
+    assert folded.any() == (name in ("offset", "ridges"))
+
+
+@pytest.mark.parametrize("camera", ["front", "ortho"])
+def test_a_height_beyond_the_curvature_radius_is_planned_where_it_shows(camera):
+    """A constant height of 0.2 (an offset surface) is wider than the teapot's tightest curves
+    (rim, spout tip, the body's foot): the offset folds over there and faces the camera where the
+    teapot itself faces away.  Every sample the measurement sees lies in a cell the plan calls
+    visible, within the tolerance.  Measured (0.5 px, 20,000 triangles): max 0.30 px front,
+    0.35 ortho; with the normal's tilt bounded by the pattern's slopes alone, cells under the
+    body's foot were planned as hidden, at 4x the tolerance, and erred by up to 1.07 px."""
+    offset = height.HeightSettings(pattern="EXPRESSION", expression="1", amplitude=0.2)
+    cam, tol = CAMERAS[camera], 0.5
+    plan = planner.plan(offset, cam, tolerance_px=tol)
+    err, patch, uv = twin_error.screen_errors(offset, cam, plan.topology(), plan.patches, max_triangles=20000,
+                                              where=True)
+    assert len(err) > 1000
+    cells = cell_of(plan, patch, uv)
+    assert plan.visible[cells].all()
+    assert err.max() <= tol, err.max()
