@@ -41,6 +41,18 @@ def test_a_non_integer_matrix_opens_more_seams():
     closed = seams.seam_report(height.HeightSettings(pattern="ROUGH", matrix=(1, 0, 0, 1)))
     opened = seams.seam_report(height.HeightSettings(pattern="ROUGH", matrix=(1.5, 0, 0, 1)))
     assert opened.open_seams(1e-6) > closed.open_seams(1e-6)
+    # Worst first, and the largest jump is the worst seam's.
+    jumps = [s.max_jump for s in opened.seams]
+    assert jumps == sorted(jumps, reverse=True) and len(set(jumps)) > 1
+    assert opened.max_seam_jump == max(jumps) == opened.worst.max_jump
+
+
+def test_the_largest_jump_is_the_worst_seams():
+    """(The teapot's symmetry makes the first seams of a report tie, so a report of two.)"""
+    a, b = seams.SeamJump(4, "u1", 5, "u0", 0.3), seams.SeamJump(0, "v1", 4, "v0", 0.1)
+    report = seams.SeamReport((a, b), 0.0, 0.0, 0.01)
+    assert report.max_seam_jump == 0.3 and report.worst is a
+    assert seams.SeamReport((), 0.0, 0.0, 0.01).max_seam_jump == 0.0
 
 
 def test_jumps_scale_with_the_amplitude():
