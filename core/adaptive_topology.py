@@ -29,8 +29,8 @@ crests errs less).  A quad is stored from corner 0 and cut along corner 0 to 2: 
 (i+1, j), so they split along -u+v.  By default (``quads=False``) every quad is written as its
 two triangles along that cut.  As quads, Blender (and so Cycles) would cut them there too,
 except where the displaced quad folds (its two halves facing opposite ways), which Blender cuts
-along 1-3: where p + h n folds over itself that undoes the planned cut (the issue's scene: 4,399
-of 76,981 quads, and the twin's p99 screen error 0.322 px against 0.158 px as triangles).
+along 1-3: where p + h n folds over itself that undoes the planned cut (the issue's scene: 4,393
+of 77,038 quads, and the twin's p99 screen error 0.322 px against 0.158 px as triangles).
 ``quads=True`` keeps them (a uniform twin's as Blender triangulates it, for comparisons).
 
 Local vertex order: boundary loop, then inner grid row by row (u fastest); patches follow
