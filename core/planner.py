@@ -286,6 +286,24 @@ def height_bounds(settings: height.HeightSettings, size: float = 1.0) -> dict:
             "uv": amp * second(lu, lv), "vv": amp * second(lv, lv)}
 
 
+def faded_height_bounds(settings: height.HeightSettings, pole_axes, size: float = 1.0) -> dict:
+    """``height_bounds`` with the pole fade, per entry of ``pole_axes`` (``teapot.pole_axis``
+    of a patch): h = w d with w the fade (a smoothstep of width ``pole_fade`` along the axis:
+    |w'| <= 1.5 / fade, |w''| <= 6 / fade^2, 0 <= w <= 1), bounded by the product rule.  Keys as
+    height_bounds', each an array over the axes ('h' a float)."""
+    hb = height_bounds(settings, size)
+    amp_d = abs(float(settings.amplitude)) / float(size) * pattern_bounds(settings)["d"]
+    fade = float(settings.pole_fade)
+    axes = np.asarray(pole_axes, dtype=np.float64).reshape(-1, 3)[:, :2]
+    w1, w2 = (1.5 / fade, 6.0 / fade ** 2) if fade > 0 else (0.0, 0.0)
+    wu, wv = np.abs(axes[:, 0]) * w1, np.abs(axes[:, 1]) * w1
+    wuu, wuv, wvv = axes[:, 0] ** 2 * w2, np.abs(axes[:, 0] * axes[:, 1]) * w2, axes[:, 1] ** 2 * w2
+    return {"h": hb["h"], "u": hb["u"] + amp_d * wu, "v": hb["v"] + amp_d * wv,
+            "uu": hb["uu"] + 2 * hb["u"] * wu + amp_d * wuu,
+            "uv": hb["uv"] + hb["u"] * wv + hb["v"] * wu + amp_d * wuv,
+            "vv": hb["vv"] + 2 * hb["v"] * wv + amp_d * wvv}
+
+
 def diagonals(settings: height.HeightSettings, rates) -> np.ndarray:
     """Per cell +1 or -1: the diagonal (see ``adaptive_topology``) a cell of interior ``rates``
     (C, 2) should split its quads along.  Along a cell diagonal (1/n_u, +-1/n_v) the pattern
@@ -494,22 +512,13 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     s = _cell_samples(patches, split, SAMPLES)
     cell_patch, _, _ = cells(patches, split)
     max_rate = max(adaptive_topology.MIN_RATE, int(max_rate) // split)
-    hb = height_bounds(settings, size)
     pb = pattern_bounds(settings)
-    amp, D = abs(float(settings.amplitude)) / float(size), pb["d"]
+    amp = abs(float(settings.amplitude)) / float(size)
     fade = float(settings.pole_fade)
-    axes = np.array([teapot.pole_axis(k)[:2] for k in patches])[cell_patch]  # (C, 2)
-    # The pole fade w (a smoothstep of width ``fade``): |w'| <= 1.5 / fade, |w''| <= 6 / fade^2.
-    w1, w2 = (1.5 / fade, 6.0 / fade ** 2) if fade > 0 else (0.0, 0.0)
-    wu, wv = np.abs(axes[:, 0]) * w1, np.abs(axes[:, 1]) * w1
-    wuu, wuv, wvv = axes[:, 0] ** 2 * w2, np.abs(axes[:, 0] * axes[:, 1]) * w2, axes[:, 1] ** 2 * w2
-    hmax = hb["h"]
-    # h = amplitude w d: product rule on the bounds, per patch (broadcast over samples).
-    hu = (hb["u"] + amp * D * wu)[:, None]
-    hv = (hb["v"] + amp * D * wv)[:, None]
-    huu = (hb["uu"] + 2 * hb["u"] * wu + amp * D * wuu)[:, None]
-    huv = (hb["uv"] + hb["u"] * wv + hb["v"] * wu + amp * D * wuv)[:, None]
-    hvv = (hb["vv"] + 2 * hb["v"] * wv + amp * D * wvv)[:, None]
+    # h's bounds per cell (broadcast over samples).
+    faded = faded_height_bounds(settings, [teapot.pole_axis(k) for k in np.asarray(patches)[cell_patch]], size)
+    hmax = faded["h"]
+    hu, hv, huu, huv, hvv = (faded[key][:, None] for key in ("u", "v", "uu", "uv", "vv"))
     Pu, Pv, Ruu, Ruv, Rvv = displaced_derivative_bounds(s, hmax, hu, hv)
     Huu, Huv, Hvv = (np.broadcast_to(x, Pu.shape) for x in (huu, huv, hvv))
 

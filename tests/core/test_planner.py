@@ -335,3 +335,43 @@ def test_a_height_beyond_the_curvature_radius_is_planned_where_it_shows(camera):
     cells = cell_of(plan, patch, uv)
     assert plan.visible[cells].all()
     assert err.max() <= tol, err.max()
+
+
+@pytest.mark.parametrize("pattern", ["constant", "waves"])
+def test_the_faded_heights_bounds_hold_in_every_cell(pattern):
+    """|h|, |h_a|, |h_ab| <= faded_height_bounds at 13 x 13 points of every cell, h = w d with
+    the pole fade w (width 0.1) at the lid's knob and the bottom's centre; the derivatives by
+    central differences of height.evaluate's gradient.  A constant d makes the bound tight where
+    the fade bends most (h_vv = amplitude w'', up to 6 / 0.1^2: measured 0.93 of the bound, h_v
+    0.95, the pattern margin's 1/1.05); Waves: 0.95 for each (its own slopes and bends peak away
+    from the poles; the product rule's cross terms are not reached)."""
+    from analytic_bump.core import teapot
+
+    settings = height.HeightSettings(pattern="EXPRESSION", expression="1", amplitude=0.02, pole_fade=0.1) \
+        if pattern == "constant" else height.HeightSettings(pattern="WAVES", amplitude=0.02, pole_fade=0.1,
+                                                             params={"waves_x": 1.0, "waves_y": 1.0})
+    t = np.concatenate([np.linspace(0.0, 1.0, 11), [0.004, 0.996]])  # and next to the poles, where w'' peaks
+    n = len(t)
+    tu, tv = np.meshgrid(t, t)
+    cell_patch, origin, scale = planner.cells(tuple(range(32)), planner.SPLIT)
+    uv = np.stack([(origin[:, None, 0] + scale * tu.ravel()).ravel(), (origin[:, None, 1] + scale * tv.ravel()).ravel()],
+                  axis=-1)
+    axes = np.array([teapot.pole_axis(int(k)) for k in cell_patch])
+    pole = np.repeat(axes, n * n, axis=0)
+    step = 1e-6
+    h, gu, gv = height.evaluate(settings, uv, pole)
+    _, gu_e, gv_e = height.evaluate(settings, uv + (step, 0.0), pole)
+    _, gu_w, gv_w = height.evaluate(settings, uv - (step, 0.0), pole)
+    _, gu_n, gv_n = height.evaluate(settings, uv + (0.0, step), pole)
+    _, gu_s, gv_s = height.evaluate(settings, uv - (0.0, step), pole)
+    got = {"h": h, "u": gu, "v": gv, "uu": (gu_e - gu_w) / (2 * step), "vv": (gv_n - gv_s) / (2 * step),
+           "uv": (gu_n - gu_s) / (2 * step)}
+    bound = planner.faded_height_bounds(settings, axes)
+    ratio = {}
+    for key, values in got.items():
+        b = np.broadcast_to(np.asarray(bound[key], dtype=np.float64).reshape(-1, 1), (len(cell_patch), n * n))
+        ok = np.isfinite(values).reshape(b.shape)  # (a step past the patch's edge may leave B)
+        ratio[key] = float((np.abs(values).reshape(b.shape)[ok] / np.maximum(b[ok], 1e-300)).max())
+        assert ratio[key] <= 1 + 1e-4, (key, ratio[key])
+    if pattern == "constant":
+        assert ratio["vv"] > 0.9 and ratio["v"] > 0.9  # the fade's own bends, nearly reached
