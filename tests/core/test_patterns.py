@@ -233,6 +233,15 @@ def test_scales_cover_the_plane(radius):
     assert np.mean(v <= 1e-6) < 2e-3 and v.min() >= 0.0
 
 
+def test_scratch_directions_are_every_primitive_direction_once():
+    """One of each +- pair of integer directions with gcd 1 and |p|, |q| <= 4, enumerated here
+    from scratch: 24 pairs (of the 48 primitive vectors in [-4, 4]^2)."""
+    dirs = patterns._primitive_directions()
+    vectors = {(p, q) for p in range(-4, 5) for q in range(-4, 5) if math.gcd(p, q) == 1}
+    assert len(vectors) == 48 and len(dirs) == 24 == len(set(dirs))
+    assert {d for d in dirs} | {(-p, -q) for p, q in dirs} == vectors
+
+
 def test_scratch_construction():
     for p_, q in patterns._primitive_directions():
         a, b = patterns._bezout(p_, q)
