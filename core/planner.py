@@ -70,6 +70,8 @@ SAMPLES = 5
 # measured screen error stays within 0.71 of the tolerance on tests/core/test_planner.py's
 # cameras (max 1.42 px at 2 px, inside the pot's bounding box).
 SAMPLE_MARGIN = 1.1
+# Points per cell edge for the cell's largest curvature (edges included: creases peak there).
+CURVATURE_SAMPLES = 9
 # Finite-difference step (parameter units) for the normal's derivatives n_u, n_v.
 NORMAL_STEP = 1e-4
 # Pattern statistics: samples per side of B, and the margin on their maxima.  The Hessian is
@@ -376,9 +378,9 @@ def cell_collapsed(patches, split: int) -> tuple:
 
 @functools.lru_cache(maxsize=8)
 def _cell_samples(patches: tuple, split: int, samples: int):
-    """Per cell, samples x samples interior points: p, |p_a|, |p_ab|, n, |n_a|, |n_ab|, the
-    largest |principal curvature| and sin of the angle between p_u and p_v (object space, size 1,
-    derivatives in patch parameters)."""
+    """Per cell, samples x samples interior points: p, |p_a|, |p_ab|, n, |n_a|, |n_ab|, sin of
+    the angle between p_u and p_v (object space, size 1, derivatives in patch parameters); and
+    per cell its largest |principal curvature| ('kappa', on a finer grid with its edges)."""
     t = (np.arange(samples) + 0.5) / samples  # interior: no sample exactly on a pole
     tu, tv = np.meshgrid(t, t)
     cell_patch, origin, scale = cells(patches, split)
@@ -401,8 +403,32 @@ def _cell_samples(patches: tuple, split: int, samples: int):
     def norm(a):
         return np.linalg.norm(a, axis=-1).reshape(shape)
 
-    # The largest |principal curvature| (the shape operator's norm), from the fundamental forms,
-    # and sin of the angle between p_u and p_v: the displaced normal's tilt (``plan``) needs both.
+    # sin of the angle between p_u and p_v, and the largest |principal curvature| (the shape
+    # operator's norm) per cell: the displaced normal's tilt (``plan``) needs both.  The
+    # curvature peaks in creases at the cells' edges (the lid's rim: 5.75 on its edge, 4.13 at
+    # the nearest interior sample), so its maximum is taken over a finer grid that reaches them.
+    sin_uv = _curvature(d)[1]
+    edge_t = np.linspace(0.002, 0.998, CURVATURE_SAMPLES)  # just inside: no point on a pole
+    eu, ev = np.meshgrid(edge_t, edge_t)
+    ke = np.repeat(np.asarray(patches)[cell_patch], edge_t.size ** 2)
+    kappa = _curvature(teapot.evaluate_points(
+        ke, (origin[:, None, 0] + scale * eu.ravel()[None, :]).ravel(),
+        (origin[:, None, 1] + scale * ev.ravel()[None, :]).ravel()))[0].reshape(len(cell_patch), -1).max(axis=1)
+
+    out = {"position": d["position"].reshape(shape + (3,)), "normal": d["normal"].reshape(shape + (3,)),
+           "pu": norm(d["dp_du"]), "pv": norm(d["dp_dv"]), "puu": norm(d["d2p_du2"]), "puv": norm(d["d2p_dudv"]),
+           "pvv": norm(d["d2p_dv2"]), "nu": norm(nu), "nv": norm(nv), "nuu": norm(nuu), "nuv": norm(nuv),
+           "nvv": norm(nvv), "kappa": kappa, "sin_uv": sin_uv.reshape(shape)}
+    for a in out.values():
+        a.setflags(write=False)
+    return out
+
+
+# -- the planner -------------------------------------------------------------------------------
+
+def _curvature(d: dict):
+    """(largest |principal curvature|, sin of the angle between p_u and p_v) at the points of an
+    ``evaluate_points`` result, from the fundamental forms."""
     pu, pv, nrm = d["dp_du"], d["dp_dv"], d["normal"]
 
     def dot(a, b):
@@ -413,19 +439,8 @@ def _cell_samples(patches: tuple, split: int, samples: int):
     L, M, N = dot(d["d2p_du2"], nrm), dot(d["d2p_dudv"], nrm), dot(d["d2p_dv2"], nrm)
     mean = (E * N - 2 * F * M + G * L) / (2 * gram)
     gauss = (L * N - M * M) / gram
-    kappa = np.abs(mean) + np.sqrt(np.maximum(mean * mean - gauss, 0.0))
-    sin_uv = np.sqrt(gram / np.maximum(E * G, 1e-300))
+    return np.abs(mean) + np.sqrt(np.maximum(mean * mean - gauss, 0.0)), np.sqrt(gram / np.maximum(E * G, 1e-300))
 
-    out = {"position": d["position"].reshape(shape + (3,)), "normal": d["normal"].reshape(shape + (3,)),
-           "pu": norm(d["dp_du"]), "pv": norm(d["dp_dv"]), "puu": norm(d["d2p_du2"]), "puv": norm(d["d2p_dudv"]),
-           "pvv": norm(d["d2p_dv2"]), "nu": norm(nu), "nv": norm(nv), "nuu": norm(nuu), "nuv": norm(nuv),
-           "nvv": norm(nvv), "kappa": kappa.reshape(shape), "sin_uv": sin_uv.reshape(shape)}
-    for a in out.values():
-        a.setflags(write=False)
-    return out
-
-
-# -- the planner -------------------------------------------------------------------------------
 
 def displaced_derivative_bounds(s: dict, hmax, hu, hv):
     """Bounds at ``_cell_samples``' points ``s`` on |p^_u|, |p^_v| and on |p^_ab - h_ab n| (the
@@ -446,10 +461,40 @@ def displaced_tilt(s: dict, hmax, hu, hv) -> np.ndarray:
     p^_a = (I - h S) p_a + h_a n (S the shape operator, |S| <= kappa), so the angle is at most
         atan((1 + k) / (1 - k)^2 (|h_u| / |p_u| + |h_v| / |p_v|) / sin phi),  k = max |h| kappa,
     phi the angle between p_u and p_v; where k >= 1 (a height beyond the curvature radius) the
-    displaced surface may fold over and face any way: pi."""
-    k = hmax * s["kappa"]
+    displaced surface may fold over and face any way: pi.  (s's arrays are (cells, samples).)"""
+    k = hmax * SAMPLE_MARGIN * s["kappa"][:, None]  # the cell's largest curvature
     slope = (hu / np.maximum(s["pu"], 1e-12) + hv / np.maximum(s["pv"], 1e-12)) / np.maximum(s["sin_uv"], 1e-12)
     return np.where(k < 1, np.arctan((1 + k) / np.maximum(1 - k, 1e-12) ** 2 * slope), np.pi)
+
+
+def projection_factors(camera: Camera, cam, direction, reach: float = 0.0):
+    """Bounds (c1, c2, cn), in pixels per unit, on the projection's |D pi|, |D^2 pi| and
+    |D pi direction| anywhere within ``reach`` of camera-space points ``cam`` (x right, y up,
+    -z forward; ``direction`` vectors there, in camera space).  Perspective, with z the
+    depth and r = |(x, y)| / z: D pi v = f / z (v_x - x v_d / z, v_y - y v_d / z) (v_d the
+    change of depth), so
+    |D pi| <= f / z sqrt(1 + r^2) and |D^2 pi| <= f / z^2 (r + sqrt(1 + r^2)) <= 2 f / z^2
+    sqrt(1 + r^2); within the reach z falls to z - reach and |(x, y)| grows by it, and
+    (x', y') / z' differs from (x, y) / z by at most reach / z' + |(x, y)| reach / (z z').
+    Orthographic: constant, and no second derivative."""
+    d = np.asarray(direction, dtype=np.float64)
+    if camera.kind == "ORTHO":
+        k = camera.ortho_px_per_unit
+        shape = d.shape[:-1]
+        return np.full(shape, k), np.zeros(shape), k * np.hypot(d[..., 0], d[..., 1])
+    near = max(float(camera.clip_start), 1e-9)
+    f = camera.focal_px
+    depth = -cam[..., 2]
+    z = np.maximum(depth, near)
+    z_in = np.maximum(depth - reach, near)  # the nearest depth within the reach
+    xy = np.hypot(cam[..., 0], cam[..., 1])
+    r_in = (xy + reach) / z_in
+    c1 = f / z_in * np.sqrt(1 + r_in * r_in)
+    c2 = 2.0 * f / z_in ** 2 * np.sqrt(1 + r_in * r_in)
+    # In camera coordinates (the depth is -z) D pi v = f/z (v_x + x v_z / z, v_y + y v_z / z).
+    cn = f / z_in * (np.hypot(d[..., 0] + cam[..., 0] * d[..., 2] / z, d[..., 1] + cam[..., 1] * d[..., 2] / z)
+                     + np.abs(d[..., 2]) * (reach / z_in + xy * reach / (z * z_in)))
+    return c1, c2, cn
 
 
 def _solve(A_uu, A_uv, A_vv, tol):
@@ -522,7 +567,9 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     Pu, Pv, Ruu, Ruv, Rvv = displaced_derivative_bounds(s, hmax, hu, hv)
     Huu, Huv, Hvv = (np.broadcast_to(x, Pu.shape) for x in (huu, huv, hvv))
 
-    # Where the samples are on screen.
+    # Where the samples are on screen.  The twin's points are p^ = p + h n, within ``reach``
+    # (world units) of the samples' p: the projection's factors below hold within that reach.
+    reach = hmax * sigma
     world = s["position"] @ lin.T + M[:3, 3]
     px, py, depth = camera.project(world)
     normal_w = s["normal"] @ np.linalg.inv(lin)  # inverse transpose, row vectors
@@ -535,38 +582,33 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
         dist = np.linalg.norm(to_cam, axis=-1)
         to_cam = to_cam / np.maximum(dist, 1e-300)[..., None]
     # A sample counts as facing the camera if some tilt of the normal as large as the displaced
-    # surface's can be (plus a margin) turns it so.
+    # surface's can be (plus a margin) turns it so,
     tilt = displaced_tilt(s, hmax, hu, hv)
-    facing = np.einsum("...i,...i->...", normal_w, to_cam) > -np.sin(np.minimum(tilt + FRONT_MARGIN, np.pi / 2))
+    # ... and seen from the displaced point, up to reach / distance off the direction from p.
+    parallax = np.arcsin(np.minimum(reach / np.maximum(dist, 1e-300), 1.0))
+    facing = np.einsum("...i,...i->...", normal_w, to_cam) > -np.sin(np.minimum(tilt + parallax + FRONT_MARGIN,
+                                                                                   np.pi / 2))
     near = max(float(camera.clip_start), 1e-9)
-    # Frame margin: the samples' own spacing on screen (a patch peeking in between samples).
-    grid = np.stack([px, py], axis=-1).reshape(len(cell_patch), SAMPLES, SAMPLES, 2)
-    spacing = np.maximum(np.linalg.norm(np.diff(grid, axis=1), axis=-1).max(axis=(1, 2)),
-                         np.linalg.norm(np.diff(grid, axis=2), axis=-1).max(axis=(1, 2)))
-    spacing = np.where(np.isfinite(spacing), spacing, 0.0)[:, None]
-    in_front = depth > near
-    in_frame = in_front & (px > -spacing) & (px < camera.width + spacing) & (py > -spacing) & (py < camera.height + spacing)
-    visible_sample = in_frame & facing
-    visible = visible_sample.any(axis=1)
-
     # The displacement's direction in camera space, and how long it looks on screen: facing
     # the camera it is foreshortened to nothing, at a silhouette it shows in full.
     n_cam = (s["normal"] @ lin.T) @ W[:3, :3].T
     cam = (world @ W[:3, :3].T) + W[:3, 3]
+    c1, c2, cn = projection_factors(camera, cam, n_cam, reach)
     if camera.kind == "ORTHO":
-        c1 = np.full(depth.shape, camera.ortho_px_per_unit)
-        c2 = np.zeros(depth.shape)
-        cn = camera.ortho_px_per_unit * np.hypot(n_cam[..., 0], n_cam[..., 1])
         c1_off = c1
     else:
-        z = np.maximum(depth, near)
-        r = np.sqrt(cam[..., 0] ** 2 + cam[..., 1] ** 2) / z
-        c1 = camera.focal_px / z * np.sqrt(1 + r * r)
-        c2 = 2.0 * camera.focal_px / z ** 2 * np.sqrt(1 + r * r)
-        # D pi v = f/z (v_x - x v_z / z, v_y - y v_z / z) with z the depth (-z_camera).
-        cn = camera.focal_px / z * np.hypot(n_cam[..., 0] + cam[..., 0] * n_cam[..., 2] / z,
-                                            n_cam[..., 1] + cam[..., 1] * n_cam[..., 2] / z)
-        c1_off = camera.focal_px / np.maximum(dist, near)
+        c1_off = camera.focal_px / np.maximum(dist - reach, near)
+
+    # Frame margin: the samples' own spacing on screen (a patch peeking in between samples),
+    # and how far the displacement (along n, up to max |h|) can carry a point on screen.
+    grid = np.stack([px, py], axis=-1).reshape(len(cell_patch), SAMPLES, SAMPLES, 2)
+    spacing = np.maximum(np.linalg.norm(np.diff(grid, axis=1), axis=-1).max(axis=(1, 2)),
+                         np.linalg.norm(np.diff(grid, axis=2), axis=-1).max(axis=(1, 2)))
+    spacing = np.where(np.isfinite(spacing), spacing, 0.0)[:, None] + cn * hmax
+    in_front = depth + reach > near
+    in_frame = in_front & (px > -spacing) & (px < camera.width + spacing) & (py > -spacing) & (py < camera.height + spacing)
+    visible_sample = in_frame & facing
+    visible = visible_sample.any(axis=1)
 
     def A(c1, c2, cn, mask, with_pattern=True):
         """Per patch max over the masked samples of the three |X_ab| bounds."""

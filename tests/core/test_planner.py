@@ -318,19 +318,25 @@ def test_the_displaced_normals_tilt_stays_within_its_bound(name):
     assert folded.any() == (name in ("offset", "ridges"))
 
 
-@pytest.mark.parametrize("camera", ["front", "ortho"])
+@pytest.mark.parametrize("camera", ["front", "ortho", "close"])
 def test_a_height_beyond_the_curvature_radius_is_planned_where_it_shows(camera):
     """A constant height of 0.2 (an offset surface) is wider than the teapot's tightest curves
     (rim, spout tip, the body's foot): the offset folds over there and faces the camera where the
-    teapot itself faces away.  Every sample the measurement sees lies in a cell the plan calls
-    visible, within the tolerance.  Measured (0.5 px, 20,000 triangles): max 0.30 px front,
-    0.35 ortho; with the normal's tilt bounded by the pattern's slopes alone, cells under the
-    body's foot were planned as hidden, at 4x the tolerance, and erred by up to 1.07 px."""
+    teapot itself faces away; close to the camera it also carries points into the frame and
+    turns them towards the camera.  Every sample the measurement sees lies in a cell the plan
+    calls visible, within the tolerance.  Measured (0.5 px, 20,000 triangles; close: 1 px, 60,000): max
+    0.29 px front, 0.35 ortho, 0.26 close; with the normal's tilt bounded by the pattern's slopes alone,
+    cells under the body's foot were planned as hidden, at 4x the tolerance, and erred by up to
+    1.07 px; with the projection read at p instead of within reach of p^, close cells of the lid
+    were."""
     offset = height.HeightSettings(pattern="EXPRESSION", expression="1", amplitude=0.2)
-    cam, tol = CAMERAS[camera], 0.5
+    # close: 12 mm, 2 units from the lid, where 0.2 carries a point 10% of the distance.
+    cam = look_at((1.6, -1.3, 1.5), (0.0, 0.0, 1.2), lens_mm=12.0) if camera == "close" else CAMERAS[camera]
+    tol = 1.0 if camera == "close" else 0.5  # (the close plan at 1 px: 1.6 million triangles)
     plan = planner.plan(offset, cam, tolerance_px=tol)
-    err, patch, uv = twin_error.screen_errors(offset, cam, plan.topology(), plan.patches, max_triangles=20000,
-                                              where=True)
+    # (most of the close plan's triangles are off screen: 60,000 of them give 1,564 samples)
+    err, patch, uv = twin_error.screen_errors(offset, cam, plan.topology(), plan.patches,
+                                              max_triangles=60000 if camera == "close" else 20000, where=True)
     assert len(err) > 1000
     cells = cell_of(plan, patch, uv)
     assert plan.visible[cells].all()
@@ -375,3 +381,41 @@ def test_the_faded_heights_bounds_hold_in_every_cell(pattern):
         assert ratio[key] <= 1 + 1e-4, (key, ratio[key])
     if pattern == "constant":
         assert ratio["vv"] > 0.9 and ratio["v"] > 0.9  # the fade's own bends, nearly reached
+
+
+@pytest.mark.parametrize("kind", ["PERSP", "ORTHO"])
+def test_projection_factors_bound_the_projection_within_the_reach(kind):
+    """|D pi| <= c1, |D pi d| <= cn and |D^2 pi (v, v)| <= c2 at points up to ``reach`` from
+    each given point, D pi by finite differences of Camera.project (a close camera: points 1 to
+    4 units away, reach 0.3)."""
+    rng = np.random.default_rng(5)
+    cam = look_at((2.4, -1.8, 1.6), (0.0, 0.0, 1.2), kind=kind, lens_mm=18.0, ortho_scale=4.0)
+    from analytic_bump.core import teapot
+
+    k = rng.integers(0, 32, 400)
+    d = teapot.evaluate_points(k, rng.random(400), rng.random(400))
+    world, normal = d["position"], d["normal"]
+    W = cam.world_to_camera
+    cam_pts = world @ W[:3, :3].T + W[:3, 3]
+    keep = -cam_pts[:, 2] > 0.5
+    world, normal, cam_pts = world[keep], normal[keep], cam_pts[keep]
+    reach = 0.3
+    c1, c2, cn = planner.projection_factors(cam, cam_pts, normal @ W[:3, :3].T, reach)
+    step = 1e-5
+
+    def screen(q):
+        x, y, _ = cam.project(q)
+        return np.stack([x, y], axis=-1)
+
+    for _ in range(4):
+        offset = rng.normal(size=world.shape)
+        offset *= reach * rng.random((len(world), 1)) / np.linalg.norm(offset, axis=-1, keepdims=True)
+        q = world + offset
+        J = np.stack([(screen(q + step * e) - screen(q - step * e)) / (2 * step) for e in np.eye(3)], axis=-1)
+        assert (np.linalg.norm(J, ord=2, axis=(1, 2)) <= c1 * (1 + 1e-6)).all()
+        assert (np.linalg.norm(np.einsum("tij,tj->ti", J, normal), axis=-1) <= cn * (1 + 1e-6) + 1e-9).all()
+        v = rng.normal(size=world.shape)
+        v /= np.linalg.norm(v, axis=-1, keepdims=True)
+        h = 1e-3
+        second = (screen(q + h * v) - 2 * screen(q) + screen(q - h * v)) / h ** 2
+        assert (np.linalg.norm(second, axis=-1) <= c2 * (1 + 1e-3) + 1e-6).all()
