@@ -30,7 +30,7 @@ crests errs less).  A quad is stored from corner 0 and cut along corner 0 to 2: 
 two triangles along that cut.  As quads, Blender (and so Cycles) would cut them there too,
 except where the displaced quad folds (its two halves facing opposite ways), which Blender cuts
 along 1-3: where p + h n folds over itself that undoes the planned cut (the issue's scene: 4,393
-of 77,038 quads, and the twin's p99 screen error 0.322 px against 0.158 px as triangles).
+of 77,032 quads, and the twin's p99 screen error 0.321 px against 0.158 px as triangles).
 ``quads=True`` keeps them (a uniform twin's as Blender triangulates it, for comparisons).
 
 Local vertex order: boundary loop, then inner grid row by row (u fastest); patches follow
