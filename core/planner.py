@@ -471,9 +471,9 @@ def projection_factors(camera: Camera, cam, direction, reach: float = 0.0):
     """Bounds (c1, c2, cn), in pixels per unit, on the projection's |D pi|, |D^2 pi| and
     |D pi direction| anywhere within ``reach`` of camera-space points ``cam`` (x right, y up,
     -z forward; ``direction`` vectors there, in camera space).  Perspective, with z the
-    depth and r = |(x, y)| / z: D pi v = f / z (v_x - x v_d / z, v_y - y v_d / z) (v_d the
-    change of depth), so
-    |D pi| <= f / z sqrt(1 + r^2) and |D^2 pi| <= f / z^2 (r + sqrt(1 + r^2)) <= 2 f / z^2
+    depth, r = |(x, y)| / z and v_d a vector's change of depth:
+        D pi v = f / z (v_x - x v_d / z, v_y - y v_d / z),
+    so |D pi| <= f / z sqrt(1 + r^2) and |D^2 pi| <= f / z^2 (r + sqrt(1 + r^2)) <= 2 f / z^2
     sqrt(1 + r^2); within the reach z falls to z - reach and |(x, y)| grows by it, and
     (x', y') / z' differs from (x, y) / z by at most reach / z' + |(x, y)| reach / (z z').
     Orthographic: constant, and no second derivative."""

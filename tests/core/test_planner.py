@@ -360,8 +360,8 @@ def test_the_faded_heights_bounds_hold_in_every_cell(pattern):
     n = len(t)
     tu, tv = np.meshgrid(t, t)
     cell_patch, origin, scale = planner.cells(tuple(range(32)), planner.SPLIT)
-    uv = np.stack([(origin[:, None, 0] + scale * tu.ravel()).ravel(), (origin[:, None, 1] + scale * tv.ravel()).ravel()],
-                  axis=-1)
+    uv = np.stack([(origin[:, None, 0] + scale * tu.ravel()).ravel(),
+                   (origin[:, None, 1] + scale * tv.ravel()).ravel()], axis=-1)
     axes = np.array([teapot.pole_axis(int(k)) for k in cell_patch])
     pole = np.repeat(axes, n * n, axis=0)
     step = 1e-6
