@@ -340,6 +340,18 @@ def cells(patches, split: int):
     return k.ravel(), origin, 1.0 / split
 
 
+def cell_points(patches, split: int, t):
+    """(patch id, u, v) of the points t x t of every cell (t in the cell's own [0, 1], u
+    fastest), cell after cell in ``cells``' order."""
+    cell_patch, origin, scale = cells(patches, split)
+    t = np.asarray(t, dtype=np.float64)
+    tu, tv = np.meshgrid(t, t)
+    k = np.repeat(np.asarray(patches)[cell_patch], t.size * t.size)
+    u = (origin[:, None, 0] + scale * tu.ravel()[None, :]).ravel()
+    v = (origin[:, None, 1] + scale * tv.ravel()[None, :]).ravel()
+    return k, u, v
+
+
 def cell_edges(patches, split: int):
     """Shared cell edges (cell a, edge a, cell b, edge b): between the cells of a patch, and
     across the teapot's shared patch edges (``shared_edges_of``), cell by cell."""
@@ -381,12 +393,8 @@ def _cell_samples(patches: tuple, split: int, samples: int):
     """Per cell, samples x samples interior points: p, |p_a|, |p_ab|, n, |n_a|, |n_ab|, sin of
     the angle between p_u and p_v (object space, size 1, derivatives in patch parameters); and
     per cell its largest |principal curvature| ('kappa', on a finer grid with its edges)."""
-    t = (np.arange(samples) + 0.5) / samples  # interior: no sample exactly on a pole
-    tu, tv = np.meshgrid(t, t)
-    cell_patch, origin, scale = cells(patches, split)
-    k = np.repeat(np.asarray(patches)[cell_patch], samples * samples)
-    u = (origin[:, None, 0] + scale * tu.ravel()[None, :]).ravel()
-    v = (origin[:, None, 1] + scale * tv.ravel()[None, :]).ravel()
+    cell_patch = cells(patches, split)[0]
+    k, u, v = cell_points(patches, split, (np.arange(samples) + 0.5) / samples)  # interior: none on a pole
     d = teapot.evaluate_points(k, u, v)
     h = NORMAL_STEP
 
@@ -408,12 +416,8 @@ def _cell_samples(patches: tuple, split: int, samples: int):
     # curvature peaks in creases at the cells' edges (the lid's rim: 5.75 on its edge, 4.13 at
     # the nearest interior sample), so its maximum is taken over a finer grid that reaches them.
     sin_uv = _curvature(d)[1]
-    edge_t = np.linspace(0.002, 0.998, CURVATURE_SAMPLES)  # just inside: no point on a pole
-    eu, ev = np.meshgrid(edge_t, edge_t)
-    ke = np.repeat(np.asarray(patches)[cell_patch], edge_t.size ** 2)
-    kappa = _curvature(teapot.evaluate_points(
-        ke, (origin[:, None, 0] + scale * eu.ravel()[None, :]).ravel(),
-        (origin[:, None, 1] + scale * ev.ravel()[None, :]).ravel()))[0].reshape(len(cell_patch), -1).max(axis=1)
+    edge = cell_points(patches, split, np.linspace(0.002, 0.998, CURVATURE_SAMPLES))  # just inside: none on a pole
+    kappa = _curvature(teapot.evaluate_points(*edge))[0].reshape(len(cell_patch), -1).max(axis=1)
 
     out = {"position": d["position"].reshape(shape + (3,)), "normal": d["normal"].reshape(shape + (3,)),
            "pu": norm(d["dp_du"]), "pv": norm(d["dp_dv"]), "puu": norm(d["d2p_du2"]), "puv": norm(d["d2p_dudv"]),

@@ -258,13 +258,8 @@ def _displaced_at_samples(height_fn, step=1e-4):
     central differences of p^ itself (teapot.evaluate_points and h; nothing of the planner's)."""
     from analytic_bump.core import teapot
 
-    S, n = planner.SPLIT, planner.SAMPLES
-    t = (np.arange(n) + 0.5) / n
-    tu, tv = np.meshgrid(t, t)
-    cell_patch, origin, scale = planner.cells(tuple(range(32)), S)
-    k = np.repeat(cell_patch, n * n)
-    u = (origin[:, None, 0] + scale * tu.ravel()[None, :]).ravel()
-    v = (origin[:, None, 1] + scale * tv.ravel()[None, :]).ravel()
+    n = planner.SAMPLES
+    k, u, v = planner.cell_points(tuple(range(32)), planner.SPLIT, (np.arange(n) + 0.5) / n)
 
     def p_hat(a, b):
         d = teapot.evaluate_points(k, u + a * step, v + b * step)
@@ -276,7 +271,7 @@ def _displaced_at_samples(height_fn, step=1e-4):
            "vv": (nn - 2 * c + s_) / step ** 2,
            "uv": (p_hat(1, 1) - p_hat(1, -1) - p_hat(-1, 1) + p_hat(-1, -1)) / (4 * step * step)}
     normal = teapot.evaluate_points(k, u, v)["normal"]
-    shape = (len(cell_patch), n * n)
+    shape = (len(k) // (n * n), n * n)
     return out, normal, height_fn(u, v), shape
 
 
@@ -358,11 +353,10 @@ def test_the_faded_heights_bounds_hold_in_every_cell(pattern):
                                                              params={"waves_x": 1.0, "waves_y": 1.0})
     t = np.concatenate([np.linspace(0.0, 1.0, 11), [0.004, 0.996]])  # and next to the poles, where w'' peaks
     n = len(t)
-    tu, tv = np.meshgrid(t, t)
-    cell_patch, origin, scale = planner.cells(tuple(range(32)), planner.SPLIT)
-    uv = np.stack([(origin[:, None, 0] + scale * tu.ravel()).ravel(),
-                   (origin[:, None, 1] + scale * tv.ravel()).ravel()], axis=-1)
-    axes = np.array([teapot.pole_axis(int(k)) for k in cell_patch])
+    cell_patch = planner.cells(tuple(range(32)), planner.SPLIT)[0]
+    k, u, v = planner.cell_points(tuple(range(32)), planner.SPLIT, t)
+    uv = np.stack([u, v], axis=-1)
+    axes = np.array([teapot.pole_axis(int(p)) for p in cell_patch])
     pole = np.repeat(axes, n * n, axis=0)
     step = 1e-6
     h, gu, gv = height.evaluate(settings, uv, pole)
