@@ -14,6 +14,7 @@ import contextlib
 import bpy
 
 from ..core import height as core_height
+from ..nodes import groups as node_groups
 from ..nodes.displace_group import displace_group
 from ..nodes.height_group import set_inputs
 from . import animation
@@ -142,6 +143,18 @@ def sync(ob) -> str:
     values = hs.socket_values()  # exactly the sockets a user sets: not UV / Pole Axis (the mesh's)
     twins = twins_of(ob)
     _own_all(ob, twins)
+    with node_groups.batch():  # every material and twin asks for the same few groups
+        _sync_groups(ob, s, hg, values, twins)
+    animation.ensure_drivers(ob, twins)
+    _fade_variant[ob.name_full] = hg.fade
+    last_structure[ob.name_full] = {n: getattr(s, n) for n in properties.STRUCTURE_PROPERTY_NAMES}
+    if s.error:
+        s.error = ""
+    return ""
+
+
+def _sync_groups(ob, s, hg, values, twins) -> None:
+    """``sync``'s node work: the materials' and twins' groups and inputs."""
     for mat in {m for m in (s.material, s.bump_node_material) if m is not None}:
         bump_material.build(mat, hg, mat.get(bump_material.METHOD_KEY, bump_material.ANALYTIC),
                             frame=s.frame,
@@ -162,12 +175,6 @@ def sync(ob) -> str:
             bump_material.build(shading, hg, bump_material.ANALYTIC, frame=bump_material.FRAME_PATCH,
                                 bump_model=bump_material.EXACT)
             set_inputs(bump_material.height_node(shading), values)
-    animation.ensure_drivers(ob, twins)
-    _fade_variant[ob.name_full] = hg.fade
-    last_structure[ob.name_full] = {n: getattr(s, n) for n in properties.STRUCTURE_PROPERTY_NAMES}
-    if s.error:
-        s.error = ""
-    return ""
 
 
 def _value_targets(ob, twins):

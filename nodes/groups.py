@@ -17,12 +17,15 @@ Moving, resizing, relabelling, selecting, hiding or colouring nodes, and frames,
 they do not change what the group computes, so they are left out of the fingerprint.  Renaming
 a node is (conservatively) an edit, and so is an edit inside a generated group that this one
 uses (a function's group: its fingerprint is part of the user's).  Checking costs one pass over
-the group (about 30 ms for 1500 nodes), so callers should ask when the content may have
-changed, not on every redraw.
+the group (about 1-5 ms for 30-120 nodes), so callers should ask when the content may have
+changed, not on every redraw; work that asks for the same groups many times in a row (a sync
+of a teapot with several twins asks for 5 groups 12 times) wraps itself in ``batch()``, inside
+which each group is checked once.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 
@@ -51,33 +54,47 @@ def versioned_hash(content_hash: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+# Values that are their own JSON form (by exact type: bool is an int's subclass, so is kept).
+_SCALARS = frozenset({bool, int, float, str, type(None)})
+
+
 def _plain(value):
     """A JSON-able form of an RNA value (floats keep their exact repr)."""
-    if isinstance(value, (bool, int, float, str)) or value is None:
+    if type(value) in _SCALARS or isinstance(value, (bool, int, float, str)):
         return value
     if isinstance(value, bpy.types.ID):
         return ["ID", value.name, value.library.filepath if value.library else ""]
     if isinstance(value, (set, frozenset)):
         return sorted(value)
-    try:
-        return [_plain(v) for v in value]
+    try:  # an array: its scalars as they are, without a call each (most of a fingerprint's time)
+        return [v if type(v) in _SCALARS else _plain(v) for v in value]
     except TypeError:
         return type(value).__name__  # never a repr: it may carry a memory address
 
 
+# Per node type (bl_idname): its settings that ``fingerprint`` reads, as (identifier, is a
+# pointer), in RNA order.  Reading them from bl_rna for every node took half of a fingerprint.
+_SETTINGS: dict[str, tuple] = {}
+
+
+def _settings_of(node) -> tuple:
+    props = _SETTINGS.get(node.bl_idname)
+    if props is None:
+        props = tuple((prop.identifier, prop.type == "POINTER") for prop in node.bl_rna.properties
+                      if not (prop.identifier in _COSMETIC or prop.identifier.startswith("bl_")
+                              or prop.type == "COLLECTION" or (prop.is_readonly and prop.type != "POINTER")))
+        _SETTINGS[node.bl_idname] = props
+    return props
+
+
 def _node_settings(node) -> list:
     out = []
-    for prop in node.bl_rna.properties:
-        ident = prop.identifier
-        if ident in _COSMETIC or ident.startswith("bl_") or prop.type == "COLLECTION":
-            continue
-        if prop.is_readonly and prop.type != "POINTER":
-            continue
+    for ident, pointer in _settings_of(node):
         try:
             value = getattr(node, ident)
         except AttributeError:
             continue
-        if prop.type == "POINTER" and not isinstance(value, bpy.types.ID) and value is not None:
+        if pointer and not isinstance(value, bpy.types.ID) and value is not None:
             continue  # nested structs (e.g. image user): not part of the computation we emit
         out.append([ident, _plain(value)])
     return out
@@ -136,13 +153,50 @@ def is_unedited(tree) -> bool:
     return stored is not None and stored == fingerprint(tree)
 
 
+# Inside ``batch()``: (tree type, versioned hash) -> the group ``find_group`` found (None not
+# kept: a group may be built meanwhile); None outside a batch.
+_found: dict | None = None
+
+
+@contextlib.contextmanager
+def batch():
+    """Within the block each generated group is fingerprinted once: ``find_group``'s answers are
+    kept until the block ends.  For work in which nothing but this module's callers touches the
+    node groups (a sync): an edit made inside the block would go unseen until it ends.
+    Re-entrant: an inner block shares the outer one's answers."""
+    global _found
+    if _found is not None:
+        yield
+        return
+    _found = {}
+    try:
+        yield
+    finally:
+        _found = None
+
+
 def find_group(tree_type: str, content_hash: str):
     """An existing, unedited group generated from ``content_hash``, or None."""
     key = versioned_hash(content_hash)
+    if _found is not None:
+        tree = _found.get((tree_type, key))
+        if tree is not None and _alive(tree):
+            return tree
     for tree in bpy.data.node_groups:
         if tree.bl_idname == tree_type and tree.get(HASH_KEY) == key and is_unedited(tree):
+            if _found is not None:
+                _found[tree_type, key] = tree
             return tree
     return None
+
+
+def _alive(tree) -> bool:
+    """Whether ``tree`` still exists (it was not removed since it was found)."""
+    try:
+        tree.name
+    except ReferenceError:
+        return False
+    return True
 
 
 def get_or_create_group(name: str, tree_type: str, content_hash: str, build_fn):
@@ -163,10 +217,12 @@ def get_or_create_group(name: str, tree_type: str, content_hash: str, build_fn):
         raise
     tree[HASH_KEY] = versioned_hash(content_hash)
     tree[FINGERPRINT_KEY] = fingerprint(tree)
+    if _found is not None:
+        _found[tree_type, tree[HASH_KEY]] = tree
     return tree
 
 
 __all__ = [
     "EMITTER_VERSION", "HASH_KEY", "FINGERPRINT_KEY", "versioned_hash", "fingerprint",
-    "is_unedited", "find_group", "get_or_create_group",
+    "is_unedited", "find_group", "get_or_create_group", "batch",
 ]

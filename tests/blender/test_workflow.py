@@ -19,7 +19,7 @@ def ab(addon):
     return addon_modules(addon, groups="nodes.groups", sync="bump.sync", material="bump.material",
                          mapping="core.mapping", panel="ui.panel", presets="ui.presets", jobs="ui.jobs",
                          group_builds="ui.group_builds", prefs="ui.preferences", memory="mesh.memory",
-                         twin_panel="ui.twin_panel")
+                         twin_panel="ui.twin_panel", twin="bump.twin")
 
 
 def _teapot(pattern="WAVES", twin=False, **kw):
@@ -80,6 +80,56 @@ def test_pattern_change_checks_groups_again(clean_scene, ab):
         s.pattern = "DIMPLES"
     assert fp.calls > 0
     assert ab.material.height_node(s.material).node_tree.name.endswith("Dimples")
+
+
+def _fingerprints_of_a_sync(ab, ob) -> int:
+    with _Counter(ab.groups, "fingerprint") as fp:
+        assert ab.sync.sync(ob) == ""
+    return fp.calls
+
+
+def test_a_sync_checks_each_group_once_however_many_twins(clean_scene, ab):
+    """Every material and twin of a teapot asks for the same few groups; a sync fingerprints
+    each once (``groups.batch``), so its checks do not grow with the twins.  Measured (5.2.4,
+    the comparison's teapot with three twins): 119 ms a sync before, 22 ms after."""
+    ob = _teapot("WAVES", twin=True)
+    one = _fingerprints_of_a_sync(ab, ob)
+    for shading in ("ANALYTIC", "MESH"):
+        assert bpy.ops.analytic_bump.add_displaced_twin(resolution=2, shading=shading) == {"FINISHED"}
+        bpy.context.view_layer.objects.active = ob
+    assert len(ab.sync.twins_of(ob)) == 1  # the operator rebuilds the one twin ...
+    ab.twin.make_twin(ob, 2, new=True)  # ... a script adds more (the comparison has three)
+    ab.twin.make_twin(ob, 2, new=True, shading="ANALYTIC")
+    assert len(ab.sync.twins_of(ob)) == 3
+    three = _fingerprints_of_a_sync(ab, ob)
+    # One twin: AB Height, AB Bump, AB Displace and the Height group inside it (4).  Three: the
+    # analytic twins' AB Patch Frame and AB Bump · Exact (2 more); without the batch, 11.
+    assert one == 4 and three == one + 2
+
+
+def test_an_edit_between_two_syncs_is_seen(clean_scene, ab):
+    """``batch`` keeps its answers for one sync only: a group edited after it is not reused by
+    the next one (a fresh group is built beside it, the edit kept)."""
+    ob = _teapot("WAVES", twin=True)
+    twin = ab.sync.twins_of(ob)[0]
+    group = twin.modifiers[ab.sync.MODIFIER_NAME].node_group
+    assert ab.sync.sync(ob) == "" and twin.modifiers[ab.sync.MODIFIER_NAME].node_group == group
+    group.nodes.new("ShaderNodeMath").name = "the user's node"  # an edit
+    assert ab.sync.sync(ob) == ""
+    fresh = twin.modifiers[ab.sync.MODIFIER_NAME].node_group
+    assert fresh != group and ab.groups.is_unedited(fresh) and "the user's node" in group.nodes
+
+
+def test_a_group_removed_inside_a_batch_is_not_returned(clean_scene, ab):
+    ob = _teapot("WAVES")
+    group = ab.material.height_node(ob.analytic_bump.material).node_tree
+    key = group[ab.groups.HASH_KEY]
+    with ab.groups.batch():
+        assert ab.sync.sync(ob) == ""  # its answers kept, the Height group's among them
+        bpy.data.node_groups.remove(group)
+        assert ab.sync.sync(ob) == ""  # a new group, not the removed one (no ReferenceError)
+    rebuilt = ab.material.height_node(ob.analytic_bump.material).node_tree
+    assert rebuilt[ab.groups.HASH_KEY] == key and ab.groups.is_unedited(rebuilt)
 
 
 def test_scale_rotation_shear_and_matrix_stay_in_step(clean_scene, ab):
