@@ -32,7 +32,7 @@ def decode_id(code: np.ndarray):
 def exact_normals(settings: height.HeightSettings, patch, u, v, size: float = 1.0) -> np.ndarray:
     """Exact unit normals of p + h n in object space at (patch, u, v) for a teapot of ``size``
     (the mesh scale: positions and h are in the same object units)."""
-    d = teapot.evaluate_points(patch, u, v)
+    d = teapot.evaluate_patch_points(patch, u, v)  # pixels of any order: sorted by patch inside
     n_u, n_v = shape.teapot_point_derivatives(patch, u, v, d)  # with their limits at the poles
     if size != 1.0:  # (n, n_u, n_v do not change with the size)
         for key in ("position", "dp_du", "dp_dv", "d2p_du2", "d2p_dudv", "d2p_dv2"):

@@ -394,12 +394,14 @@ def _cell_samples(patches: tuple, split: int, samples: int):
     the angle between p_u and p_v (object space, size 1, derivatives in patch parameters); and
     per cell its largest |principal curvature| ('kappa', on a finer grid with its edges)."""
     cell_patch = cells(patches, split)[0]
+    # Cells come patch by patch: runs of one patch, as evaluate_patch_points wants (15x faster
+    # than evaluate_points' sum per point here: 0.03 s against 0.48 for the 32 patches).
     k, u, v = cell_points(patches, split, (np.arange(samples) + 0.5) / samples)  # interior: none on a pole
-    d = teapot.evaluate_points(k, u, v)
+    d = teapot.evaluate_patch_points(k, u, v)
     h = NORMAL_STEP
 
     def n(du, dv):  # the unit normal a step (du, dv) away, in steps of NORMAL_STEP
-        return teapot.evaluate_points(k, u + du * h, v + dv * h)["normal"]
+        return teapot.evaluate_patch_points(k, u + du * h, v + dv * h)["normal"]
 
     n0, east, west, north, south = n(0, 0), n(1, 0), n(-1, 0), n(0, 1), n(0, -1)
     # Central differences; the second ones lose ~4 eps / h^2 ~ 1e-7 to rounding (|n| = 1).
@@ -417,7 +419,7 @@ def _cell_samples(patches: tuple, split: int, samples: int):
     # the nearest interior sample), so its maximum is taken over a finer grid that reaches them.
     sin_uv = _curvature(d)[1]
     edge = cell_points(patches, split, np.linspace(0.002, 0.998, CURVATURE_SAMPLES))  # just inside: none on a pole
-    kappa = _curvature(teapot.evaluate_points(*edge))[0].reshape(len(cell_patch), -1).max(axis=1)
+    kappa = _curvature(teapot.evaluate_patch_points(*edge))[0].reshape(len(cell_patch), -1).max(axis=1)
 
     out = {"position": d["position"].reshape(shape + (3,)), "normal": d["normal"].reshape(shape + (3,)),
            "pu": norm(d["dp_du"]), "pv": norm(d["dp_dv"]), "puu": norm(d["d2p_du2"]), "puv": norm(d["d2p_dudv"]),

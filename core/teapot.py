@@ -203,10 +203,8 @@ def _grid_normal(d: dict, u, v, scale, second_derivatives) -> np.ndarray:
 def evaluate_points(patch: np.ndarray, u, v) -> dict[str, np.ndarray]:
     """Everything at scattered (patch index, u, v) points: derivatives and the unit normal."""
     patch = np.asarray(patch)
-    P = patches()[patch]
-    out = bezier.evaluate(P, u, v)
-    scale = bezier.patch_scale(P)
-    out["normal"] = _normal(out, u, v, scale)
+    out = bezier.evaluate(patches()[patch], u, v)
+    out["normal"] = _normal(out, u, v, bezier.patch_scale(patches())[patch])
     return out
 
 
@@ -267,13 +265,20 @@ def shared_edges() -> tuple[tuple[int, str, int, str, bool], ...]:
 def evaluate_patch_points(patch, u, v) -> dict[str, np.ndarray]:
     """``evaluate_points`` for many points of few patches (the adaptive twin's fast path): the
     same keys and values up to rounding, normal (with its pole limits) included.  ``patch``: one
-    index, or one per point in runs of equal indices (each run is evaluated with
-    ``bezier.evaluate_patch``); the arrays are (M, 3) with each component contiguous."""
+    index, or one per point, best in runs of equal indices (each run is evaluated with
+    ``bezier.evaluate_patch``; points in more runs than 32 are sorted by patch first and their
+    results put back in order); the arrays are (M, 3) with each component contiguous."""
     u = np.asarray(u, dtype=np.float64).reshape(-1)
     v = np.asarray(v, dtype=np.float64).reshape(-1)
     ids = np.broadcast_to(np.asarray(patch, dtype=np.int64), u.shape)
     P = patches()
     cuts = np.flatnonzero(ids[1:] != ids[:-1]) + 1
+    if len(cuts) >= len(P):  # scattered over the patches: one run per patch instead
+        order = np.argsort(ids, kind="stable")
+        ordered = evaluate_patch_points(ids[order], u[order], v[order])
+        back = np.empty_like(order)
+        back[order] = np.arange(len(order))
+        return {key: np.take(x.T, back, axis=1).T for key, x in ordered.items()}  # components stay contiguous
     bounds = np.concatenate([[0], cuts, [len(ids)]]).tolist()
     out = {key: np.empty((3, len(ids))) for key in _ORDERS}
     for a, b in zip(bounds[:-1], bounds[1:]):
