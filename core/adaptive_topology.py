@@ -278,8 +278,9 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
     are welded (to within rounding: ``WELD_BITS``), so a patch stays one connected grid.
 
     Fast path: one cached template per distinct (rates, edge rates, collapsed edge), tiled
-    with offsets; only boundary-loop vertices and edges (the few that cells can share) are
-    searched for duplicates.
+    with offsets; only boundary-loop vertices and the edges between them (the few that cells
+    can share) are searched for duplicates, and only the corners and edges that name them are
+    looked up: the inner grids' vertices and edges get their indices by an offset per cell.
     ``diagonals``: per cell +1 or -1, the diagonal its quads split along (default all +1).
     ``quads``: keep quads as quads (see the module docstring; default: their two triangles)."""
     rates, edge_rates, collapsed = check_rates(rates, edge_rates, collapsed)
@@ -310,71 +311,93 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
         (int32 like the templates' index arrays: half the memory traffic of int64)."""
         out = np.concatenate([t[field] for t in per_cell])
         if per_cell_offset is not None:
-            offset = np.repeat(per_cell_offset.astype(INDEX), n)
+            offset = np.repeat(np.asarray(per_cell_offset).astype(INDEX), n)
             out += offset[:, None] if out.ndim == 2 else offset
         return out
 
-    nv_c, nc_c, nf_c = count("uv"), count("corners"), count("sizes")
-    v_off = np.concatenate([[0], np.cumsum(nv_c)])
-    V = int(v_off[-1])
-    if V > np.iinfo(INDEX).max // 4 or int(nc_c.sum()) > np.iinfo(INDEX).max:
+    def starts(n):
+        """Exclusive running sum of per-cell counts: where each cell's entries start."""
+        out = np.zeros(len(n), dtype=np.int64)
+        np.cumsum(n[:-1], out=out[1:])
+        return out
+
+    nb_c, ni_c, nc_c, nf_c = count("uv_boundary"), count("uv_inner"), count("corners"), count("sizes")
+    if int(nb_c.sum() + ni_c.sum()) > np.iinfo(INDEX).max // 4 or int(nc_c.sum()) > np.iinfo(INDEX).max:
         raise ValueError("mesh too large for 32-bit indices")
-    uv = tiled("uv")
-    vcell = np.repeat(np.arange(C), nv_c)
-    uv *= np.repeat(scale, nv_c)[:, None]
-    uv += np.repeat(origin, nv_c, axis=0)
-    vp = cell_patch[vcell]
-    nb = np.array([t["nb"] for t in bank], dtype=np.int64)[tid]
-    boundary = (np.arange(V) - v_off[vcell]) < nb[vcell]
-    # Weld boundary vertices of one patch at the same (u, v): cells place them at the same
-    # parameters, equal to within rounding (origin + scale t from two cells), so they are
-    # compared on a grid of 2^-WELD_BITS, far finer than any two of a patch's vertices are apart.
-    remap = np.arange(V)
-    bidx = np.flatnonzero(boundary)
+    # Vertices, cell by cell: its boundary loop's vertices not met in an earlier cell of its
+    # patch, then its inner grid (never shared).  Only the boundary loops (a fifth of the
+    # vertices) are welded: vertices of one patch at the same (u, v) are compared on a grid of
+    # 2^-WELD_BITS (two cells place them at origin + scale t: equal to within rounding).
+    b_start = starts(nb_c)
+    b_uv = tiled("uv_boundary") * np.repeat(scale, nb_c)[:, None] + np.repeat(origin, nb_c, axis=0)
+    b_patch = np.repeat(cell_patch, nb_c)
     q = float(1 << WELD_BITS)
-    key = (vp[bidx] << (2 * WELD_BITS + 2)) | (np.rint(uv[bidx, 0] * q).astype(np.int64) << (WELD_BITS + 1)) \
-        | np.rint(uv[bidx, 1] * q).astype(np.int64)
+    key = (b_patch << (2 * WELD_BITS + 2)) | (np.rint(b_uv[:, 0] * q).astype(np.int64) << (WELD_BITS + 1)) \
+        | np.rint(b_uv[:, 1] * q).astype(np.int64)
     _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-    remap[bidx] = bidx[first][inverse.reshape(-1)]  # each to its first occurrence
-    keep = remap == np.arange(V)
-    vertex_map = (np.cumsum(keep, dtype=np.int64) - 1).astype(INDEX)[remap]  # unwelded -> welded index
-    corner_verts = vertex_map[tiled("corners", v_off[:-1], nc_c)]
-    uv, vp = uv[keep], vp[keep]
-    # Edges: only those between two boundary-loop vertices may be shared by two cells.
-    ne_c = count("edges")
-    edge_list = vertex_map[tiled("edges", v_off[:-1], ne_c)]  # (E, 2), welded vertices
-    edge_map = np.arange(len(edge_list), dtype=INDEX)
-    sidx = np.flatnonzero(tiled("shareable"))
-    if len(sidx):
-        a, b = edge_list[sidx, 0].astype(np.int64), edge_list[sidx, 1].astype(np.int64)
-        _, first, inverse = np.unique(np.minimum(a, b) * len(uv) + np.maximum(a, b), return_index=True,
+    kept = np.zeros(len(key), dtype=bool)
+    kept[first] = True
+    kept_c = np.add.reduceat(kept.astype(np.int64), b_start)  # every loop has 4 vertices at least
+    inner_base = np.cumsum(kept_c) + starts(ni_c)  # each cell's first inner vertex
+    welded_before = np.cumsum(~kept) - ~kept  # welded loop vertices before each, in all cells ...
+    welded_before -= np.repeat(welded_before[b_start], nb_c)  # ... and in its own cell's loop
+    kept_at = np.repeat(inner_base - kept_c - b_start, nb_c) + np.arange(len(key)) - welded_before
+    b_index = kept_at[first][inverse.reshape(-1)].astype(INDEX)  # boundary-loop vertex -> vertex
+    V = int(inner_base[-1] + ni_c[-1])
+    uv = np.empty((V, 2))
+    uv[kept_at[kept]] = b_uv[kept]
+    inner_rows = np.repeat(inner_base - starts(ni_c), ni_c) + np.arange(int(ni_c.sum()))
+    uv[inner_rows] = tiled("uv_inner") * np.repeat(scale, ni_c)[:, None] + np.repeat(origin, ni_c, axis=0)
+    vp = np.repeat(cell_patch, kept_c + ni_c)
+
+    def vertices(field, n, width=1):
+        """The template index array ``field`` (local vertices, n rows of ``width`` per cell) in
+        mesh vertices: inner ones by offset, boundary-loop ones (the template's ``field + '_on_loop'``
+        positions in it, flat) looked up."""
+        out = tiled(field, inner_base - nb_c, n)
+        m = count(field + "_on_loop")
+        at = tiled(field + "_on_loop", starts(n * width), m)
+        out.reshape(-1)[at] = b_index[tiled(field + "_loop_vertex", b_start, m)]
+        return out
+
+    corner_verts = vertices("corners", nc_c)
+    # Edges: those not between two boundary-loop vertices (never shared) cell by cell, then
+    # the loops' edges, welded like their vertices.
+    ns_c, sh_c = count("edges_inner"), count("edges_loop")
+    inner_edges = vertices("edges_inner", ns_c, 2)
+    loop_edges = b_index[tiled("edges_loop", b_start, sh_c)]
+    a, b = loop_edges[:, 0].astype(np.int64), loop_edges[:, 1].astype(np.int64)
+    _, first_e, inverse_e = np.unique(np.minimum(a, b) * V + np.maximum(a, b), return_index=True,
                                       return_inverse=True)
-        edge_map[sidx] = sidx[first][inverse.reshape(-1)]
-    e_keep = edge_map == np.arange(len(edge_list), dtype=INDEX)
-    edge_index = (np.cumsum(e_keep, dtype=np.int64) - 1).astype(INDEX)[edge_map]  # unwelded -> kept edge
-    e_off = np.concatenate([[0], np.cumsum(ne_c)])
-    corner_edges = edge_index[tiled("corner_edges", e_off[:-1], nc_c)]
-    # Rows compressed as single 64-bit words (a boolean row gather is several times slower).
-    edge_verts = edge_list.view(np.int64).reshape(-1)[e_keep].view(INDEX).reshape(-1, 2)
+    edge_verts = np.concatenate([inner_edges, loop_edges[first_e]])
+    loop_edge_index = (len(inner_edges) + inverse_e.reshape(-1)).astype(INDEX)
+    corner_edges = tiled("corner_edges", starts(ns_c), nc_c)
+    m = count("corner_on_loop_edge")
+    corner_edges[tiled("corner_on_loop_edge", starts(nc_c), m)] = \
+        loop_edge_index[tiled("corner_loop_edge", starts(sh_c), m)]
     if quads:
         sizes = tiled("sizes")
         loop_starts = np.zeros(len(sizes), dtype=INDEX)
         np.cumsum(sizes[:-1], out=loop_starts[1:])
     else:  # every face a triangle
         loop_starts = np.arange(0, 3 * int(nf_c.sum()), 3, dtype=INDEX)
-    starts = np.searchsorted(vp, np.arange(int(vp.max()) + 2)) if len(vp) else np.zeros(1, np.int64)
+    vertex_starts = np.searchsorted(vp, np.arange(int(vp.max()) + 2))
     return AdaptiveTopology(
         rates=rates, edge_rates=edge_rates, collapsed=collapsed, vertex_uv=uv, vertex_patch=vp.astype(INDEX),
         corner_verts=corner_verts, corner_edges=corner_edges, edge_verts=edge_verts, loop_starts=loop_starts,
-        face_patch=np.repeat(cell_patch, nf_c).astype(INDEX), patch_vertex_starts=starts)
+        face_patch=np.repeat(cell_patch, nf_c).astype(INDEX), patch_vertex_starts=vertex_starts)
 
 
 @functools.lru_cache(maxsize=4096)
 def _template(nu, nv, edges, collapsed, diagonal=1, quads=True) -> dict:
-    """One cell's faces and edges in local indices, cached (re-plans reuse most templates):
-    uv, corners, sizes, edges, corner_edges, shareable (edges between boundary-loop vertices),
-    nb (boundary-loop vertex count: they come first).  Without ``quads``, each quad is its two
-    triangles along its 0-2 diagonal."""
+    """One cell's faces and edges in local indices (its boundary loop's vertices first, then its
+    inner grid's), cached (re-plans reuse most templates): uv_boundary, uv_inner, corners,
+    sizes, edges_inner (not between two boundary-loop vertices: never shared), edges_loop
+    (between two: ``build`` welds them), corner_edges (edges_inner first, then edges_loop),
+    corner_on_loop_edge and corner_loop_edge (the corners on an edges_loop edge, and which),
+    and for corners and edges_inner (flat), ``_on_loop`` and ``_loop_vertex``: where they name a
+    boundary-loop vertex, and which.  Without ``quads``, each quad is its two triangles along
+    its 0-2 diagonal."""
     uv, tri, quad = _patch(nu, nv, dict(zip(EDGES, edges)), collapsed, diagonal)
     if not quads:
         tri = np.concatenate([quad[:, [0, 1, 2]], quad[:, [0, 2, 3]], tri])
@@ -396,8 +419,23 @@ def _template(nu, nv, edges, collapsed, diagonal=1, quads=True) -> dict:
     corner_edges = np.searchsorted(unique, key)
     edge_verts = np.stack(np.divmod(unique, n), axis=1)
     nb = sum(edges)
-    out = {"uv": uv, "corners": corners.astype(INDEX), "sizes": sizes.astype(INDEX), "edges": edge_verts.astype(INDEX),
-           "corner_edges": corner_edges.reshape(-1).astype(INDEX), "shareable": (edge_verts < nb).all(axis=1), "nb": nb}
+    corner_edges = corner_edges.reshape(-1)
+    # The edges between two boundary-loop vertices (the only ones two cells can share) last.
+    on_loop = (edge_verts < nb).all(axis=1)
+    order = np.argsort(on_loop, kind="stable")
+    renumber = np.empty(len(order), dtype=np.int64)
+    renumber[order] = np.arange(len(order))
+    corner_edges = renumber[corner_edges]
+    inner_edges, loop_edges = edge_verts[order[:len(order) - on_loop.sum()]], edge_verts[order[len(order) - on_loop.sum():]]
+    n_inner = len(inner_edges)
+    corner_on_loop_edge = np.flatnonzero(corner_edges >= n_inner)
+    out = {"uv_boundary": uv[:nb], "uv_inner": uv[nb:], "corners": corners.astype(INDEX), "sizes": sizes.astype(INDEX),
+           "edges_inner": inner_edges.astype(INDEX), "edges_loop": loop_edges.astype(INDEX),
+           "corner_edges": corner_edges.astype(INDEX), "corner_on_loop_edge": corner_on_loop_edge,
+           "corner_loop_edge": (corner_edges[corner_on_loop_edge] - n_inner).astype(INDEX)}
+    for field, local in (("corners", corners), ("edges_inner", inner_edges.reshape(-1))):
+        out[field + "_on_loop"] = np.flatnonzero(local < nb)  # where a boundary-loop vertex is named
+        out[field + "_loop_vertex"] = local[out[field + "_on_loop"]].astype(INDEX)
     for x in out.values():
         if isinstance(x, np.ndarray):
             x.setflags(write=False)
