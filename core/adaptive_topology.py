@@ -77,6 +77,12 @@ class AdaptiveTopology(ElementCounts):
     loop_starts: np.ndarray  # (F,) int32
     face_patch: np.ndarray  # (F,) int32
     patch_vertex_starts: np.ndarray  # (K+1,)
+    # Per cell: its patch's position, its rectangle origin + scale [0, 1]^2, and the vertex its
+    # inner grid starts at (the grid's (n_u - 1)(n_v - 1) vertices follow, row by row).
+    cell_patch: np.ndarray  # (C,)
+    cell_origin: np.ndarray  # (C, 2)
+    cell_scale: np.ndarray  # (C,)
+    cell_inner_start: np.ndarray  # (C,)
 
     @property
     def vertex_count(self) -> int:
@@ -85,6 +91,12 @@ class AdaptiveTopology(ElementCounts):
     @property
     def triangle_count(self) -> int:
         return self.corner_count - 2 * self.face_count
+
+    def inner_grids(self, patch_ids) -> tuple:
+        """(patch id, origin, scale, rates, first vertex) per cell, ``patch_ids`` giving each patch
+        position's id: the cells' inner grids, for ``mesh.build.point_arrays``."""
+        return (np.asarray(patch_ids)[self.cell_patch], self.cell_origin, self.cell_scale, self.rates,
+                self.cell_inner_start)
 
     def corner_values(self, vertex_values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Per-corner copy of a per-vertex array (V, ...) (``MeshTopology.corner_values``'s role;
@@ -385,7 +397,8 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
     return AdaptiveTopology(
         rates=rates, edge_rates=edge_rates, collapsed=collapsed, vertex_uv=uv, vertex_patch=vp.astype(INDEX),
         corner_verts=corner_verts, corner_edges=corner_edges, edge_verts=edge_verts, loop_starts=loop_starts,
-        face_patch=np.repeat(cell_patch, nf_c).astype(INDEX), patch_vertex_starts=vertex_starts)
+        face_patch=np.repeat(cell_patch, nf_c).astype(INDEX), patch_vertex_starts=vertex_starts,
+        cell_patch=cell_patch, cell_origin=origin, cell_scale=np.array(scale), cell_inner_start=inner_base)
 
 
 @functools.lru_cache(maxsize=4096)
@@ -426,8 +439,8 @@ def _template(nu, nv, edges, collapsed, diagonal=1, quads=True) -> dict:
     renumber = np.empty(len(order), dtype=np.int64)
     renumber[order] = np.arange(len(order))
     corner_edges = renumber[corner_edges]
-    inner_edges, loop_edges = edge_verts[order[:len(order) - on_loop.sum()]], edge_verts[order[len(order) - on_loop.sum():]]
-    n_inner = len(inner_edges)
+    n_inner = len(order) - int(on_loop.sum())
+    inner_edges, loop_edges = edge_verts[order[:n_inner]], edge_verts[order[n_inner:]]
     corner_on_loop_edge = np.flatnonzero(corner_edges >= n_inner)
     out = {"uv_boundary": uv[:nb], "uv_inner": uv[nb:], "corners": corners.astype(INDEX), "sizes": sizes.astype(INDEX),
            "edges_inner": inner_edges.astype(INDEX), "edges_loop": loop_edges.astype(INDEX),

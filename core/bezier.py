@@ -43,6 +43,32 @@ def basis(t, order: int = 0) -> np.ndarray:
     return np.stack(powers, axis=-1) @ BERNSTEIN
 
 
+# Power basis -> Bernstein basis and back: basis(t) = [1, t, t^2, t^3] @ BERNSTEIN.
+_TO_POWER = np.linalg.inv(BERNSTEIN)
+_BINOMIAL = np.array([[1, 1, 1, 1], [0, 1, 2, 3], [0, 0, 1, 3], [0, 0, 0, 1]], dtype=np.float64)
+
+
+def sub_interval(a, s) -> np.ndarray:
+    """(..., 4, 4) matrices S with ``basis(a + s t) = basis(t) @ S``: a cubic's piece over
+    [a, a + s], as a cubic of its own t in [0, 1], has the control points S @ (the cubic's).
+    (a + s t)^m expands into powers of t (binomially), then back into Bernstein form."""
+    a = np.asarray(a, dtype=np.float64)[..., None, None]
+    s = np.asarray(s, dtype=np.float64)[..., None, None]
+    k, m = np.arange(4)[:, None], np.arange(4)[None, :]  # power of t, power of (a + s t)
+    powers = _BINOMIAL * a ** np.maximum(m - k, 0) * s ** k  # row k: the t^k coefficients
+    return _TO_POWER @ powers @ BERNSTEIN
+
+
+def sub_patch(P: np.ndarray, origin, scale) -> np.ndarray:
+    """Control points (C, 4, 4, 3) of the pieces of patches P (C, 4, 4, 3) over the rectangles
+    origin (C, 2) + scale (C,) [0, 1]^2: piece c at (t, w) is patch c at origin + scale (t, w)."""
+    origin = np.asarray(origin, dtype=np.float64).reshape(-1, 2)
+    scale = np.broadcast_to(np.asarray(scale, dtype=np.float64), origin[:, 0].shape)
+    Su, Sv = sub_interval(origin[:, 0], scale), sub_interval(origin[:, 1], scale)
+    P = np.asarray(P, dtype=np.float64).transpose(0, 3, 1, 2)  # (C, 3, 4 [i], 4 [j])
+    return (Su[:, None] @ P @ Sv[:, None].transpose(0, 1, 3, 2)).transpose(0, 2, 3, 1)
+
+
 def evaluate(P: np.ndarray, u, v) -> dict[str, np.ndarray]:
     """p and its partial derivatives up to second order at scattered points.
 

@@ -262,6 +262,39 @@ def shared_edges() -> tuple[tuple[int, str, int, str, bool], ...]:
 
 
 
+def evaluate_cell_grids(patch, origin, scale, nu: int, nv: int) -> dict[str, np.ndarray]:
+    """``evaluate_patch_points`` on the inner grids of cells of one shape (``adaptive_topology``'s
+    cells): cell c is the rectangle origin[c] (2,) + scale[c] [0, 1]^2 of patch index patch[c],
+    its grid the points origin + scale (i / nu, j / nv), 0 < i < nu, 0 < j < nv, row by row
+    (u fastest), cells one after another.  Each cell is its own Bezier patch
+    (``bezier.sub_patch``), so its grid is a tensor product: each quantity is two matrix
+    products over all the cells at once (the sums over i, then over j), not a sum per point.
+    The same keys as ``evaluate_patch_points`` ((M, 3), each component contiguous) and 'u', 'v'
+    (M,)."""
+    patch = np.asarray(patch, dtype=np.int64).reshape(-1)
+    origin = np.asarray(origin, dtype=np.float64).reshape(-1, 2)
+    scale = np.broadcast_to(np.asarray(scale, dtype=np.float64), patch.shape)
+    C, T, S = len(patch), nu - 1, nv - 1
+    Q = bezier.sub_patch(patches()[patch], origin, scale)  # (C, 4 [i], 4 [j], 3)
+    tu, tv = np.arange(1, nu) / nu, np.arange(1, nv) / nv
+    rows = np.ascontiguousarray(Q.transpose(2, 0, 3, 1)).reshape(4 * C * 3, 4)  # (j, c, x) x i
+    half = {}
+    out = {}
+    for name, (a, b) in _ORDERS.items():
+        if a not in half:  # the sum over i: (4 [j], C * 3 * T)
+            half[a] = (rows @ bezier.basis(tu, a).T).reshape(4, C * 3 * T)
+        grid = (bezier.basis(tv, b) @ half[a]).reshape(S, C, 3, T)  # the sum over j
+        # d/du = d/dt / scale (t the piece's own parameter); (3, C, S, T): components apart
+        grid = grid.transpose(2, 1, 0, 3) * (scale ** -(a + b))[None, :, None, None]
+        out[name] = grid.reshape(3, -1).T
+    shape = (C, S, T)
+    u = origin[:, 0, None, None] + scale[:, None, None] * tu[None, None, :]
+    v = origin[:, 1, None, None] + scale[:, None, None] * tv[None, :, None]
+    out["u"], out["v"] = np.broadcast_to(u, shape).reshape(-1), np.broadcast_to(v, shape).reshape(-1)
+    out["normal"] = _normal(out, out["u"], out["v"], np.repeat(bezier.patch_scale(patches())[patch], S * T))
+    return out
+
+
 def evaluate_patch_points(patch, u, v) -> dict[str, np.ndarray]:
     """``evaluate_points`` for many points of few patches (the adaptive twin's fast path): the
     same keys and values up to rounding, normal (with its pole limits) included.  ``patch``: one

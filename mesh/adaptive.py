@@ -45,7 +45,8 @@ def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Tea
     # takes 8 ms and writing them 0.6, against 12.9 ms for Blender's calc_edges (interleaved medians).
     topo = plan.topology()
     clock.lap("topology")
-    arrays = build.point_arrays(ids[topo.vertex_patch], topo.vertex_uv, size, progress=clock.step_progress())
+    arrays = build.point_arrays(ids[topo.vertex_patch], topo.vertex_uv, size, progress=clock.step_progress(),
+                                grids=topo.inner_grids(ids))
     clock.lap("evaluation")
     mesh = bpy.data.meshes.new(name)
     try:

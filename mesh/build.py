@@ -14,6 +14,7 @@ copies), ``topology`` (index arrays, and the mesh's positions, edges, corners an
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -51,6 +52,14 @@ FREE_NORMALS = bpy.app.version >= (4, 5, 0)
 # before the component-major layout): 1 << 18 points 1190 ms, 1 << 15 743, 1 << 14 574,
 # 1 << 13 638, 1 << 12 735 (smaller blocks pay numpy's per-call overhead).
 BLOCK_POINTS = 1 << 14
+# ``point_arrays`` evaluates cells' inner grids as tensor products where a cell has at least
+# GRID_CELL_POINTS of them (20 x 20) and its shape GRID_MIN_POINTS in all (a call costs ~0.3 ms);
+# the rest point by point.  Measured (numpy alone, interleaved medians): the close-up's plan
+# (1.27 M triangles, cells of ~35 x 35) 251 -> 190 ms; the issue's (165 k, cells of ~12 x 12)
+# no faster with grids of 16 x 16 and up (29.5 against 32.2 ms: its boundary loops are a fifth
+# of its vertices and cost more point by point), so below 20 x 20 cells stay on the points' path.
+GRID_MIN_POINTS = 1 << 11
+GRID_CELL_POINTS = 400
 
 # Mesh custom property recording how a teapot mesh was built (resolution, sorted parts, size),
 # so that copies at other resolutions (the displaced twin) can be rebuilt from the patches.
@@ -225,28 +234,63 @@ def vertex_arrays(resolution: int, ids, size: float = 1.0, progress=None) -> dic
     return out
 
 
-def point_arrays(ids, uv, size: float = 1.0, progress=None) -> dict[str, np.ndarray]:
+def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None) -> dict[str, np.ndarray]:
     """``vertex_arrays`` for vertices at any (patch id, u, v) (the adaptive twin): the same keys
     and float32 layouts, from ``teapot.evaluate_patch_points`` and ``shape.point_derivatives``;
     'grid_uv' is per vertex here (V, 2), as ``core.adaptive_topology``'s corner_values expects.
     Points of one patch come in runs (the adaptive twin's do); blocks of ``BLOCK_POINTS`` points
-    are evaluated at a time, as in ``vertex_arrays``; ``progress(fraction)`` after each."""
+    are evaluated at a time, as in ``vertex_arrays``; ``progress(fraction)`` after each.
+    ``grids``: the cells' inner grids among the vertices (``AdaptiveTopology.inner_grids``),
+    evaluated as tensor products (``teapot.evaluate_cell_grids``), the other vertices point by
+    point."""
     ids = np.asarray(ids)
     uv = np.asarray(uv, dtype=np.float64)
     out = {key: np.empty((len(ids), 3), dtype=np.float32) for key, _, _ in POINT_FIELDS}
     P = teapot.patches()
     scale = bezier.patch_scale(P)
-    for start in range(0, len(ids), BLOCK_POINTS):
-        part = slice(start, start + BLOCK_POINTS)
-        k, u, v = ids[part], uv[part, 0], uv[part, 1]
-        d = teapot.evaluate_patch_points(k, u, v)
+    blocks = []  # (rows: slices, or the vertices in the order the block evaluates them; evaluate)
+    if grids is None:
+        for start in range(0, len(ids), BLOCK_POINTS):
+            rows = slice(start, min(start + BLOCK_POINTS, len(ids)))
+            blocks.append(([rows], functools.partial(teapot.evaluate_patch_points, ids[rows], uv[rows, 0],
+                                                     uv[rows, 1])))
+    else:
+        on_grid = np.zeros(len(ids), dtype=bool)
+        for rows, cells, nu, nv in _grid_blocks(grids):  # each cell's rows: one slice
+            for r in rows:
+                on_grid[r] = True
+            blocks.append((rows, functools.partial(teapot.evaluate_cell_grids, grids[0][cells], grids[1][cells],
+                                                   grids[2][cells], nu, nv)))
+        rest = np.flatnonzero(~on_grid)
+        if len(rest) == len(ids):  # no grid: the points' slices, as without grids
+            return point_arrays(ids, uv, size, progress)
+        for start in range(0, len(rest), BLOCK_POINTS):
+            rows = rest[start:start + BLOCK_POINTS]
+            blocks.append((rows, functools.partial(teapot.evaluate_patch_points, ids[rows], uv[rows, 0], uv[rows, 1])))
+    done = 0
+    for rows, evaluate in blocks:
+        d = evaluate()
+        if isinstance(rows, np.ndarray) or len(rows) == 1:
+            picked = rows if isinstance(rows, np.ndarray) else rows[0]
+        else:
+            picked = np.concatenate([np.arange(r.start, r.stop) for r in rows])
+        k, u, v = ids[picked], uv[picked, 0], uv[picked, 1]
         d["dn_du"], d["dn_dv"] = shape.point_derivatives(P, d, u, v, scale[k], patch=k)
         for key, src, scaled in POINT_FIELDS:
+            factor = size if scaled else 1.0
             for c in range(3):  # per component: the core's arrays keep them apart
-                np.multiply(d[src][:, c], size if scaled else 1.0, out=out[key][part, c], casting="same_kind")
+                if isinstance(rows, np.ndarray):
+                    out[key][rows, c] = d[src][:, c] * factor if factor != 1.0 else d[src][:, c]
+                    continue
+                first = 0
+                for r in rows:  # slices (half a scattered write's time)
+                    n = r.stop - r.start
+                    np.multiply(d[src][first:first + n, c], factor, out=out[key][r, c], casting="same_kind")
+                    first += n
         del d
+        done += len(k)
         if progress is not None:
-            progress(min(start + BLOCK_POINTS, len(ids)) / max(len(ids), 1))
+            progress(done / max(len(ids), 1))
     for key, _, _ in POINT_FIELDS:
         out[key] = out[key].reshape(-1)
     out["grid_uv"] = uv.astype(np.float32)
@@ -254,6 +298,27 @@ def point_arrays(ids, uv, size: float = 1.0, progress=None) -> dict[str, np.ndar
     axes = np.array([teapot.pole_axis(k) for k in range(32)], dtype=np.float32)
     out["pole_axis"] = axes[ids].reshape(-1)
     return out
+
+
+def _grid_blocks(grids):
+    """(vertex rows: a slice per cell, cell indices, nu, nv) of blocks of cells with the same
+    interior rates, each of at most ``BLOCK_POINTS`` points (or one cell), rows in the order
+    ``teapot.evaluate_cell_grids`` gives its points; cells of fewer than ``GRID_CELL_POINTS``
+    inner points, and shapes of fewer than ``GRID_MIN_POINTS`` in all, are left out (to the
+    point-by-point path)."""
+    rates, starts = np.asarray(grids[3]), np.asarray(grids[4])
+    sizes = (rates[:, 0] - 1) * (rates[:, 1] - 1)
+    order = np.lexsort((rates[:, 1], rates[:, 0]))
+    bounds = np.flatnonzero(np.any(np.diff(rates[order], axis=0) != 0, axis=1)) + 1
+    for group in np.split(order, bounds):
+        n = int(sizes[group[0]])
+        if n < GRID_CELL_POINTS or n * len(group) < GRID_MIN_POINTS:
+            continue
+        per = max(1, BLOCK_POINTS // n)
+        for first in range(0, len(group), per):
+            cells = group[first:first + per]
+            nu, nv = (int(x) for x in rates[cells[0]])
+            yield [slice(a, a + n) for a in starts[cells].tolist()], cells, nu, nv
 
 
 def _tile_rows(rows) -> np.ndarray:

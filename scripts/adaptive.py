@@ -363,7 +363,8 @@ def build_floor(addon, plan, n, repeat) -> dict:
     topo = {"adaptive": plan.topology(), "uniform": mesh_topology.build(n, collapsed)}
     stages = {
         "evaluation": {"adaptive": lambda: build.point_arrays(ids[topo["adaptive"].vertex_patch],
-                                                              topo["adaptive"].vertex_uv, 1.0),
+                                                              topo["adaptive"].vertex_uv, 1.0,
+                                                              grids=topo["adaptive"].inner_grids(ids)),
                        "uniform": lambda: build.vertex_arrays(n, ids, 1.0)},
         "topology": {"adaptive": plan.topology, "uniform": lambda: mesh_topology.build(n, collapsed)},
     }

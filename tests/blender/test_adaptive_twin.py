@@ -20,7 +20,8 @@ from .conftest import addon_modules  # noqa: E402
 def ab(addon):
     return addon_modules(addon, teapot="core.teapot", topo="core.adaptive_topology", planner="core.planner",
                          adaptive="mesh.adaptive", twin_plan="bump.twin_plan", twin="bump.twin",
-                         twin_panel="ui.twin_panel", build="mesh.build", plan_inputs="core.plan_inputs")
+                         twin_panel="ui.twin_panel", build="mesh.build", plan_inputs="core.plan_inputs",
+                         shape="core.shape")
 
 
 def add_camera(scene, location=(0.0, -24.0, 9.0), target=(0.0, 0.0, 1.5)):
@@ -121,6 +122,48 @@ def test_triangle_count_and_attributes_match(clean_scene, ab, shading):
     ab.twin_plan.replan(twin, clean_scene)
     assert attributes(twin.data) == expected
     assert not [m for m in bpy.data.meshes if m.users == 0]
+
+
+def _read(mesh, name, width):
+    out = np.empty(len(mesh.vertices) * width, np.float32)
+    mesh.attributes[name].data.foreach_get("vector", out)
+    return out.reshape(-1, width).astype(np.float64)
+
+
+def test_the_twins_vertices_carry_the_patches_own_values(clean_scene, ab):
+    """Every vertex's position, p_u, p_v, n, n_u and n_v are the patch's at the vertex's (u, v)
+    (a float64 evaluation point by point, ``evaluate_points``): on cells large enough to be
+    evaluated as tensor-product grids (24 x 24) and on the others (6 x 6, point by point), with
+    the boundary loops welded between them.  Measured: within 5.9e-8 of the values' size, the
+    float32 storage's rounding."""
+    rates = np.where(np.arange(32 * 4) % 3 == 0, 24, 6)  # 2 x 2 cells a patch
+    plan = ab.planner.from_cell_rates(rates, 2)
+    ids = np.asarray(plan.patches)
+    topo = plan.topology()
+    assert len(list(ab.build._grid_blocks(topo.inner_grids(ids)))) > 0  # both paths are taken
+    mesh = ab.adaptive.adaptive_mesh(plan, ab.build.part_names(), 1.0, control_points=False)
+    try:
+        uv = topo.vertex_uv  # the vertices' (u, v) and patches as the mesh was built (float64) ...
+        patch = ids[topo.vertex_patch]
+        assert np.abs(_read(mesh, "patch_uv", 2) - uv).max() <= 6e-8  # ... and as stored (float32)
+        cv, starts = faces(mesh)
+        face_patch = np.empty(len(mesh.polygons), np.int32)
+        mesh.attributes["patch_index"].data.foreach_get("value", face_patch)
+        sizes = np.diff(np.append(starts, len(cv)))
+        assert (face_patch[np.repeat(np.arange(len(starts)), sizes)] == patch[cv]).all()
+        ref = ab.teapot.evaluate_points(patch, uv[:, 0], uv[:, 1])
+        ref["dn_du"], ref["dn_dv"] = ab.shape.teapot_point_derivatives(patch, uv[:, 0], uv[:, 1], ref)
+        position = np.empty(len(mesh.vertices) * 3, np.float32)
+        mesh.vertices.foreach_get("co", position)
+        got = {"position": position.reshape(-1, 3).astype(np.float64)}
+        for name in ("dp_du", "dp_dv", "patch_normal", "dn_du", "dn_dv"):
+            got[name] = _read(mesh, name, 3)
+        for name, key in (("position", "position"), ("dp_du", "dp_du"), ("dp_dv", "dp_dv"),
+                          ("patch_normal", "normal"), ("dn_du", "dn_du"), ("dn_dv", "dn_dv")):
+            err = np.abs(got[name] - ref[key]).max(axis=1) / np.maximum(np.abs(ref[key]).max(axis=1), 1.0)
+            assert err.max() <= 1.2e-7, (name, err.max())
+    finally:
+        bpy.data.meshes.remove(mesh)
 
 
 def faces(mesh):

@@ -89,3 +89,40 @@ def test_points_scattered_over_the_patches_come_back_in_their_order():
     for key in ref:
         tol = 1e-11 if key == "normal" else 1e-12 * max(teapot.size(), 1.0)
         assert np.abs(d[key] - ref[key]).max() <= tol, key
+
+
+def test_a_cells_grid_is_the_patch_at_the_cells_points():
+    """``teapot.evaluate_cell_grids`` (each cell as its own Bezier piece, ``bezier.sub_patch``,
+    its grid as tensor products): the patch's values at origin + scale (i / nu, j / nv), row by
+    row, as ``evaluate_points`` gives them point by point, derivatives in the patch's (u, v),
+    for cells of 2 x 2, 4 x 4 and 5 x 5 splits (the knob's patch 20 beside its pole among them).
+    Measured: 4e-15 apart (positions), 1.4e-13 (second derivatives) on a teapot of size 8.3."""
+    rng = np.random.default_rng(2)
+    for split in (2, 4, 5):
+        cells = 40
+        patch = rng.integers(0, 32, cells)
+        patch[:4] = 20
+        origin = rng.integers(0, split, (cells, 2)) / split
+        origin[:4, 1] = 0.0  # the knob's cells on its collapsed v = 0 edge
+        d = teapot.evaluate_cell_grids(patch, origin, 1.0 / split, 7, 5)
+        tu, tv = np.meshgrid(np.arange(1, 7) / 7, np.arange(1, 5) / 5)  # rows of v, u fastest
+        u = (origin[:, 0, None] + tu.ravel()[None, :] / split).ravel()
+        v = (origin[:, 1, None] + tv.ravel()[None, :] / split).ravel()
+        assert np.abs(d["u"] - u).max() <= 1e-15 and np.abs(d["v"] - v).max() <= 1e-15
+        ref = teapot.evaluate_points(np.repeat(patch, 24), u, v)
+        for key in ref:
+            tol = 1e-11 if key == "normal" else 1e-12 * max(teapot.size(), 1.0)
+            assert np.abs(d[key] - ref[key]).max() <= tol, (split, key)
+
+
+def test_a_sub_patch_is_the_patch_over_its_rectangle():
+    """``bezier.sub_patch``: the piece's own Bernstein sum at (t, w) is the patch's at
+    origin + scale (t, w), for any rectangle (here random ones), by ``bezier.evaluate``."""
+    rng = np.random.default_rng(4)
+    k = rng.integers(0, 32, 50)
+    origin, scale = rng.random((50, 2)) * 0.6, 0.1 + 0.3 * rng.random(50)
+    Q = bezier.sub_patch(teapot.patches()[k], origin, scale)
+    t, w = rng.random(50), rng.random(50)
+    piece = bezier.evaluate(Q, t, w)["position"]
+    whole = bezier.evaluate(teapot.patches()[k], origin[:, 0] + scale * t, origin[:, 1] + scale * w)["position"]
+    assert np.abs(piece - whole).max() <= 1e-12 * teapot.size()
