@@ -1,6 +1,7 @@
 """What one slider step costs: setting a value on the sidebar (the cheap edit path, which only
 pushes socket values) against a full re-sync (group lookup with its fingerprint, relinking), on
-a teapot with a bump material and a displaced twin.  Interleaved, median of --repeat each.
+a teapot with a bump material and a displaced twin.  Interleaved, median of --repeat each; then
+a full re-sync of the teapot with two more twins (one shaded ANALYTIC), measured after them.
 
     python scripts/edit_bench.py [--pattern ROUGH] [--repeat 30]
 """
@@ -51,6 +52,15 @@ def main(argv=None) -> int:
         t = time.perf_counter()
         sync.sync(ob)
         cost["full re-sync (old path)"].append(time.perf_counter() - t)
+    # A full re-sync with three twins (one shaded ANALYTIC), as the comparison's teapot has them:
+    # each node group is checked once a sync however many materials and twins ask for it.
+    addon.bump.twin.make_twin(ob, 16, new=True, shading="ANALYTIC")
+    addon.bump.twin.make_twin(ob, 16, new=True)
+    cost["full re-sync, three twins"] = []
+    for _ in range(args.repeat):
+        t = time.perf_counter()
+        sync.sync(ob)
+        cost["full re-sync, three twins"].append(time.perf_counter() - t)
     nodes = len(addon.bump.material.height_node(s.material).node_tree.nodes)
     print(f"Blender {bpy.app.version_string}, pattern {args.pattern} ({nodes} nodes in its shader group), "
           f"median of {args.repeat}, interleaved")
