@@ -277,6 +277,9 @@ def evaluate_cell_grids(patch, origin, scale, nu: int, nv: int) -> dict[str, np.
     C, T, S = len(patch), nu - 1, nv - 1
     Q = bezier.sub_patch(patches()[patch], origin, scale)  # (C, 4 [i], 4 [j], 3)
     tu, tv = np.arange(1, nu) / nu, np.arange(1, nv) / nv
+    # ``_grid``'s two basis products in the other order (over i first, as one 2-D product for all
+    # the cells): _grid's own order costs 34% more on a block of 113 cells of 12 x 12 (3.07
+    # against 2.29 ms), 18% on 12 of 35 x 35; it wins only on blocks of a few large cells.
     rows = np.ascontiguousarray(Q.transpose(2, 0, 3, 1)).reshape(4 * C * 3, 4)  # (j, c, x) x i
     half = {}
     out = {}
