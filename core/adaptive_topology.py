@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -59,6 +60,17 @@ _STRIP_DIAGONAL = {"v0": -1, "u1": 1, "v1": -1, "u0": 1}
 WELD_BITS = 24
 # Unsigned integers as wide as a row, for gathering rows (``corner_values``) as single words.
 _ROW_VIEWS = {4: np.uint32, 8: np.uint64}
+
+
+class InnerGrids(NamedTuple):
+    """Per cell (arrays over the cells): the patch id, the rectangle origin (C, 2) + scale [0, 1]^2,
+    the interior rates (C, 2) and the vertex its inner grid starts at."""
+
+    patch: np.ndarray
+    origin: np.ndarray
+    scale: np.ndarray
+    rates: np.ndarray
+    start: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -92,11 +104,11 @@ class AdaptiveTopology(ElementCounts):
     def triangle_count(self) -> int:
         return self.corner_count - 2 * self.face_count
 
-    def inner_grids(self, patch_ids) -> tuple:
-        """(patch id, origin, scale, rates, first vertex) per cell, ``patch_ids`` giving each patch
-        position's id: the cells' inner grids, for ``mesh.build.point_arrays``."""
-        return (np.asarray(patch_ids)[self.cell_patch], self.cell_origin, self.cell_scale, self.rates,
-                self.cell_inner_start)
+    def inner_grids(self, patch_ids) -> InnerGrids:
+        """The cells' inner grids, ``patch_ids`` giving each patch position's id (for
+        ``mesh.build.point_arrays``)."""
+        return InnerGrids(np.asarray(patch_ids)[self.cell_patch], self.cell_origin, self.cell_scale, self.rates,
+                          self.cell_inner_start)
 
     def corner_values(self, vertex_values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Per-corner copy of a per-vertex array (V, ...) (``MeshTopology.corner_values``'s role;
@@ -388,9 +400,7 @@ def build(rates, edge_rates, collapsed, cell_patch=None, origin=None, scale=None
     corner_edges[tiled("corner_on_loop_edge", starts(nc_c), m)] = \
         loop_edge_index[tiled("corner_loop_edge", starts(sh_c), m)]
     if quads:
-        sizes = tiled("sizes")
-        loop_starts = np.zeros(len(sizes), dtype=INDEX)
-        np.cumsum(sizes[:-1], out=loop_starts[1:])
+        loop_starts = starts(tiled("sizes")).astype(INDEX)
     else:  # every face a triangle
         loop_starts = np.arange(0, 3 * int(nf_c.sum()), 3, dtype=INDEX)
     vertex_starts = np.searchsorted(vp, np.arange(int(vp.max()) + 2))

@@ -259,8 +259,8 @@ def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None) -> dict[
         for rows, cells, nu, nv in _grid_blocks(grids):  # each cell's rows: one slice
             for r in rows:
                 on_grid[r] = True
-            blocks.append((rows, functools.partial(teapot.evaluate_cell_grids, grids[0][cells], grids[1][cells],
-                                                   grids[2][cells], nu, nv)))
+            blocks.append((rows, functools.partial(teapot.evaluate_cell_grids, grids.patch[cells], grids.origin[cells],
+                                                   grids.scale[cells], nu, nv)))
         rest = np.flatnonzero(~on_grid)
         if len(rest) == len(ids):  # no grid: the points' slices, as without grids
             return point_arrays(ids, uv, size, progress)
@@ -306,7 +306,7 @@ def _grid_blocks(grids):
     ``teapot.evaluate_cell_grids`` gives its points; cells of fewer than ``GRID_CELL_POINTS``
     inner points, and shapes of fewer than ``GRID_MIN_POINTS`` in all, are left out (to the
     point-by-point path)."""
-    rates, starts = np.asarray(grids[3]), np.asarray(grids[4])
+    rates, starts = np.asarray(grids.rates), np.asarray(grids.start)
     sizes = (rates[:, 0] - 1) * (rates[:, 1] - 1)
     order = np.lexsort((rates[:, 1], rates[:, 0]))
     bounds = np.flatnonzero(np.any(np.diff(rates[order], axis=0) != 0, axis=1)) + 1
