@@ -45,7 +45,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import mesh_topology
+from . import bezier, mesh_topology
 from .byte_cache import ByteCache
 from .mesh_topology import ElementCounts
 
@@ -97,6 +97,10 @@ class AdaptiveTopology(ElementCounts):
     cell_origin: np.ndarray  # (C, 2)
     cell_scale: np.ndarray  # (C,)
     cell_inner_start: np.ndarray  # (C,)
+    # Each vertex's u and v as indices among its patch's distinct ones (``patch_lattice``: per
+    # patch position, its vertices' distinct u and distinct v, sorted), for ``point_runs``.
+    vertex_lattice: np.ndarray  # (V, 2) int32
+    patch_lattice: tuple
 
     @property
     def vertex_count(self) -> int:
@@ -111,6 +115,17 @@ class AdaptiveTopology(ElementCounts):
         ``mesh.build.point_arrays``)."""
         return InnerGrids(np.asarray(patch_ids)[self.cell_patch], self.cell_origin, self.cell_scale, self.rates,
                           self.cell_inner_start)
+
+    def point_runs(self, rows=slice(None)) -> list[tuple[int, int, bezier.Lattice]]:
+        """The vertices ``rows`` (a slice or ascending indices) in runs of one patch, as
+        ``teapot.evaluate_patch_points`` takes them: (start, stop) counted in ``rows``, and the
+        run's ``bezier.Lattice`` (only the parameters its vertices use), with no sorting: the
+        distinct parameters were found once, when the patch was meshed."""
+        patch = self.vertex_patch[rows]
+        index = self.vertex_lattice[rows]
+        bounds = [0, *(np.flatnonzero(patch[1:] != patch[:-1]) + 1).tolist(), len(patch)]
+        return [(a, b, bezier.Lattice(*self.patch_lattice[int(patch[a])], index[a:b, 0], index[a:b, 1]).compacted())
+                for a, b in zip(bounds[:-1], bounds[1:])]
 
     def corner_values(self, vertex_values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Per-corner copy of a per-vertex array (V, ...) (``MeshTopology.corner_values``'s role;
@@ -360,17 +375,22 @@ def _split(topo: AdaptiveTopology, n: int) -> list[AdaptiveTopology]:
             edge_verts=topo.edge_verts[e0:e1] - INDEX(v0), loop_starts=topo.loop_starts[f0:f1] - INDEX(c0),
             face_patch=np.zeros(f1 - f0, dtype=INDEX), patch_vertex_starts=np.array([0, v1 - v0]),
             cell_patch=np.zeros(k1 - k0, dtype=np.int64), cell_origin=topo.cell_origin[k0:k1].copy(),
-            cell_scale=topo.cell_scale[k0:k1].copy(), cell_inner_start=topo.cell_inner_start[k0:k1] - v0))
+            cell_scale=topo.cell_scale[k0:k1].copy(), cell_inner_start=topo.cell_inner_start[k0:k1] - v0,
+            vertex_lattice=topo.vertex_lattice[v0:v1].copy(), patch_lattice=topo.patch_lattice[k:k + 1]))
     return out
 
 
 def _frozen_bytes(topo: AdaptiveTopology) -> int:
     """Make ``topo``'s arrays read-only (it is cached); their bytes."""
     total = 0
-    for value in vars(topo).values():
+    values = list(vars(topo).values())
+    while values:
+        value = values.pop()
         if isinstance(value, np.ndarray):
             value.setflags(write=False)
             total += value.nbytes
+        elif isinstance(value, tuple):  # patch_lattice: arrays in tuples
+            values.extend(value)
     return total
 
 
@@ -388,7 +408,9 @@ def _joined(pieces, positions, rates, edge_rates, collapsed, cell_patch, origin,
         loop_starts=loop_starts, face_patch=np.repeat(positions, np.diff(at[:, 3])).astype(INDEX),
         patch_vertex_starts=np.searchsorted(vp, np.arange(int(vp.max()) + 2)),
         cell_patch=cell_patch, cell_origin=origin, cell_scale=np.array(scale),
-        cell_inner_start=np.concatenate([p.cell_inner_start + v0 for p, v0 in zip(pieces, at[:-1, 0].tolist())]))
+        cell_inner_start=np.concatenate([p.cell_inner_start + v0 for p, v0 in zip(pieces, at[:-1, 0].tolist())]),
+        vertex_lattice=np.concatenate([p.vertex_lattice for p in pieces]),
+        patch_lattice=tuple(lattice for p in pieces for lattice in p.patch_lattice))
 
 
 def _welded_cells(rates, edge_rates, collapsed, cell_patch, origin, scale, diagonals, quads) -> AdaptiveTopology:
@@ -499,7 +521,29 @@ def _welded_cells(rates, edge_rates, collapsed, cell_patch, origin, scale, diago
         rates=rates, edge_rates=edge_rates, collapsed=collapsed, vertex_uv=uv, vertex_patch=vp.astype(INDEX),
         corner_verts=corner_verts, corner_edges=corner_edges, edge_verts=edge_verts, loop_starts=loop_starts,
         face_patch=np.repeat(cell_patch, nf_c).astype(INDEX), patch_vertex_starts=vertex_starts,
-        cell_patch=cell_patch, cell_origin=origin, cell_scale=np.array(scale), cell_inner_start=inner_base)
+        cell_patch=cell_patch, cell_origin=origin, cell_scale=np.array(scale), cell_inner_start=inner_base,
+        **_lattices(uv, vp, len(vertex_starts) - 1))
+
+
+def _lattices(uv: np.ndarray, patch: np.ndarray, n: int) -> dict:
+    """``vertex_lattice`` and ``patch_lattice`` of vertices (u, v) of patch positions ``patch``
+    (ascending, 0..n-1): one sort per patch and axis (3x faster than one lexsort by patch and
+    value over all vertices: 4 against 13 ms for 86 k vertices)."""
+    index = np.empty(uv.shape, dtype=INDEX)
+    lattices = []
+    bounds = np.searchsorted(patch, np.arange(n + 1)).tolist()
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        distinct = []
+        for axis in range(2):
+            values = uv[a:b, axis]
+            order = np.argsort(values)
+            ordered = values[order]
+            new = np.ones(len(order), dtype=bool)
+            new[1:] = ordered[1:] != ordered[:-1]
+            index[a + order, axis] = np.cumsum(new) - 1
+            distinct.append(ordered[new])
+        lattices.append(tuple(distinct))
+    return {"vertex_lattice": index, "patch_lattice": tuple(lattices)}
 
 
 @functools.lru_cache(maxsize=4096)

@@ -10,6 +10,8 @@ with the cubic Bernstein polynomials B_i.  Swapping u and v is ``P.transpose(1, 
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 # Cubic Bernstein basis in the power basis: [B0..B3](t) = [1, t, t^2, t^3] @ BERNSTEIN.
@@ -207,47 +209,103 @@ def _cubic_basis(t: np.ndarray, order: int) -> np.ndarray:
     return out
 
 
-# ``evaluate_patch`` evaluates on the lattice of a patch's distinct u and v (then picks the points)
-# while the lattice has at most this many points per point asked for: a lattice point costs
-# about 1 ns per derivative pair (one small matrix product), a point picked 2 ns, a point summed
-# on its own 20 ns (measured on this project's 2-core machine, 2,700 points, 60 x 60 lattice).
+# [1, t, t^2, t^3] @ _POWER_BASES = the Bernstein basis and its first two derivatives, side by
+# side (4, 3 x 4): d/dt maps t^k to k t^(k-1).
+_DERIVATIVE = np.diag([1.0, 2.0, 3.0], k=1)
+_POWER_BASES = np.hstack([BERNSTEIN, _DERIVATIVE @ BERNSTEIN, _DERIVATIVE @ _DERIVATIVE @ BERNSTEIN])
+
+
+def _cubic_bases(t: np.ndarray) -> np.ndarray:
+    """``basis`` of orders 0, 1, 2 at t (n,) at once: (n, 3 [order], 4).  Per call numpy costs
+    ~1.5 us on this machine whatever the size: on a patch's ~100 distinct parameters the six
+    closed forms (``_cubic_basis``, 20 calls each) took 10 times longer."""
+    return (t[:, None] ** np.arange(4.0) @ _POWER_BASES).reshape(len(t), 3, 4)
+
+
+class Lattice(NamedTuple):
+    """Points of one patch as indices into its distinct parameters: point m is at
+    (u[iu[m]], v[iv[m]]).  The adaptive twin's vertices share few distinct u and v (a cell's
+    grid repeats its u along every row), so the basis is evaluated once per distinct value."""
+
+    u: np.ndarray  # (U,) distinct u
+    v: np.ndarray  # (W,) distinct v
+    iu: np.ndarray  # (M,) integer
+    iv: np.ndarray  # (M,) integer
+
+    def compacted(self) -> "Lattice":
+        """The same points, with only the parameters they use (linear time: no sort)."""
+        u, iu = _used(self.u, self.iu)
+        v, iv = _used(self.v, self.iv)
+        return Lattice(u, v, iu, iv)
+
+
+def _used(values: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The entries of ``values`` that ``index`` names, and ``index`` renumbered into them."""
+    used = np.zeros(len(values), dtype=bool)
+    used[index] = True
+    if used.all():
+        return values, index
+    renumber = np.cumsum(used) - 1
+    return values[used], renumber[index]
+
+
+def lattice(u, v) -> Lattice:
+    """The ``Lattice`` of points (u, v) (M,) of one patch: their distinct values, sorted."""
+    us, iu = np.unique(np.asarray(u, dtype=np.float64).reshape(-1), return_inverse=True)
+    vs, iv = np.unique(np.asarray(v, dtype=np.float64).reshape(-1), return_inverse=True)
+    return Lattice(us, vs, iu.reshape(-1), iv.reshape(-1))
+
+
+# ``evaluate_lattice`` evaluates every pair of a patch's distinct u and v (one small matrix
+# product per quantity, then picks the points) while there are at most this many pairs per
+# point: a pair costs about 1 ns per quantity, a point picked 2 ns, a point summed on its own
+# 20 ns (measured on this project's 2-core machine, 2,700 points, 60 x 60 pairs).
 LATTICE_PER_POINT = 12
+
+# (u order, v order) of each quantity ``evaluate_patch`` and ``evaluate_lattice`` return.
+ORDERS = {"position": (0, 0), "dp_du": (1, 0), "dp_dv": (0, 1),
+          "d2p_du2": (2, 0), "d2p_dudv": (1, 1), "d2p_dv2": (0, 2)}
 
 
 def evaluate_patch(P: np.ndarray, u, v) -> dict[str, np.ndarray]:
     """``evaluate`` for one patch P (4, 4, 3) at scattered points u, v (M,): the same keys (the
-    fast path for meshes whose vertices are not a grid: the adaptive twin).
+    fast path for meshes whose vertices are not a grid), as ``evaluate_lattice`` of their
+    ``lattice``."""
+    return evaluate_lattice(P, lattice(u, v))
 
-    Such points share few distinct parameters (a cell's grid repeats its u along every row), so
-    the basis is evaluated once per distinct u and v and the sum over i once per distinct u.  The
-    sum over j is a matrix product on the lattice of distinct (u, v) pairs, picked at the points,
-    or, where that lattice would be too large (``LATTICE_PER_POINT``), a sum per point.  The
-    arrays are (M, 3) views with each component contiguous (as ``teapot.evaluate_grid``'s), for
-    the per-component arithmetic that follows."""
+
+def evaluate_lattice(P: np.ndarray, points: Lattice, out: dict | None = None) -> dict[str, np.ndarray]:
+    """Position and first and second derivatives (``ORDERS``' keys) of one patch P (4, 4, 3) at
+    the points of a ``Lattice``, as (M, 3) arrays with each component contiguous (as
+    ``teapot.evaluate_grid``'s), for the per-component arithmetic that follows.  ``out``: the
+    (3, M) arrays to write into (then returned transposed), e.g. columns of larger ones.
+
+    The sum over i is taken once per distinct u.  The sum over j is a matrix product on every
+    pair of distinct (u, v), picked at the points, or, where the pairs outnumber the points
+    (``LATTICE_PER_POINT``), a sum per point."""
     P = np.asarray(P, dtype=np.float64)
-    u = np.asarray(u, dtype=np.float64).reshape(-1)
-    v = np.asarray(v, dtype=np.float64).reshape(-1)
-    us, iu = np.unique(u, return_inverse=True)
-    vs, iv = np.unique(v, return_inverse=True)
-    iu, iv = iu.reshape(-1), iv.reshape(-1)
-    # Per u order a: (3 [x], 4 [j], distinct u) = sum_i B_i^(a)(u) P[i, j, x].
-    half = [np.ascontiguousarray(np.einsum("ui,ijx->xju", _cubic_basis(us, a), P)) for a in range(3)]
-    weight = [_cubic_basis(vs, b) for b in range(3)]  # (distinct v, 4 [j]) per v order b
-    on_lattice = len(us) * len(vs) <= LATTICE_PER_POINT * max(len(u), 1)
-    if on_lattice:
-        pick = iv * len(us) + iu
+    us, vs, iu, iv = points
+    n, U = len(iu), len(us)
+    if out is None:
+        out = {key: np.empty((3, n)) for key in ORDERS}
+    bases = _cubic_bases(np.concatenate((us, vs)))  # (U + W, 3 [order], 4): a few calls, not 30
+    # Per u order a: (3 [x], 4 [j], distinct u) = sum_i B_i^(a)(u) P[i, j, x], one product for all a.
+    rows = P.transpose(2, 1, 0).reshape(12, 4)  # (x, j) x i
+    sums = (rows @ bases[:U].transpose(2, 1, 0).reshape(4, 3 * U)).reshape(3, 4, 3, U)
+    half = [sums[:, :, a] for a in range(3)]
+    weight = [bases[U:, b] for b in range(3)]  # (distinct v, 4 [j]) per v order b
+    if U * len(vs) <= LATTICE_PER_POINT * max(n, 1):
+        pick = iv * U + iu
+        for key, (a, b) in ORDERS.items():
+            pairs = np.matmul(weight[b], half[a]).reshape(3, -1)  # (3, distinct v x distinct u)
+            for x in range(3):  # indices in range by construction: "clip" skips numpy's buffering
+                np.take(pairs[x], pick, out=out[key][x], mode="clip")
     else:
         half = [h[:, :, iu] for h in half]
         weight = [w.T[:, iv] for w in weight]
-
-    def combo(a, b):
-        h, w = half[a], weight[b]
-        if on_lattice:  # (3, distinct v, distinct u), then each point's entry
-            return np.take((w @ h).reshape(3, -1), pick, axis=1).T
-        out = h[:, 0] * w[0]
-        for j in (1, 2, 3):
-            out += h[:, j] * w[j]
-        return out.T
-
-    return {"position": combo(0, 0), "dp_du": combo(1, 0), "dp_dv": combo(0, 1),
-            "d2p_du2": combo(2, 0), "d2p_dudv": combo(1, 1), "d2p_dv2": combo(0, 2)}
+        for key, (a, b) in ORDERS.items():
+            h, w, o = half[a], weight[b], out[key]
+            np.multiply(h[:, 0], w[0], out=o)
+            for j in (1, 2, 3):
+                o += h[:, j] * w[j]
+    return {key: x.T for key, x in out.items()}

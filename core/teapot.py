@@ -142,8 +142,8 @@ def evaluate_grid(resolution: int, ids=None, second: bool = False,
 
 
 # Grid quantities and their (u, v) derivative orders.
-_ORDERS = {"position": (0, 0), "dp_du": (1, 0), "dp_dv": (0, 1),
-           "d2p_du2": (2, 0), "d2p_dudv": (1, 1), "d2p_dv2": (0, 2)}
+_ORDERS = bezier.ORDERS
+
 _FIRST = ("position", "dp_du", "dp_dv")
 _SECOND = ("d2p_du2", "d2p_dudv", "d2p_dv2")
 
@@ -311,29 +311,32 @@ def evaluate_cell_grids(patch, origin, scale, nu: int, nv: int) -> dict[str, np.
     return out
 
 
-def evaluate_patch_points(patch, u, v) -> dict[str, np.ndarray]:
+def evaluate_patch_points(patch, u, v, runs=None) -> dict[str, np.ndarray]:
     """``evaluate_points`` for many points of few patches (the adaptive twin's fast path): the
     same keys and values up to rounding, normal (with its pole limits) included.  ``patch``: one
     index, or one per point, best in runs of equal indices (each run is evaluated with
-    ``bezier.evaluate_patch``; points in more runs than 32 are sorted by patch first and their
-    results put back in order); the arrays are (M, 3) with each component contiguous."""
+    ``bezier.evaluate_lattice``; points in more runs than 32 are sorted by patch first and their
+    results put back in order); the arrays are (M, 3) with each component contiguous.
+    ``runs``: the points' runs of one patch as (start, stop, their ``bezier.Lattice``), where
+    the caller knows them (the adaptive twin's topology does); by default found from ``patch``,
+    each run's lattice by sorting its parameters."""
     u = np.asarray(u, dtype=np.float64).reshape(-1)
     v = np.asarray(v, dtype=np.float64).reshape(-1)
     ids = np.broadcast_to(np.asarray(patch, dtype=np.int64), u.shape)
     P = patches()
-    cuts = np.flatnonzero(ids[1:] != ids[:-1]) + 1
-    if len(cuts) >= len(P):  # scattered over the patches: one run per patch instead
-        order = np.argsort(ids, kind="stable")
-        ordered = evaluate_patch_points(ids[order], u[order], v[order])
-        back = np.empty_like(order)
-        back[order] = np.arange(len(order))
-        return {key: np.take(x.T, back, axis=1).T for key, x in ordered.items()}  # components stay contiguous
-    bounds = np.concatenate([[0], cuts, [len(ids)]]).tolist()
+    if runs is None:
+        cuts = np.flatnonzero(ids[1:] != ids[:-1]) + 1
+        if len(cuts) >= len(P):  # scattered over the patches: one run per patch instead
+            order = np.argsort(ids, kind="stable")
+            ordered = evaluate_patch_points(ids[order], u[order], v[order])
+            back = np.empty_like(order)
+            back[order] = np.arange(len(order))
+            return {key: np.take(x.T, back, axis=1).T for key, x in ordered.items()}  # components stay contiguous
+        bounds = np.concatenate([[0], cuts, [len(ids)]]).tolist()
+        runs = [(a, b, bezier.lattice(u[a:b], v[a:b])) for a, b in zip(bounds[:-1], bounds[1:])]
     out = {key: np.empty((3, len(ids))) for key in _ORDERS}
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        run = bezier.evaluate_patch(P[ids[a]], u[a:b], v[a:b])
-        for key in _ORDERS:
-            out[key][:, a:b] = run[key].T
+    for a, b, points in runs:
+        bezier.evaluate_lattice(P[ids[a]], points, out={key: x[:, a:b] for key, x in out.items()})
     out = {key: x.T for key, x in out.items()}
     out["normal"] = _normal(out, u, v, patch_scales()[ids])
     return out

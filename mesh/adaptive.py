@@ -46,7 +46,7 @@ def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Tea
     topo = plan.topology()
     clock.lap("topology")
     arrays = build.point_arrays(ids[topo.vertex_patch], topo.vertex_uv, size, progress=clock.step_progress(),
-                                grids=topo.inner_grids(ids))
+                                grids=topo.inner_grids(ids), runs=topo.point_runs)
     clock.lap("evaluation")
     mesh = bpy.data.meshes.new(name)
     try:

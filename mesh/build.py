@@ -234,7 +234,7 @@ def vertex_arrays(resolution: int, ids, size: float = 1.0, progress=None) -> dic
     return out
 
 
-def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None) -> dict[str, np.ndarray]:
+def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None, runs=None) -> dict[str, np.ndarray]:
     """``vertex_arrays`` for vertices at any (patch id, u, v) (the adaptive twin): the same keys
     and float32 layouts, from ``teapot.evaluate_patch_points`` and ``shape.point_derivatives``;
     'grid_uv' is per vertex here (V, 2), as ``core.adaptive_topology``'s corner_values expects.
@@ -242,7 +242,9 @@ def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None) -> dict[
     are evaluated at a time, as in ``vertex_arrays``; ``progress(fraction)`` after each.
     ``grids``: the cells' inner grids among the vertices (``AdaptiveTopology.inner_grids``),
     evaluated as tensor products (``teapot.evaluate_cell_grids``), the other vertices point by
-    point."""
+    point.  ``runs``: a function of the vertices ``rows`` (a slice or ascending indices) giving
+    their runs of one patch and lattices (``AdaptiveTopology.point_runs``), for
+    ``teapot.evaluate_patch_points``; by default found by sorting each run's parameters."""
     ids = np.asarray(ids)
     uv = np.asarray(uv, dtype=np.float64)
     out = {key: np.empty((len(ids), 3), dtype=np.float32) for key, _, _ in POINT_FIELDS}
@@ -252,8 +254,7 @@ def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None) -> dict[
     if grids is None:
         for start in range(0, len(ids), BLOCK_POINTS):
             rows = slice(start, min(start + BLOCK_POINTS, len(ids)))
-            blocks.append(([rows], functools.partial(teapot.evaluate_patch_points, ids[rows], uv[rows, 0],
-                                                     uv[rows, 1])))
+            blocks.append(([rows], functools.partial(_evaluate_points, ids, uv, rows, runs)))
     else:
         on_grid = np.zeros(len(ids), dtype=bool)
         for rows, cells, nu, nv in _grid_blocks(grids):  # each cell's rows: one slice
@@ -263,10 +264,10 @@ def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None) -> dict[
                                                    grids.scale[cells], nu, nv)))
         rest = np.flatnonzero(~on_grid)
         if len(rest) == len(ids):  # no grid: the points' slices, as without grids
-            return point_arrays(ids, uv, size, progress)
+            return point_arrays(ids, uv, size, progress, runs=runs)
         for start in range(0, len(rest), BLOCK_POINTS):
             rows = rest[start:start + BLOCK_POINTS]
-            blocks.append((rows, functools.partial(teapot.evaluate_patch_points, ids[rows], uv[rows, 0], uv[rows, 1])))
+            blocks.append((rows, functools.partial(_evaluate_points, ids, uv, rows, runs)))
     done = 0
     for rows, evaluate in blocks:
         d = evaluate()
@@ -296,8 +297,14 @@ def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None) -> dict[
     out["grid_uv"] = uv.astype(np.float32)
     out["patch_uv"] = out["grid_uv"].reshape(-1).copy()
     axes = np.array([teapot.pole_axis(k) for k in range(32)], dtype=np.float32)
-    out["pole_axis"] = axes[ids].reshape(-1)
+    starts = np.flatnonzero(np.concatenate(([True], ids[1:] != ids[:-1])))  # runs of one patch
+    out["pole_axis"] = np.repeat(axes[ids[starts]], np.diff(np.append(starts, len(ids))), axis=0).reshape(-1)
     return out
+
+
+def _evaluate_points(ids, uv, rows, runs):
+    """``teapot.evaluate_patch_points`` of the vertices ``rows``, with ``runs(rows)`` if given."""
+    return teapot.evaluate_patch_points(ids[rows], uv[rows, 0], uv[rows, 1], runs=None if runs is None else runs(rows))
 
 
 def _grid_blocks(grids):

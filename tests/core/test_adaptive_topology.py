@@ -263,7 +263,7 @@ def test_patches_kept_from_an_earlier_plan_give_the_mesh_built_from_nothing(monk
     a plan sharing most patches with one built before, or differing from it only in some cells'
     diagonals, or in quads against triangles, is the very mesh a cold build gives."""
     fields = ("vertex_uv", "vertex_patch", "corner_verts", "corner_edges", "edge_verts", "loop_starts",
-              "face_patch", "patch_vertex_starts", "cell_inner_start")
+              "face_patch", "patch_vertex_starts", "cell_inner_start", "vertex_lattice")
     base = random_plan(8, 2)
     rates = base.rates.copy()
     rates[4 * 3:4 * 3 + 2] += 1  # two cells of patch 3
@@ -281,6 +281,9 @@ def test_patches_kept_from_an_earlier_plan_give_the_mesh_built_from_nothing(monk
         at.clear_caches()
         for f in fields:
             assert np.array_equal(getattr(got, f), getattr(cold, f)), (f, q)
+        assert len(got.patch_lattice) == len(cold.patch_lattice) == 32
+        for a, b in zip(got.patch_lattice, cold.patch_lattice):
+            assert all(np.array_equal(x, y) for x, y in zip(a, b))
     # ... and only the patches whose cells differ (rates, edge rates, diagonals) were meshed again
     def changed_cells(a, b):
         differs = ~np.logical_and.reduce([np.all(x.reshape(32, -1) == y.reshape(32, -1), axis=1) for x, y in
@@ -296,3 +299,37 @@ def test_patches_kept_from_an_earlier_plan_give_the_mesh_built_from_nothing(monk
     for plan in (base, *plans, base):
         plan.topology()
     assert meshed == expected
+
+
+def test_each_vertex_indexes_its_patchs_distinct_parameters(built):
+    """``vertex_lattice`` / ``patch_lattice``: per patch its vertices' distinct u and v, sorted,
+    and each vertex's (u, v) exactly at its two indices (recomputed here with np.unique)."""
+    plan, topo = built
+    assert topo.vertex_lattice.shape == (topo.vertex_count, 2)
+    assert len(topo.patch_lattice) == len(plan.patches)
+    starts = topo.patch_vertex_starts
+    for k, (us, vs) in enumerate(topo.patch_lattice):
+        uv = topo.vertex_uv[starts[k]:starts[k + 1]]
+        index = topo.vertex_lattice[starts[k]:starts[k + 1]]
+        assert np.array_equal(us, np.unique(uv[:, 0])) and np.array_equal(vs, np.unique(uv[:, 1])), k
+        assert np.array_equal(us[index[:, 0]], uv[:, 0]) and np.array_equal(vs[index[:, 1]], uv[:, 1]), k
+
+
+def test_point_runs_give_each_patchs_points_with_only_their_parameters(built):
+    """``point_runs`` of a slice cutting patches anywhere and of scattered ascending indices:
+    runs of one patch that cover the rows in order, each lattice naming exactly its rows' (u, v)
+    and holding no parameter they do not use."""
+    plan, topo = built
+    V = topo.vertex_count
+    rng = np.random.default_rng(8)
+    for rows in (slice(V // 7, V - V // 5), np.sort(rng.choice(V, V // 3, replace=False))):
+        picked = np.arange(V)[rows]
+        runs = topo.point_runs(rows)
+        assert runs[0][0] == 0 and runs[-1][1] == len(picked)
+        assert all(b == c for (_, b, _), (c, _, _) in zip(runs[:-1], runs[1:]))
+        for a, b, lat in runs:
+            assert len(set(topo.vertex_patch[picked[a:b]].tolist())) == 1
+            uv = topo.vertex_uv[picked[a:b]]
+            assert np.array_equal(lat.u[lat.iu], uv[:, 0]) and np.array_equal(lat.v[lat.iv], uv[:, 1])
+            assert np.array_equal(lat.u, np.unique(uv[:, 0])) and np.array_equal(lat.v, np.unique(uv[:, 1]))
+        assert len(runs) > 1

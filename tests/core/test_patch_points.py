@@ -2,6 +2,8 @@
 scattered evaluation): the same values as the per-point evaluator, derivatives matching finite
 differences of the position, and the pole limit normals."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -126,3 +128,50 @@ def test_a_sub_patch_is_the_patch_over_its_rectangle():
     piece = bezier.evaluate(Q, t, w)["position"]
     whole = bezier.evaluate(teapot.patches()[k], origin[:, 0] + scale * t, origin[:, 1] + scale * w)["position"]
     assert np.abs(piece - whole).max() <= 1e-12 * teapot.size()
+
+
+def _bernstein_sum(P, u, v, a, b):
+    """d^a/du^a d^b/dv^b of sum_ij B_i(u) B_j(v) P[i, j] at one point, in float64 from the
+    Bernstein polynomials' derivatives written out (the test's own reference)."""
+    def derivative(i, t, order):
+        # d^order/dt^order of C(3, i) t^i (1 - t)^(3 - i), expanded by Leibniz's rule
+        total = 0.0
+        for m in range(order + 1):
+            p, q = i - m, 3 - i - (order - m)
+            if p < 0 or q < 0:
+                continue
+            total += (math.comb(order, m) * math.perm(i, m) * math.perm(3 - i, order - m) * (-1) ** (order - m)
+                      * t ** p * (1.0 - t) ** q)
+        return math.comb(3, i) * total
+    return sum(derivative(i, u, a) * derivative(j, v, b) * P[i, j] for i in range(4) for j in range(4))
+
+
+@pytest.mark.parametrize("lattice_per_point", [0, 10 ** 6], ids=["per-point", "lattice"])
+def test_a_lattice_of_points_is_evaluated_into_the_columns_given(monkeypatch, lattice_per_point):
+    """``bezier.evaluate_lattice`` on points given by indices into distinct parameters, both
+    sums over j, written into columns of larger arrays (the others untouched): every quantity
+    against the Bernstein sum written out.  Measured: 7e-16 of the teapot's size apart."""
+    monkeypatch.setattr(bezier, "LATTICE_PER_POINT", lattice_per_point)
+    rng = np.random.default_rng(9)
+    for k in (0, 7, 20, 31):
+        P = teapot.patches()[k]
+        points = bezier.Lattice(np.sort(rng.random(7)), np.sort(rng.random(5)), rng.integers(0, 7, 60),
+                                rng.integers(0, 5, 60))
+        out = {key: np.full((3, 100), 7.0) for key in bezier.ORDERS}
+        got = bezier.evaluate_lattice(P, points, out={key: x[:, 20:80] for key, x in out.items()})
+        for key, (a, b) in bezier.ORDERS.items():
+            ref = np.array([_bernstein_sum(P, points.u[i], points.v[j], a, b) for i, j in zip(points.iu, points.iv)])
+            assert np.abs(got[key] - ref).max() <= 1e-14 * teapot.size(), (k, key)
+            assert np.array_equal(out[key][:, 20:80].T, got[key])
+            assert (out[key][:, :20] == 7.0).all() and (out[key][:, 80:] == 7.0).all()
+
+
+def test_a_compacted_lattice_keeps_the_points_and_only_the_parameters_they_use():
+    rng = np.random.default_rng(10)
+    u, v = np.sort(rng.random(30)), np.sort(rng.random(20))
+    iu, iv = rng.choice(30, 12), rng.choice(20, 12)
+    small = bezier.Lattice(u, v, iu, iv).compacted()
+    assert np.array_equal(small.u[small.iu], u[iu]) and np.array_equal(small.v[small.iv], v[iv])
+    assert np.array_equal(small.u, np.unique(u[iu])) and np.array_equal(small.v, np.unique(v[iv]))
+    whole = bezier.Lattice(u, v, np.arange(30), np.arange(30) % 20).compacted()
+    assert whole.u is u and whole.v is v  # nothing to drop: no copy
