@@ -124,8 +124,13 @@ class AdaptiveTopology(ElementCounts):
         patch = self.vertex_patch[rows]
         index = self.vertex_lattice[rows]
         bounds = [0, *(np.flatnonzero(patch[1:] != patch[:-1]) + 1).tolist(), len(patch)]
-        return [(a, b, bezier.Lattice(*self.patch_lattice[int(patch[a])], index[a:b, 0], index[a:b, 1]).compacted())
-                for a, b in zip(bounds[:-1], bounds[1:])]
+        sizes = np.diff(self.patch_vertex_starts)
+        out = []
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            k = int(patch[a])
+            points = bezier.Lattice(*self.patch_lattice[k], index[a:b, 0], index[a:b, 1])
+            out.append((a, b, points if b - a == sizes[k] else points.compacted()))  # a whole patch uses all
+        return out
 
     def corner_values(self, vertex_values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Per-corner copy of a per-vertex array (V, ...) (``MeshTopology.corner_values``'s role;

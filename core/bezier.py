@@ -295,7 +295,7 @@ def evaluate_lattice(P: np.ndarray, points: Lattice, out: dict | None = None) ->
     half = [sums[:, :, a] for a in range(3)]
     weight = [bases[U:, b] for b in range(3)]  # (distinct v, 4 [j]) per v order b
     if U * len(vs) <= LATTICE_PER_POINT * max(n, 1):
-        pick = iv * U + iu
+        pick = np.asarray(iv, dtype=np.intp) * U + iu  # intp: take's own index type, converted once, not 18 times
         for key, (a, b) in ORDERS.items():
             pairs = np.matmul(weight[b], half[a]).reshape(3, -1)  # (3, distinct v x distinct u)
             for x in range(3):  # indices in range by construction: "clip" skips numpy's buffering
