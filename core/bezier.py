@@ -258,8 +258,10 @@ def lattice(u, v) -> Lattice:
 
 # ``evaluate_lattice`` evaluates every pair of a patch's distinct u and v (one small matrix
 # product per quantity, then picks the points) while there are at most this many pairs per
-# point: a pair costs about 1 ns per quantity, a point picked 2 ns, a point summed on its own
-# 20 ns (measured on this project's 2-core machine, 2,700 points, 60 x 60 pairs).
+# point, else sums each point on its own.  Measured per run of the adaptive twin's vertices (all
+# 18 numbers of a point, this project's 2-core machine): on 2-4 pairs per point the lattice takes
+# 115-170 ns a point, the sum 300-400; at 12 pairs they meet (337 against 405 ns); at 25 the
+# lattice takes 3x the sum's time (the close-up's boundary loops: 25-180 pairs per point).
 LATTICE_PER_POINT = 12
 
 # (u order, v order) of each quantity ``evaluate_patch`` and ``evaluate_lattice`` return.
@@ -292,20 +294,22 @@ def evaluate_lattice(P: np.ndarray, points: Lattice, out: dict | None = None) ->
     # Per u order a: (3 [x], 4 [j], distinct u) = sum_i B_i^(a)(u) P[i, j, x], one product for all a.
     rows = P.transpose(2, 1, 0).reshape(12, 4)  # (x, j) x i
     sums = (rows @ bases[:U].transpose(2, 1, 0).reshape(4, 3 * U)).reshape(3, 4, 3, U)
-    half = [sums[:, :, a] for a in range(3)]
-    weight = [bases[U:, b] for b in range(3)]  # (distinct v, 4 [j]) per v order b
     if U * len(vs) <= LATTICE_PER_POINT * max(n, 1):
         pick = np.asarray(iv, dtype=np.intp) * U + iu  # intp: take's own index type, converted once, not 18 times
         for key, (a, b) in ORDERS.items():
-            pairs = np.matmul(weight[b], half[a]).reshape(3, -1)  # (3, distinct v x distinct u)
+            pairs = np.matmul(bases[U:, b], sums[:, :, a]).reshape(3, -1)  # (3, distinct v x distinct u)
             for x in range(3):  # indices in range by construction: "clip" skips numpy's buffering
                 np.take(pairs[x], pick, out=out[key][x], mode="clip")
-    else:
-        half = [h[:, :, iu] for h in half]
-        weight = [w.T[:, iv] for w in weight]
-        for key, (a, b) in ORDERS.items():
-            h, w, o = half[a], weight[b], out[key]
-            np.multiply(h[:, 0], w[0], out=o)
-            for j in (1, 2, 3):
-                o += h[:, j] * w[j]
+        return {key: x.T for key, x in out.items()}
+    # Per point: its u's sums and its v's basis gathered as whole rows of contiguous tables (2x
+    # faster than gathering each entry from the strided sums: 65 against 135 ms for the close-up's
+    # 124 k boundary-loop vertices), then laid out entry by entry for the products.
+    by_u = np.ascontiguousarray(sums.transpose(3, 2, 0, 1)).reshape(U, 36)  # (a, x, j) per distinct u
+    h = np.ascontiguousarray(by_u[iu].T).reshape(3, 3, 4, n)  # (a, x, j, point)
+    w = np.ascontiguousarray(np.ascontiguousarray(bases[U:]).reshape(-1, 12)[iv].T).reshape(3, 4, n)  # (b, j, point)
+    for key, (a, b) in ORDERS.items():
+        o = out[key]
+        np.multiply(h[a, :, 0], w[b, 0], out=o)
+        for j in (1, 2, 3):
+            o += h[a, :, j] * w[b, j]
     return {key: x.T for key, x in out.items()}

@@ -71,20 +71,15 @@ def limit_derivatives(d: dict, P, u, v) -> tuple[np.ndarray, np.ndarray]:
     return n_u, n_v
 
 
-def _collapsed(d: dict, scale) -> np.ndarray:
-    """Points where |p_u x p_v| counts as zero (the test ``core.bezier.unit_normal`` uses)."""
-    m = bezier.cross_and_length(d["dp_du"], d["dp_dv"])[1]
-    scale = np.broadcast_to(scale, m.shape)
-    return ~(m > bezier.DEGENERATE_RTOL * scale * scale)
-
-
 def point_derivatives(P, d: dict, u, v, scale, patch=None) -> tuple[np.ndarray, np.ndarray]:
     """n_u, n_v at scattered points (``d`` from ``bezier.evaluate`` with the normal added, as
     ``teapot.evaluate_points`` gives), limits at collapsed edges included.  ``P``: one control
     net (4, 4, 3), one per point (M, 4, 4, 3), or with ``patch`` (the index of each point's net) a
     table of them (K, 4, 4, 3), of which only the collapsed points' nets are gathered."""
-    n_u, n_v, _ = _grid_interior(d)  # per component: the same formulas as bump.normal_derivatives
-    bad = _collapsed(d, scale)
+    n_u, n_v, m_len = _grid_interior(d)  # per component: the same formulas as bump.normal_derivatives
+    # |p_u x p_v| counts as zero: the test ``core.bezier.unit_normal`` uses (and grid_derivatives)
+    scale = np.broadcast_to(scale, m_len.shape)
+    bad = ~(m_len > bezier.DEGENERATE_RTOL * scale * scale)
     if np.any(bad):
         u = np.broadcast_to(np.asarray(u, dtype=np.float64), bad.shape)
         v = np.broadcast_to(np.asarray(v, dtype=np.float64), bad.shape)
