@@ -194,31 +194,16 @@ def collapsed_edges(P: np.ndarray, rtol: float = 1e-12) -> list[str]:
     return [name for name, pts in edges.items() if np.ptp(pts, axis=0).max() <= tol]
 
 
-def _cubic_basis(t: np.ndarray, order: int) -> np.ndarray:
-    """``basis`` in closed form, written column by column (no (M, 4) @ (4, 4) product)."""
-    s = 1.0 - t
-    out = np.empty(t.shape + (4,))
-    if order == 0:
-        out[..., 0], out[..., 1], out[..., 2], out[..., 3] = s * s * s, 3.0 * t * s * s, 3.0 * t * t * s, t * t * t
-    elif order == 1:
-        out[..., 0], out[..., 1], out[..., 2], out[..., 3] = -3.0 * s * s, 3.0 * s * (s - 2.0 * t), \
-            3.0 * t * (2.0 * s - t), 3.0 * t * t
-    else:
-        out[..., 0], out[..., 1], out[..., 2], out[..., 3] = 6.0 * s, 6.0 * (3.0 * t - 2.0), \
-            6.0 * (1.0 - 3.0 * t), 6.0 * t
-    return out
-
-
 # [1, t, t^2, t^3] @ _POWER_BASES = the Bernstein basis and its first two derivatives, side by
 # side (4, 3 x 4): d/dt maps t^k to k t^(k-1).
 _DERIVATIVE = np.diag([1.0, 2.0, 3.0], k=1)
 _POWER_BASES = np.hstack([BERNSTEIN, _DERIVATIVE @ BERNSTEIN, _DERIVATIVE @ _DERIVATIVE @ BERNSTEIN])
 
 
-def _cubic_bases(t: np.ndarray) -> np.ndarray:
-    """``basis`` of orders 0, 1, 2 at t (n,) at once: (n, 3 [order], 4).  Per call numpy costs
-    ~1.5 us on this machine whatever the size: on a patch's ~100 distinct parameters the six
-    closed forms (``_cubic_basis``, 20 calls each) took 10 times longer."""
+def bases(t: np.ndarray) -> np.ndarray:
+    """``basis`` of orders 0, 1, 2 at t (n,) at once: (n, 3 [order], 4), in two numpy calls.
+    Per call numpy costs ~1.5 us on this machine whatever the size: on a patch's ~100 distinct
+    parameters the six closed forms this replaced (20 calls each) took 10 times longer."""
     return (t[:, None] ** np.arange(4.0) @ _POWER_BASES).reshape(len(t), 3, 4)
 
 
@@ -290,14 +275,14 @@ def evaluate_lattice(P: np.ndarray, points: Lattice, out: dict | None = None) ->
     n, U = len(iu), len(us)
     if out is None:
         out = {key: np.empty((3, n)) for key in ORDERS}
-    bases = _cubic_bases(np.concatenate((us, vs)))  # (U + W, 3 [order], 4): a few calls, not 30
+    bases_uv = bases(np.concatenate((us, vs)))  # (U + W, 3 [order], 4): a few calls, not 30
     # Per u order a: (3 [x], 4 [j], distinct u) = sum_i B_i^(a)(u) P[i, j, x], one product for all a.
     rows = P.transpose(2, 1, 0).reshape(12, 4)  # (x, j) x i
-    sums = (rows @ bases[:U].transpose(2, 1, 0).reshape(4, 3 * U)).reshape(3, 4, 3, U)
+    sums = (rows @ bases_uv[:U].transpose(2, 1, 0).reshape(4, 3 * U)).reshape(3, 4, 3, U)
     if U * len(vs) <= LATTICE_PER_POINT * max(n, 1):
         pick = np.asarray(iv, dtype=np.intp) * U + iu  # intp: take's own index type, converted once, not 18 times
         for key, (a, b) in ORDERS.items():
-            pairs = np.matmul(bases[U:, b], sums[:, :, a]).reshape(3, -1)  # (3, distinct v x distinct u)
+            pairs = np.matmul(bases_uv[U:, b], sums[:, :, a]).reshape(3, -1)  # (3, distinct v x distinct u)
             for x in range(3):  # indices in range by construction: "clip" skips numpy's buffering
                 np.take(pairs[x], pick, out=out[key][x], mode="clip")
         return {key: x.T for key, x in out.items()}
@@ -306,7 +291,7 @@ def evaluate_lattice(P: np.ndarray, points: Lattice, out: dict | None = None) ->
     # 124 k boundary-loop vertices), then laid out entry by entry for the products.
     by_u = np.ascontiguousarray(sums.transpose(3, 2, 0, 1)).reshape(U, 36)  # (a, x, j) per distinct u
     h = np.ascontiguousarray(by_u[iu].T).reshape(3, 3, 4, n)  # (a, x, j, point)
-    w = np.ascontiguousarray(np.ascontiguousarray(bases[U:]).reshape(-1, 12)[iv].T).reshape(3, 4, n)  # (b, j, point)
+    w = np.ascontiguousarray(np.ascontiguousarray(bases_uv[U:]).reshape(-1, 12)[iv].T).reshape(3, 4, n)  # (b, j, point)
     for key, (a, b) in ORDERS.items():
         o = out[key]
         np.multiply(h[a, :, 0], w[b, 0], out=o)

@@ -143,7 +143,6 @@ def evaluate_grid(resolution: int, ids=None, second: bool = False,
 
 # Grid quantities and their (u, v) derivative orders.
 _ORDERS = bezier.ORDERS
-
 _FIRST = ("position", "dp_du", "dp_dv")
 _SECOND = ("d2p_du2", "d2p_dudv", "d2p_dv2")
 
@@ -294,12 +293,13 @@ def evaluate_cell_grids(patch, origin, scale, nu: int, nv: int) -> dict[str, np.
     # the cells): _grid's own order costs 34% more on a block of 113 cells of 12 x 12 (3.07
     # against 2.29 ms), 18% on 12 of 35 x 35; it wins only on blocks of a few large cells.
     rows = np.ascontiguousarray(Q.transpose(2, 0, 3, 1)).reshape(4 * C * 3, 4)  # (j, c, x) x i
+    basis = bezier.bases(np.concatenate((tu, tv)))  # (T + S, 3 [order], 4)
     half = {}
     out = {}
     for name, (a, b) in _ORDERS.items():
         if a not in half:  # the sum over i: (4 [j], C * 3 * T)
-            half[a] = (rows @ bezier.basis(tu, a).T).reshape(4, C * 3 * T)
-        grid = (bezier.basis(tv, b) @ half[a]).reshape(S, C, 3, T)  # the sum over j
+            half[a] = (rows @ basis[:T, a].T).reshape(4, C * 3 * T)
+        grid = (basis[T:, b] @ half[a]).reshape(S, C, 3, T)  # the sum over j
         # d/du = d/dt / scale (t the piece's own parameter); (3, C, S, T): components apart
         grid = grid.transpose(2, 1, 0, 3) * (scale ** -(a + b))[None, :, None, None]
         out[name] = grid.reshape(3, -1).T
