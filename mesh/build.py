@@ -286,7 +286,10 @@ def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None, runs=Non
                 first = 0
                 for r in rows:  # slices (half a scattered write's time)
                     n = r.stop - r.start
-                    np.multiply(d[src][first:first + n, c], factor, out=out[key][r, c], casting="same_kind")
+                    if factor == 1.0:  # a cast copy: 1.9 against 2.8 ns a number for the product
+                        np.copyto(out[key][r, c], d[src][first:first + n, c], casting="same_kind")
+                    else:
+                        np.multiply(d[src][first:first + n, c], factor, out=out[key][r, c], casting="same_kind")
                     first += n
         del d
         done += len(k)

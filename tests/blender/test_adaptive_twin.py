@@ -134,14 +134,16 @@ def test_the_twins_vertices_carry_the_patches_own_values(clean_scene, ab):
     """Every vertex's position, p_u, p_v, n, n_u and n_v are the patch's at the vertex's (u, v)
     (a float64 evaluation point by point, ``evaluate_points``): on cells large enough to be
     evaluated as tensor-product grids (24 x 24) and on the others (6 x 6, point by point), with
-    the boundary loops welded between them.  Measured: within 5.9e-8 of the values' size, the
-    float32 storage's rounding."""
+    the boundary loops welded between them, on a teapot of size 2.5 (positions and tangents
+    scaled, the normal and its derivatives not).  Measured: within 5.9e-8 of the values' size,
+    the float32 storage's rounding."""
     rates = np.where(np.arange(32 * 4) % 3 == 0, 24, 6)  # 2 x 2 cells a patch
     plan = ab.planner.from_cell_rates(rates, 2)
     ids = np.asarray(plan.patches)
     topo = plan.topology()
     assert len(list(ab.build._grid_blocks(topo.inner_grids(ids)))) > 0  # both paths are taken
-    mesh = ab.adaptive.adaptive_mesh(plan, ab.build.part_names(), 1.0, control_points=False)
+    size = 2.5
+    mesh = ab.adaptive.adaptive_mesh(plan, ab.build.part_names(), size, control_points=False)
     try:
         uv = topo.vertex_uv  # the vertices' (u, v) and patches as the mesh was built (float64) ...
         patch = ids[topo.vertex_patch]
@@ -153,6 +155,8 @@ def test_the_twins_vertices_carry_the_patches_own_values(clean_scene, ab):
         assert (face_patch[np.repeat(np.arange(len(starts)), sizes)] == patch[cv]).all()
         ref = ab.teapot.evaluate_points(patch, uv[:, 0], uv[:, 1])
         ref["dn_du"], ref["dn_dv"] = ab.shape.teapot_point_derivatives(patch, uv[:, 0], uv[:, 1], ref)
+        for key in ("position", "dp_du", "dp_dv"):
+            ref[key] = ref[key] * size
         position = np.empty(len(mesh.vertices) * 3, np.float32)
         mesh.vertices.foreach_get("co", position)
         got = {"position": position.reshape(-1, 3).astype(np.float64)}
@@ -161,6 +165,7 @@ def test_the_twins_vertices_carry_the_patches_own_values(clean_scene, ab):
         for name, key in (("position", "position"), ("dp_du", "dp_du"), ("dp_dv", "dp_dv"),
                           ("patch_normal", "normal"), ("dn_du", "dn_du"), ("dn_dv", "dn_dv")):
             err = np.abs(got[name] - ref[key]).max(axis=1) / np.maximum(np.abs(ref[key]).max(axis=1), 1.0)
+            print("[measured]", name, err.max())
             assert err.max() <= 1.2e-7, (name, err.max())
     finally:
         bpy.data.meshes.remove(mesh)
