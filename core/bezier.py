@@ -29,20 +29,25 @@ BERNSTEIN = np.array(
 DEGENERATE_RTOL = 1e-10
 
 
+# [1, t, t^2, t^3] @ _POWER_BASES = the Bernstein basis and its first two derivatives, side by
+# side (4, 3 x 4): d/dt maps t^k to k t^(k-1).
+_DERIVATIVE = np.diag([1.0, 2.0, 3.0], k=1)
+_POWER_BASES = np.hstack([BERNSTEIN, _DERIVATIVE @ BERNSTEIN, _DERIVATIVE @ _DERIVATIVE @ BERNSTEIN])
+
+
 def basis(t, order: int = 0) -> np.ndarray:
     """Bernstein basis (order 0) or its order-th derivative at t: shape t.shape + (4,)."""
-    t = np.asarray(t, dtype=np.float64)
-    one = np.ones_like(t)
-    zero = np.zeros_like(t)
-    if order == 0:
-        powers = [one, t, t * t, t * t * t]
-    elif order == 1:
-        powers = [zero, one, 2.0 * t, 3.0 * t * t]
-    elif order == 2:
-        powers = [zero, zero, 2.0 * one, 6.0 * t]
-    else:
+    if order not in (0, 1, 2):
         raise ValueError("order must be 0, 1 or 2")
-    return np.stack(powers, axis=-1) @ BERNSTEIN
+    t = np.asarray(t, dtype=np.float64)
+    return t[..., None] ** np.arange(4.0) @ _POWER_BASES[:, 4 * order:4 * order + 4]
+
+
+def bases(t: np.ndarray) -> np.ndarray:
+    """``basis`` of orders 0, 1, 2 at t (n,) at once: (n, 3 [order], 4), in two numpy calls.
+    Per call numpy costs ~1.5 us on this machine whatever the size: on a patch's ~100 distinct
+    parameters the six closed forms this replaced (20 calls each) took 10 times longer."""
+    return (t[:, None] ** np.arange(4.0) @ _POWER_BASES).reshape(len(t), 3, 4)
 
 
 # Power basis -> Bernstein basis and back: basis(t) = [1, t, t^2, t^3] @ BERNSTEIN.
@@ -192,19 +197,6 @@ def collapsed_edges(P: np.ndarray, rtol: float = 1e-12) -> list[str]:
     tol = rtol * max(float(patch_scale(P)), 1.0)
     edges = {"u0": P[0, :], "u1": P[3, :], "v0": P[:, 0], "v1": P[:, 3]}
     return [name for name, pts in edges.items() if np.ptp(pts, axis=0).max() <= tol]
-
-
-# [1, t, t^2, t^3] @ _POWER_BASES = the Bernstein basis and its first two derivatives, side by
-# side (4, 3 x 4): d/dt maps t^k to k t^(k-1).
-_DERIVATIVE = np.diag([1.0, 2.0, 3.0], k=1)
-_POWER_BASES = np.hstack([BERNSTEIN, _DERIVATIVE @ BERNSTEIN, _DERIVATIVE @ _DERIVATIVE @ BERNSTEIN])
-
-
-def bases(t: np.ndarray) -> np.ndarray:
-    """``basis`` of orders 0, 1, 2 at t (n,) at once: (n, 3 [order], 4), in two numpy calls.
-    Per call numpy costs ~1.5 us on this machine whatever the size: on a patch's ~100 distinct
-    parameters the six closed forms this replaced (20 calls each) took 10 times longer."""
-    return (t[:, None] ** np.arange(4.0) @ _POWER_BASES).reshape(len(t), 3, 4)
 
 
 class Lattice(NamedTuple):
