@@ -300,9 +300,15 @@ def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None, runs=Non
     out["grid_uv"] = uv.astype(np.float32)
     out["patch_uv"] = out["grid_uv"].reshape(-1).copy()
     axes = np.array([teapot.pole_axis(k) for k in range(32)], dtype=np.float32)
-    starts = np.flatnonzero(np.concatenate(([True], ids[1:] != ids[:-1])))  # runs of one patch
-    out["pole_axis"] = np.repeat(axes[ids[starts]], np.diff(np.append(starts, len(ids))), axis=0).reshape(-1)
+    run_patch, run_length = _runs(ids)  # repeated per run: a gather per vertex took 3.1 ms (86 k)
+    out["pole_axis"] = np.repeat(axes[run_patch], run_length, axis=0).reshape(-1)
     return out
+
+
+def _runs(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The value of each run of equal ``values`` (1-D) and the run's length."""
+    starts = np.flatnonzero(np.concatenate((np.ones(min(len(values), 1), dtype=bool), values[1:] != values[:-1])))
+    return values[starts], np.diff(np.append(starts, len(values)))
 
 
 def _evaluate_points(ids, uv, rows, runs):
@@ -385,9 +391,7 @@ def write_control_points(mesh, face_patches, size: float = 1.0) -> None:
     if face_patches.size == 0:
         return
     # Runs of equal patch ids (the teapot's faces come patch by patch): one repeat per point.
-    starts = np.flatnonzero(np.diff(face_patches)) + 1
-    run_patch = face_patches[np.concatenate(([0], starts))]
-    run_length = np.diff(np.concatenate(([0], starts, [face_patches.size])))
+    run_patch, run_length = _runs(face_patches)
     cps = (teapot.patches() * size).astype(np.float32)[run_patch]  # (runs, 4, 4, 3)
     for k, name in enumerate(CONTROL_POINTS):
         values = np.repeat(cps[:, k // 4, k % 4], run_length, axis=0).reshape(-1)
