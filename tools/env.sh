@@ -28,6 +28,7 @@ declare -A AB_PYTHON_FOR=([5.3]=3.13 [5.2]=3.13 [5.1]=3.13 [5.0]=3.11 [4.5]=3.11
 # from a fresh clone with 5.0 in this list, 27 min without it, on days when one version's whole
 # suite took 6-8 min.
 AB_FULL_SUITE=(5.3 5.2 4.5 4.2)
+ab_full_suite() { [[ " ${AB_FULL_SUITE[*]} " == *" $1 "* ]]; }  # ab_full_suite VERSION: in the list?
 # Versions tested at once by a run of several (one pytest per core: the suite runs on one core
 # but for its renders and bakes); at most 4 (each takes 1.5-2 GB).
 AB_JOBS="${AB_JOBS:-$(n="$(nproc 2>/dev/null || echo 1)"; [ "$n" -gt 4 ] && n=4; echo "$n")}"

@@ -47,7 +47,7 @@ run_one() {  # run_one VERSION [pytest args...]: set up its venv and run pytest;
         else
             echo "(tests/core: run once for $key, by another version of this run)"
         fi
-        if [[ " ${AB_FULL_SUITE[*]} " != *" $v "* ]]; then
+        if ! ab_full_suite "$v"; then
             args+=(-m "not slow")
             echo "(tests marked slow: on ${AB_FULL_SUITE[*]} in this run)"
         fi
@@ -75,8 +75,8 @@ else
     order=("${versions[@]}")
     if [ $default_run -eq 1 ]; then  # the longest first (the whole suite), so that none runs alone at the end
         order=()
-        for v in "${versions[@]}"; do [[ " ${AB_FULL_SUITE[*]} " == *" $v "* ]] && order+=("$v"); done
-        for v in "${versions[@]}"; do [[ " ${AB_FULL_SUITE[*]} " != *" $v "* ]] && order+=("$v"); done
+        for v in "${versions[@]}"; do ab_full_suite "$v" && order+=("$v"); done
+        for v in "${versions[@]}"; do ab_full_suite "$v" || order+=("$v"); done
     fi
     for v in "${order[@]}"; do
         while [ "$(jobs -rp | wc -l)" -ge "$AB_JOBS" ]; do wait -n || true; show_done; done
