@@ -221,20 +221,26 @@ def evaluate_points(patch: np.ndarray, u, v) -> dict[str, np.ndarray]:
 
 
 def _normal(d: dict, u, v, scale) -> np.ndarray:
+    """The unit normal at scattered points, limits at collapsed edges included: ``_grid_normal``'s
+    arithmetic, per component, with the limit computed at the few points where p_u x p_v
+    vanishes only (boolean gathers of every other point cost 8 of the adaptive twin's 75 ms of
+    evaluation: the teapot's pole patches put such points in most blocks)."""
+    du, dv = d["dp_du"], d["dp_dv"]
+    m, length = bezier.cross_and_length(du, dv)
     # Broadcast the per-patch scale against the per-point arrays; the zero test is per point.
-    scale = np.broadcast_to(scale, d["dp_du"].shape[:-1])
-    m, length = bezier.cross_and_length(d["dp_du"], d["dp_dv"])
-    good = length > bezier.DEGENERATE_RTOL * scale * scale
-    n = np.empty_like(m)
-    if good.all():
-        np.divide(m, length[..., None], out=n)
-    else:
-        n[good] = m[good] / length[good][..., None]
-        bad = ~good
+    scale = np.broadcast_to(scale, length.shape)
+    bad = ~(length > bezier.DEGENERATE_RTOL * scale * scale)
+    any_bad = bool(bad.any())
+    if any_bad:
+        length[bad] = 1.0  # overwritten below; avoids 0/0
+    n = np.moveaxis(np.empty((3,) + length.shape), 0, -1)  # components apart, as m
+    for c in range(3):
+        np.divide(m[..., c], length, out=n[..., c])
+    if any_bad:
         ub = np.broadcast_to(u, bad.shape)[bad]
         vb = np.broadcast_to(v, bad.shape)[bad]
-        n[bad] = bezier.unit_normal(d["dp_du"][bad], d["dp_dv"][bad], d["d2p_dudv"][bad],
-                                    d["d2p_du2"][bad], d["d2p_dv2"][bad], ub, vb, float(scale[bad].max()))
+        n[bad] = bezier.unit_normal(du[bad], dv[bad], d["d2p_dudv"][bad], d["d2p_du2"][bad], d["d2p_dv2"][bad],
+                                    ub, vb, float(scale[bad].max()))
     return n
 
 
