@@ -194,12 +194,25 @@ def _strip_quads(m: int, n: int) -> int:
 
 
 def counts(rates, edge_rates, collapsed, quads: bool = False) -> tuple[int, int, int]:
-    """(vertices, faces, triangles) of the whole mesh (``quads`` as ``build``'s)."""
+    """(vertices, faces, triangles) of the whole mesh (``quads`` as ``build``'s): ``patch_counts``
+    summed over the patches, as array arithmetic over all of them (a loop over the issue's 512
+    cells took 15 ms, in every plan and every stored plan read back)."""
     rates, edge_rates, collapsed = check_rates(rates, edge_rates, collapsed)
-    total = np.zeros(3, dtype=np.int64)
-    for (nu, nv), e, c in zip(rates, edge_rates, collapsed):
-        total += patch_counts(int(nu), int(nv), e, c, quads)
-    return tuple(int(x) for x in total)
+    inner = (rates[:, 0] - 1) * (rates[:, 1] - 1)
+    grid_quads = (rates[:, 0] - 2) * (rates[:, 1] - 2)
+    strip = np.zeros(len(rates), dtype=np.int64)
+    paired = 0
+    for side, axis in _SIDES:
+        n = rates[:, axis]
+        m = np.where([c != side for c in collapsed], edge_rates[:, EDGES.index(side)], 0)
+        strip += (n - 2) + m
+        if quads:  # per distinct (edge rate, interior rate) of the side's strips (none collapsed)
+            pairs, where = np.unique(np.stack([m, n], axis=1), axis=0, return_inverse=True)
+            per_pair = np.array([_strip_quads(int(a), int(b)) if a else 0 for a, b in pairs.tolist()], dtype=np.int64)
+            paired += int(per_pair[where.reshape(-1)].sum())
+    triangles = int(2 * grid_quads.sum() + strip.sum())
+    faces = int(grid_quads.sum() + strip.sum()) - paired if quads else triangles
+    return int(edge_rates.sum() + inner.sum()), faces, triangles
 
 
 def _patch(nu: int, nv: int, e: dict, collapsed, diagonal: int = 1):

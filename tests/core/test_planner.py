@@ -120,6 +120,9 @@ def test_union_takes_the_finer_rate_per_cell():
     assert u.triangles >= max(a.triangles, b.triangles)
     round_trip = planner.Plan.from_dict(u.to_dict())
     assert np.array_equal(round_trip.rates, u.rates) and round_trip.triangles == u.triangles
+    # Twins stored before the rates were written flat hold a list per cell: read alike.
+    nested = planner.Plan.from_dict({**u.to_dict(), "rates": u.rates.tolist(), "edge_rates": u.edge_rates.tolist()})
+    assert nested.same_mesh(u) and (nested.vertices, nested.faces, nested.triangles) == (u.vertices, u.faces, u.triangles)
 
 
 def test_same_mesh_compares_what_the_mesh_is_built_from():
