@@ -89,8 +89,8 @@ def stored_plan(mesh) -> planner.Plan | None:
 
 def stored_summary(mesh) -> dict | None:
     """``stored_plan(mesh).summary()``, remembered per stored plan: the sidebar asks on every
-    redraw (its poll, its draw, Re-plan's poll), and reading a plan back takes 2-3 ms (its
-    counts are recounted from the rates; 512 cells), its summary then 0.02 ms."""
+    redraw (its poll, its draw, Re-plan's poll), and reading a plan back takes 2-4 ms (mostly
+    the JSON of its 512 cells; its counts are recounted from the rates), its summary then 0.02 ms."""
     text = mesh.get(PLAN_KEY) if mesh is not None else None
     summary = _summary(text) if text else None
     return None if summary is None else dict(summary)
