@@ -354,9 +354,15 @@ def cell_points(patches, split: int, t):
     return k, u, v
 
 
-def cell_edges(patches, split: int):
+def cell_edges(patches, split: int) -> tuple:
     """Shared cell edges (cell a, edge a, cell b, edge b): between the cells of a patch, and
-    across the teapot's shared patch edges (``shared_edges_of``), cell by cell."""
+    across the teapot's shared patch edges (``shared_edges_of``), cell by cell.  Remembered per
+    patch set and split (3.7 ms a plan otherwise)."""
+    return _cell_edges(tuple(int(k) for k in patches), int(split))
+
+
+@functools.lru_cache(maxsize=8)
+def _cell_edges(patches: tuple, split: int) -> tuple:
     S = split
     out = []
 
@@ -375,11 +381,17 @@ def cell_edges(patches, split: int):
     for ka, ea, kb, eb, rev in shared_edges_of(patches):
         for m in range(S):
             out.append((along[ea](ka, m), ea, along[eb](kb, S - 1 - m if rev else m), eb))
-    return out
+    return tuple(out)
 
 
 def cell_collapsed(patches, split: int) -> tuple:
-    """Per cell: the patch's collapsed edge where the cell lies on it, else None."""
+    """Per cell: the patch's collapsed edge where the cell lies on it, else None.  Remembered
+    per patch set and split (1.2 ms a call otherwise; every plan, every stored plan read back)."""
+    return _cell_collapsed(tuple(int(k) for k in patches), int(split))
+
+
+@functools.lru_cache(maxsize=8)
+def _cell_collapsed(patches: tuple, split: int) -> tuple:
     S = split
     out = []
     for c in collapsed_of(patches):
