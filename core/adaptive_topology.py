@@ -206,7 +206,7 @@ def counts(rates, edge_rates, collapsed, quads: bool = False) -> tuple[int, int,
         n = rates[:, axis]
         m = np.where([c != side for c in collapsed], edge_rates[:, EDGES.index(side)], 0)
         strip += (n - 2) + m
-        if quads:  # per distinct (edge rate, interior rate) of the side's strips (none collapsed)
+        if quads:  # per distinct (edge rate, interior rate); a collapsed side (m = 0 here) has none
             pairs, where = np.unique(np.stack([m, n], axis=1), axis=0, return_inverse=True)
             per_pair = np.array([_strip_quads(int(a), int(b)) if a else 0 for a, b in pairs.tolist()], dtype=np.int64)
             paired += int(per_pair[where.reshape(-1)].sum())

@@ -188,7 +188,8 @@ class Plan:
         flat lists (row after row: a nested list per cell took 1.3 of JSON's 2.9 ms on the issue's
         plan; ``from_dict`` reads either form)."""
         return {"patches": [int(k) for k in self.patches], "split": int(self.split),
-                "rates": self.rates.reshape(-1).tolist(), "edge_rates": self.edge_rates.reshape(-1).tolist(), "visible": [bool(x) for x in self.visible],
+                "rates": self.rates.reshape(-1).tolist(), "edge_rates": self.edge_rates.reshape(-1).tolist(),
+                "visible": [bool(x) for x in self.visible],
                 "bound_px": [float(x) for x in self.bound_px], "saturated": [bool(x) for x in self.saturated],
                 "tolerance_px": float(self.tolerance_px), "offscreen_scale": float(self.offscreen_scale),
                 "triangles": int(self.triangles), "vertices": int(self.vertices), "faces": int(self.faces),

@@ -223,8 +223,9 @@ def evaluate_points(patch: np.ndarray, u, v) -> dict[str, np.ndarray]:
 def _normal(d: dict, u, v, scale) -> np.ndarray:
     """The unit normal at scattered points, limits at collapsed edges included: ``_grid_normal``'s
     arithmetic, per component, with the limit computed at the few points where p_u x p_v
-    vanishes only (boolean gathers of every other point cost 8 of the adaptive twin's 75 ms of
-    evaluation: the teapot's pole patches put such points in most blocks)."""
+    vanishes only.  Gathering every other point through boolean masks (the teapot's pole
+    patches put such points in most blocks) had cost 3-6 ms of the adaptive twin's evaluation:
+    11.7-18.5 against 8.8-11.9 ms for the issue's twin, interleaved."""
     du, dv = d["dp_du"], d["dp_dv"]
     m, length = bezier.cross_and_length(du, dv)
     # Broadcast the per-patch scale against the per-point arrays; the zero test is per point.
