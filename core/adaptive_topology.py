@@ -164,21 +164,6 @@ def check_rates(rates, edge_rates, collapsed) -> tuple[np.ndarray, np.ndarray, t
     return rates, edge_rates, collapsed
 
 
-def patch_counts(nu: int, nv: int, edges, collapsed: str | None = None, quads: bool = False) -> tuple[int, int, int]:
-    """(vertices, faces, triangles) of one patch without building it; ``edges`` per EDGES;
-    ``quads`` as ``build``'s."""
-    e = dict(zip(EDGES, (int(x) for x in edges)))
-    inner = (nu - 1) * (nv - 1)
-    as_quads, quads = quads, (nu - 2) * (nv - 2)
-    strip = paired = 0
-    for side, axis in _SIDES:
-        n = (nu, nv)[axis]
-        strip += (n - 2) + (0 if side == collapsed else e[side])
-        paired += 0 if side == collapsed else _strip_quads(e[side], n)
-    triangles = 2 * quads + strip
-    return sum(e.values()) + inner, quads + strip - paired if as_quads else triangles, triangles
-
-
 def _strip_midpoints(m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Midpoint parameters of a strip's m boundary segments and of its inner ring's n - 2 (the
     ring of an interior rate n runs from 1 / n to (n - 1) / n); ties are exact float equalities
@@ -194,9 +179,12 @@ def _strip_quads(m: int, n: int) -> int:
 
 
 def counts(rates, edge_rates, collapsed, quads: bool = False) -> tuple[int, int, int]:
-    """(vertices, faces, triangles) of the whole mesh (``quads`` as ``build``'s): ``patch_counts``
-    summed over the patches, as array arithmetic over all of them (a loop over the issue's 512
-    cells took 15 ms, in every plan and every stored plan read back)."""
+    """(vertices, faces, triangles) of the whole mesh (``quads`` as ``build``'s) without building
+    it, as array arithmetic over the patches: each has its edge rates' boundary vertices and its
+    (n_u - 1)(n_v - 1) inner grid, (n_u - 2)(n_v - 2) grid quads, and per side a strip of
+    (n - 2) + m triangles (m: the side's edge rate, 0 where it is collapsed), of which ``quads``
+    pairs the midpoint ties (``_strip_quads``).  A loop over the issue's 512 cells took 15 ms, in
+    every plan and every stored plan read back."""
     rates, edge_rates, collapsed = check_rates(rates, edge_rates, collapsed)
     inner = (rates[:, 0] - 1) * (rates[:, 1] - 1)
     grid_quads = (rates[:, 0] - 2) * (rates[:, 1] - 2)
@@ -210,8 +198,9 @@ def counts(rates, edge_rates, collapsed, quads: bool = False) -> tuple[int, int,
             pairs, where = np.unique(np.stack([m, n], axis=1), axis=0, return_inverse=True)
             per_pair = np.array([_strip_quads(int(a), int(b)) if a else 0 for a, b in pairs.tolist()], dtype=np.int64)
             paired += int(per_pair[where.reshape(-1)].sum())
-    triangles = int(2 * grid_quads.sum() + strip.sum())
-    faces = int(grid_quads.sum() + strip.sum()) - paired if quads else triangles
+    grid_quads, strip = int(grid_quads.sum()), int(strip.sum())
+    triangles = 2 * grid_quads + strip
+    faces = grid_quads + strip - paired if quads else triangles
     return int(edge_rates.sum() + inner.sum()), faces, triangles
 
 

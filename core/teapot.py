@@ -177,16 +177,8 @@ def _grid_normal(d: dict, u, v, scale, second_derivatives) -> np.ndarray:
     and operation order.  ``second_derivatives(k)`` gives p_uu, p_uv, p_vv of the patches k,
     needed only where p_u x p_v vanishes."""
     du, dv = d["dp_du"], d["dp_dv"]
-    m, length = bezier.cross_and_length(du, dv)
-    bad = ~(length > bezier.DEGENERATE_RTOL * scale * scale)
-    any_bad = bool(bad.any())
-    if any_bad:
-        length[bad] = 1.0  # overwritten below; avoids 0/0
-    # Same memory order as the derivatives (components apart), so the writes below are contiguous.
-    n = np.moveaxis(np.empty((3,) + du.shape[:-1]), 0, -1)
-    for c in range(3):
-        np.divide(m[..., c], length, out=n[..., c])
-    if any_bad:
+    n, bad = _unit_cross(du, dv, scale)
+    if bad.any():
         patches_hit = np.flatnonzero(bad.any(axis=(1, 2)))
         d2 = second_derivatives(patches_hit)
         # Gather from the few grid rows holding bad points only (same points, same order).
@@ -227,22 +219,28 @@ def _normal(d: dict, u, v, scale) -> np.ndarray:
     patches put such points in most blocks) had cost 3-6 ms of the adaptive twin's evaluation:
     11.7-18.5 against 8.8-11.9 ms for the issue's twin, interleaved."""
     du, dv = d["dp_du"], d["dp_dv"]
-    m, length = bezier.cross_and_length(du, dv)
-    # Broadcast the per-patch scale against the per-point arrays; the zero test is per point.
-    scale = np.broadcast_to(scale, length.shape)
-    bad = ~(length > bezier.DEGENERATE_RTOL * scale * scale)
-    any_bad = bool(bad.any())
-    if any_bad:
-        length[bad] = 1.0  # overwritten below; avoids 0/0
-    n = np.moveaxis(np.empty((3,) + length.shape), 0, -1)  # components apart, as m
-    for c in range(3):
-        np.divide(m[..., c], length, out=n[..., c])
-    if any_bad:
+    n, bad = _unit_cross(du, dv, scale)
+    if bad.any():
         ub = np.broadcast_to(u, bad.shape)[bad]
         vb = np.broadcast_to(v, bad.shape)[bad]
+        sb = np.broadcast_to(scale, bad.shape)[bad]  # the per-patch scale, per point
         n[bad] = bezier.unit_normal(du[bad], dv[bad], d["d2p_dudv"][bad], d["d2p_du2"][bad], d["d2p_dv2"][bad],
-                                    ub, vb, float(scale[bad].max()))
+                                    ub, vb, float(sb.max()))
     return n
+
+
+def _unit_cross(du, dv, scale) -> tuple[np.ndarray, np.ndarray]:
+    """(p_u x p_v / |p_u x p_v|, where it vanishes): the normal of ``_grid_normal`` and
+    ``_normal`` but for its limits, per component on the derivatives' layout (components apart,
+    so the writes are contiguous).  Where the cross product vanishes (relative to the patch's
+    ``scale``, broadcast against the points) the entries are m / 1, for the caller to overwrite."""
+    m, length = bezier.cross_and_length(du, dv)
+    bad = ~(length > bezier.DEGENERATE_RTOL * scale * scale)
+    length[bad] = 1.0  # avoids 0/0
+    n = np.moveaxis(np.empty((3,) + length.shape), 0, -1)
+    for c in range(3):
+        np.divide(m[..., c], length, out=n[..., c])
+    return n, bad
 
 
 def edge_uv(edge: str, t) -> np.ndarray:
