@@ -163,10 +163,13 @@ class Layout:
     def prop(self, data, property, text=None, text_ctxt="", translate=True, icon="NONE", placeholder="",
              expand=False, slider=False, toggle=-1, icon_only=False, event=False, full_event=False,
              emboss=True, index=-1, icon_value=0, invert_checkbox=False, **_more):
-        self._add("prop", field=resolve_prop(data, property, index=index, expand=expand, slider=slider,
-                                             toggle=toggle, icon_only=icon_only, invert=invert_checkbox,
-                                             placeholder=placeholder),
-                  text=text, icon=_icon(icon, icon_value), emboss=bool(emboss))
+        try:
+            field = resolve_prop(data, property, index=index, expand=expand, slider=slider, toggle=toggle,
+                                 icon_only=icon_only, invert=invert_checkbox, placeholder=placeholder)
+        except Exception as exc:  # noqa: BLE001 (a property this script cannot read: said, not fatal)
+            self.unknown.append(f"prop({property!r}): {_one_line(exc)}")
+            field = {"kind": "error", "text": f"{property}: {_one_line(exc)}"}
+        self._add("prop", field=field, text=text, icon=_icon(icon, icon_value), emboss=bool(emboss))
 
     def prop_enum(self, data, property, value, text=None, text_ctxt="", translate=True, icon="NONE", icon_value=0):
         field = resolve_prop(data, property)
@@ -428,6 +431,9 @@ class _PanelSelf:
         self.__dict__["_cls"] = cls
         self.__dict__["layout"] = layout
 
+    is_popover = False
+    use_pin = False
+
     def __getattr__(self, name):
         return getattr(self._cls, name)
 
@@ -533,6 +539,65 @@ def unknown_calls(records):
                 out += layout.unknown
         out += unknown_calls(r.children)
     return out
+
+
+def outline(records, depth=0):
+    """The recorded panels as text, one line per header and button (``--outline``): what the
+    picture shows, in the same order."""
+    lines = []
+    for r in records:
+        lines.append(f"{'    ' * depth}{'>' if r.closed else 'v'} {r.label}")
+        for tag, layout in (("header", r.header), ("preset", r.preset)):
+            if layout is not None and layout.children:
+                lines += [f"{'    ' * depth}  {tag}: {line.strip()}" for line in _layout_lines(layout, 0)]
+        if r.body is not None:
+            lines += _layout_lines(r.body, depth + 1)
+        lines += outline(r.children, depth + 1)
+    return lines
+
+
+def _layout_lines(layout, depth):
+    pad = "    " * depth
+    lines = []
+    for c in layout.children:
+        if isinstance(c, Layout):
+            if c.kind == "subpanel":
+                lines.append(f"{pad}{'>' if c.info.get('closed') else 'v'} (layout.panel)")
+                for part in ("header", "body"):
+                    if c.info.get(part) is not None:
+                        lines += _layout_lines(c.info[part], depth + 1)
+            else:
+                lines += _layout_lines(c, depth)
+            continue
+        info, alert = c.info, (" (alert)" if c.flags["alert"] else "")
+        if c.kind == "label":
+            lines.append(f"{pad}{info['text']}{alert}")
+        elif c.kind == "button":
+            lines.append(f"{pad}({info['text'] or info.get('icon') or ''}){'' if info.get('enabled_by_poll', True) else ' (disabled)'}")
+        elif c.kind == "menu":
+            lines.append(f"{pad}{info['text']} v")
+        elif c.kind == "unknown":
+            lines.append(f"{pad}[{info['text']}]")
+        elif c.kind == "prop":
+            lines.append(f"{pad}{_field_text(info)}{alert}")
+    return lines
+
+
+def _field_text(info):
+    f = info["field"]
+    kind = f.get("kind")
+    if kind in ("error", "none"):
+        return f.get("text", "")
+    name = f["name"] if info["text"] is None else info["text"]
+    if kind == "enum_row":
+        on = {f.get("ident"), *f.get("idents", ())}
+        return f"{name}: " + " | ".join(f"[{n}]" if i in on else n for i, n, _ic in f["items"])
+    if kind == "array":
+        return f"{name}: " + ", ".join(p.get("value", "x" if p.get("checked") else "-") for p in f["parts"])
+    if kind in ("checkbox", "toggle"):
+        return f"[{'x' if f['checked'] else ' '}] {name}"
+    value = f.get("text", f.get("value", ""))
+    return f"{name}: {value}" if name else value
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1223,6 +1288,7 @@ def main(argv=None) -> int:
     p.add_argument("--scale", type=_bootstrap.int_in(1, 4), default=2, help="resolution scale (Blender's UI scale)")
     p.add_argument("--twin", choices=("none", "uniform", "adaptive"), default="adaptive",
                    help="also draw the panels with the teapot's displaced twin selected (beside)")
+    p.add_argument("--outline", action="store_true", help="also print what the panels drew, as text")
     args = p.parse_args(_bootstrap.script_args() if argv is None else argv)
     out = _bootstrap.output_file(args.out, ".png")
     addon = _bootstrap.enable_addon()
@@ -1245,6 +1311,9 @@ def main(argv=None) -> int:
         select(ob)
         records = record_panels(classes, bpy.context)
         errors += panel_errors(records)
+        if args.outline:
+            print(f"== {caption}")
+            print("\n".join(outline(records)))
         unknown += unknown_calls(records)
         x = i * (column_w + gap)
         if caption_h:

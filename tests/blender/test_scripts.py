@@ -113,3 +113,48 @@ def test_adaptive_bad_arguments(args):
     r = run_script("adaptive.py", *args)
     assert r.returncode == 2
     assert "error" in one_line_error(r)
+
+
+@pytest.mark.slow
+def test_panel_picture_draws_what_the_panels_draw(addon, tmp_path):
+    """scripts/panel_picture.py (the README's panel.png), small: a PNG of the asked width, and an
+    outline whose words come from RNA: the operators' own labels, the pattern's item name (not
+    its identifier), the panels Blender keeps closed drawn closed (header only)."""
+    import bpy
+
+    out = tmp_path / "panel.png"
+    r = run_script("panel_picture.py", "--out", str(out), "--twin", "none", "--scale", "1", "--width", "200",
+                   "--outline")
+    assert r.returncode == 0, r.stdout + r.stderr
+    img = bpy.data.images.load(str(out))
+    try:
+        assert img.size[0] == 200 and img.size[1] > 200
+        px = np.array(img.pixels[:]).reshape(-1, 4)
+    finally:
+        bpy.data.images.remove(img)
+    assert px[:, :3].std() > 0.02  # drawn, not one flat colour
+    lines = r.stdout.splitlines()
+    for idname in ("analytic_bump.add_bump_material", "analytic_bump.add_displaced_twin", "analytic_bump.compare"):
+        module, name = idname.split(".")
+        assert f"({getattr(getattr(bpy.ops, module), name).get_rna_type().name})" in [ln.strip() for ln in lines]
+    pattern = bpy.types.Object.bl_rna.properties["analytic_bump"].fixed_type.properties["pattern"]
+    assert f"{pattern.name}: {pattern.enum_items[pattern.default].name}" in [ln.strip() for ln in lines]
+    closed = [c.bl_label for c in addon.ui.CLASSES
+              if issubclass(c, bpy.types.Panel) and "DEFAULT_CLOSED" in getattr(c, "bl_options", set())]
+    assert closed
+    for label in closed:
+        at = [i for i, ln in enumerate(lines) if ln.strip() in (f"> {label}", f"v {label}")]
+        if not at:
+            continue  # under a closed parent: not drawn at all
+        i = at[0]
+        assert lines[i].strip() == f"> {label}", lines[i]
+        depth = len(lines[i]) - len(lines[i].lstrip())
+        following = lines[i + 1] if i + 1 < len(lines) else ""
+        assert not following.strip() or len(following) - len(following.lstrip()) <= depth, following
+
+
+@pytest.mark.parametrize("args,status", [(["--scale", "0"], 2), (["--twin", "maybe"], 2), (["--out", "x.jpg"], 1)])
+def test_panel_picture_bad_arguments(args, status):
+    r = run_script("panel_picture.py", *args)
+    assert r.returncode == status, r.stdout + r.stderr
+    assert "error" in one_line_error(r)
