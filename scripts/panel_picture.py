@@ -63,6 +63,28 @@ class OperatorProperties:
             raise AttributeError(name) from None
 
 
+def _tolerant(method):
+    """A recorder method whose own reading of RNA fails records a placeholder, never raises
+    (a wrong argument from the panel still raises, as it does in Blender)."""
+    import functools
+    import inspect
+
+    signature = inspect.signature(method)
+
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        signature.bind(self, *args, **kwargs)  # the panel's own mistake: a TypeError, as in Blender
+        try:
+            return method(self, *args, **kwargs)
+        except Exception as exc:  # noqa: BLE001
+            name = method.__name__
+            self.unknown.append(f"{name} ({_one_line(exc)})")
+            self._add("unknown", call=name, text=f"{name}: {_one_line(exc)}")
+            return OperatorProperties(name) if name == "operator" else None
+
+    return wrapper
+
+
 class Item:
     """One recorded button (label, field, button, menu, separator, unknown call)."""
 
@@ -78,12 +100,12 @@ class Item:
 class Layout:
     """Records what a panel draws.  Sub-layouts and items keep the order of the calls."""
 
-    def __init__(self, kind, parent=None, unknown=None, **info):
+    def __init__(self, kind, parent=None, **info):
         d = self.__dict__
         d["kind"] = kind
         d["info"] = info
         d["children"] = []
-        d["unknown"] = unknown if unknown is not None else (parent.unknown if parent else [])
+        d["unknown"] = parent.unknown if parent is not None else []  # names of calls drawn as placeholders
         flags = {k: getattr(parent, k) for k in _INHERITED} if parent is not None else dict(_INHERITED)
         d.update(flags)
         d.update(_OWN)
@@ -97,36 +119,38 @@ class Layout:
         return {k: self.__dict__[k] for k in _INHERITED} | {"alignment": self.alignment}
 
     def _add(self, kind, **info):
+        if self.info.get("heading") and not self.__dict__.get("_heading_given"):
+            info["heading"] = self.info["heading"]  # Blender puts a heading beside the first item
+            self.__dict__["_heading_given"] = True
         item = Item(kind, self._flags(), **info)
         self.children.append(item)
         return item
 
     def _sub(self, kind, **info):
         sub = Layout(kind, self, **info)
-        sub.__dict__["flags"] = self._flags()
         self.children.append(sub)
         return sub
 
     # sub-layouts -------------------------------------------------------------------------
-    def row(self, align=False, heading="", heading_ctxt="", translate=True):
+    def row(self, align=False, heading="", heading_ctxt="", translate=True, **_more):
         return self._sub("row", align=align, heading=heading)
 
-    def column(self, align=False, heading="", heading_ctxt="", translate=True):
+    def column(self, align=False, heading="", heading_ctxt="", translate=True, **_more):
         return self._sub("column", align=align, heading=heading)
 
-    def box(self):
+    def box(self, **_more):
         return self._sub("box")
 
-    def split(self, factor=0.0, align=False):
+    def split(self, factor=0.0, align=False, **_more):
         return self._sub("split", factor=factor, align=align)
 
-    def column_flow(self, columns=0, align=False):
+    def column_flow(self, columns=0, align=False, **_more):
         return self._sub("column", align=align)
 
-    def grid_flow(self, row_major=False, columns=0, even_columns=False, even_rows=False, align=False):
+    def grid_flow(self, row_major=False, columns=0, even_columns=False, even_rows=False, align=False, **_more):
         return self._sub("grid", align=align, columns=columns, row_major=row_major)
 
-    def panel(self, idname, default_closed=False):
+    def panel(self, idname, default_closed=False, **_more):
         sub = self._sub("subpanel", closed=bool(default_closed))
         header = Layout("row", sub)
         sub.info["header"] = header
@@ -136,6 +160,7 @@ class Layout:
         sub.info["body"] = body
         return header, body
 
+    @_tolerant
     def panel_prop(self, data, property):
         opened = bool(getattr(data, property, False))
         sub = self._sub("subpanel", closed=not opened)
@@ -151,15 +176,16 @@ class Layout:
         return self._sub("column")
 
     # items -------------------------------------------------------------------------------
-    def label(self, text="", text_ctxt="", translate=True, icon="NONE", icon_value=0):
+    def label(self, text="", text_ctxt="", translate=True, icon="NONE", icon_value=0, **_more):
         self._add("label", text=str(text), icon=_icon(icon, icon_value))
 
-    def separator(self, factor=1.0, type="AUTO"):
+    def separator(self, factor=1.0, type="AUTO", **_more):
         self._add("separator", factor=float(factor), line=(type == "LINE"))
 
     def separator_spacer(self):
         self._add("spacer")
 
+    @_tolerant
     def prop(self, data, property, text=None, text_ctxt="", translate=True, icon="NONE", placeholder="",
              expand=False, slider=False, toggle=-1, icon_only=False, event=False, full_event=False,
              emboss=True, index=-1, icon_value=0, invert_checkbox=False, **_more):
@@ -171,7 +197,9 @@ class Layout:
             field = {"kind": "error", "text": f"{property}: {_one_line(exc)}"}
         self._add("prop", field=field, text=text, icon=_icon(icon, icon_value), emboss=bool(emboss))
 
-    def prop_enum(self, data, property, value, text=None, text_ctxt="", translate=True, icon="NONE", icon_value=0):
+    @_tolerant
+    def prop_enum(self, data, property, value, text=None, text_ctxt="", translate=True, icon="NONE", icon_value=0,
+                  **_more):
         field = resolve_prop(data, property)
         name = value
         for ident, item_name, _icon_name in field.get("items", ()):
@@ -181,7 +209,8 @@ class Layout:
         self._add("button", text=name if text is None else str(text), icon=_icon(icon, icon_value),
                   depressed=selected, style="radio", enabled_by_poll=True)
 
-    def prop_menu_enum(self, data, property, text=None, text_ctxt="", translate=True, icon="NONE"):
+    @_tolerant
+    def prop_menu_enum(self, data, property, text=None, text_ctxt="", translate=True, icon="NONE", **_more):
         field = resolve_prop(data, property)
         self._add("menu", text=field.get("name", property) if text is None else str(text), icon=_icon(icon, 0))
 
@@ -191,6 +220,7 @@ class Layout:
     def prop_with_menu(self, data, property, text=None, menu="", **kw):
         self.prop(data, property, text=text, **{k: v for k, v in kw.items() if k in ("icon", "icon_only")})
 
+    @_tolerant
     def operator(self, operator, text=None, text_ctxt="", translate=True, icon="NONE", emboss=True,
                  depress=False, icon_value=0, **_more):
         label, ok, known = operator_label(operator)
@@ -201,12 +231,14 @@ class Layout:
                   depressed=bool(depress), style="tool", enabled_by_poll=ok, emboss=bool(emboss))
         return OperatorProperties(operator)
 
-    def menu(self, menu, text=None, text_ctxt="", translate=True, icon="NONE", icon_value=0):
+    @_tolerant
+    def menu(self, menu, text=None, text_ctxt="", translate=True, icon="NONE", icon_value=0, **_more):
         cls = getattr(_bpy().types, menu, None)
         label = getattr(cls, "bl_label", menu) if cls is not None else menu
         self._add("menu", text=label if text is None else str(text), icon=_icon(icon, icon_value))
 
-    def popover(self, panel, text=None, text_ctxt="", translate=True, icon="NONE", icon_value=0):
+    @_tolerant
+    def popover(self, panel, text=None, text_ctxt="", translate=True, icon="NONE", icon_value=0, **_more):
         cls = getattr(_bpy().types, panel, None)
         label = getattr(cls, "bl_label", panel) if cls is not None else panel
         self._add("menu", text=label if text is None else str(text), icon=_icon(icon, icon_value))
@@ -296,6 +328,7 @@ def resolve_prop(data, name, index=-1, expand=False, slider=False, toggle=-1, ic
         values = list(value) if prop.array_length else [value]
         values = [bool(v) != bool(invert) for v in values]
         style = "toggle" if toggle is True or toggle == 1 or icon_only else "checkbox"
+        field["icon_only"] = bool(icon_only)
         return _array_or_one(field, prop, index, [{"kind": style, "checked": v} for v in values])
     if kind in ("INT", "FLOAT"):
         values = list(value) if prop.array_length else [value]
@@ -329,29 +362,40 @@ def _array_or_one(field, prop, index, parts):
 
 
 def _enum_items(data, name, prop):
-    """(identifier, UI name, icon) of every item, also of enums whose items a function makes."""
-    items = [(i.identifier, i.name, i.icon) for i in prop.enum_items]
-    if items:
-        return items
+    """(identifier, UI name, icon) of every item, also of enums whose items a function makes
+    (RNA's static list is then empty or partial: the items are asked of Blender itself)."""
+    static = [(i.identifier, i.name, i.icon) for i in prop.enum_items]
+    idents = _dynamic_enum_identifiers(data, name, prop.is_enum_flag)
+    if not idents:
+        return static
+    known = {i: (n, ic) for i, n, ic in static}
     bpy = _bpy()
-    idents = []
-    try:  # a dynamic enum lists its items in the error for a value it does not have
-        setattr(data, name, "\x01not an item")
-    except TypeError as exc:
-        text = str(exc)
-        if "(" in text:
-            idents = [s.strip().strip("'\"") for s in text[text.rfind("(") + 1:text.rfind(")")].split(",")]
-    except Exception:  # noqa: BLE001 (read-only or other: no items known)
-        pass
     result = []
-    for ident in filter(None, idents):
-        try:
-            label = bpy.types.UILayout.enum_item_name(data, name, ident)
-            icon = bpy.types.UILayout.enum_item_icon(data, name, ident)
-        except Exception:  # noqa: BLE001
-            label, icon = ident, 0
+    for ident in idents:
+        label, icon = known.get(ident, (None, None))
+        if label is None:
+            try:
+                label = bpy.types.UILayout.enum_item_name(data, name, ident)
+                icon = bpy.types.UILayout.enum_item_icon(data, name, ident)
+            except Exception:  # noqa: BLE001
+                label, icon = ident, None
         result.append((ident, label or ident, icon if isinstance(icon, str) else None))
     return result
+
+
+def _dynamic_enum_identifiers(data, name, is_flag):
+    """The identifiers Blender accepts now, from its refusal of a value that is none of them
+    (nothing is set: the assignment fails before any change or update)."""
+    try:
+        setattr(data, name, {"\x01not an item"} if is_flag else "\x01not an item")
+    except TypeError as exc:
+        text = str(exc)
+        if " not found in (" in text:
+            inside = text[text.rindex(" not found in (") + len(" not found in ("):text.rindex(")")]
+            return [s.strip().strip("'\"") for s in inside.split(",") if s.strip().strip("'\"")]
+    except Exception:  # noqa: BLE001 (read-only or other: the static items are all there is)
+        pass
+    return []
 
 
 def _enum_name(data, name, value, items):
@@ -364,26 +408,49 @@ def _enum_name(data, name, value, items):
         return str(value)
 
 
+# Scene length units that are not ADAPTIVE: (units per metre, suffix).
+_LENGTH_UNITS = {"KILOMETERS": (1e-3, " km"), "METERS": (1.0, " m"), "CENTIMETERS": (1e2, " cm"),
+                 "MILLIMETERS": (1e3, " mm"), "MICROMETERS": (1e6, " µm"), "MILES": (1 / 1609.344, " mi"),
+                 "FEET": (1 / 0.3048, "'"), "INCHES": (1 / 0.0254, '"'), "THOU": (1 / 0.0000254, " thou")}
+_PRECISION_MAX = 6  # Blender's UI_PRECISION_FLOAT_MAX
+
+
 def format_number(prop, value):
-    """The value as Blender's field prints it: the property's precision (raised until a small
-    value shows a digit, at most 6), units in the scene's unit system with trailing zeros cut."""
+    """The value as Blender's field prints it.  Plain floats: the property's precision in
+    decimals, more for a small value (up to three significant digits, trailing zeros of the
+    extra ones cut).  Units (length, rotation): precision counts significant digits and
+    trailing zeros are cut, in the scene's unit system (Blender's unit formatting)."""
     if prop.type == "INT":
         return f"{int(value)}{'%' if prop.subtype == 'PERCENTAGE' else ''}"
     value = float(value)
-    precision = int(getattr(prop, "precision", 3))
-    while precision < 6 and value != 0 and abs(value) < 10.0 ** -precision:
-        precision += 1
+    precision = min(_PRECISION_MAX, max(0, int(getattr(prop, "precision", 3))))
     scene = _bpy().context.scene
     units = scene.unit_settings if scene is not None else None
     system = units.system if units is not None else "NONE"
     if prop.unit == "ROTATION" and (units is None or units.system_rotation == "DEGREES"):
-        return _cut(math.degrees(value), precision) + "°"
+        return _significant(math.degrees(value), precision) + "°"
     if prop.unit == "LENGTH" and system != "NONE":
-        return _cut(value * units.scale_length, precision) + (" m" if system == "METRIC" else " ft")
+        scaled = value * units.scale_length
+        if units.length_unit in _LENGTH_UNITS:
+            factor, suffix = _LENGTH_UNITS[units.length_unit]
+            return _significant(scaled * factor, precision) + suffix
+        return _bpy().utils.units.to_string(system, "LENGTH", scaled, precision=precision)
+    if value != 0 and abs(value) < 10.0 ** -precision:
+        first = -math.floor(math.log10(abs(value)))  # the first significant decimal
+        text = f"{value:.{min(_PRECISION_MAX, first + 2)}f}"
+        keep = len(text.split(".")[0]) + 1 + min(_PRECISION_MAX, first)
+        text = text[:keep] + text[keep:].rstrip("0")
+    else:
+        text = f"{value:.{precision}f}"
     if prop.subtype == "PERCENTAGE":
-        return _cut(value, precision) + "%"
-    text = f"{value:.{precision}f}"
-    return "0" + text[2:] if text.startswith("-0") and float(text) == 0 else text
+        text += "%"
+    return text[1:] if text.startswith("-") and float(text.rstrip("%")) == 0 else text
+
+
+def _significant(value, precision):
+    """``precision`` significant digits (at most 6 decimals), trailing zeros cut."""
+    digits = 0 if value == 0 else math.floor(math.log10(abs(value))) + 1
+    return _cut(value, min(_PRECISION_MAX, max(0, precision - digits)))
 
 
 def _cut(value, precision):
@@ -573,12 +640,13 @@ def _layout_lines(layout, depth):
         if c.kind == "label":
             lines.append(f"{pad}{info['text']}{alert}")
         elif c.kind == "button":
-            lines.append(f"{pad}({info['text'] or info.get('icon') or ''}){'' if info.get('enabled_by_poll', True) else ' (disabled)'}")
+            disabled = "" if info.get("enabled_by_poll", True) else " (disabled)"
+            lines.append(f"{pad}({info['text'] or info.get('icon') or ''}){disabled}")
         elif c.kind == "menu":
             lines.append(f"{pad}{info['text']} v")
         elif c.kind == "unknown":
             lines.append(f"{pad}[{info['text']}]")
-        elif c.kind == "prop":
+        elif c.kind == "prop" and info["field"].get("kind") != "none":
             lines.append(f"{pad}{_field_text(info)}{alert}")
     return lines
 
@@ -679,7 +747,7 @@ class Placer:
             if f.get("kind") == "enum_row":
                 return sum(m.text_w(n) + 12 * m.s for _i, n, _ic in f["items"])
             if f.get("kind") in ("checkbox",):
-                return m.unit + m.text_w(text) + 6 * m.s
+                return m.unit + (m.text_w(text) + 6 * m.s if text else 0.0)
             return m.text_w(text) + m.text_w(f.get("value", f.get("text", ""))) + 24 * m.s + icon
         text = info.get("text", "")
         if not text and icon:
@@ -713,6 +781,8 @@ class Placer:
             return self._split(node, kids, x, y, w, group)
         if node.kind == "subpanel":
             return self._inline_panel(node, x, y, w)
+        if node.kind == "grid" and node.info.get("columns", 0) > 1:
+            return self._grid(node, kids, x, y, w, group)
         return self._column(kids, x, y, w, group, heading=node.info.get("heading", ""))
 
     def _column(self, kids, x, y, w, group, heading=""):
@@ -757,6 +827,24 @@ class Placer:
             cx += kw + gap
         return h
 
+    def _grid(self, node, kids, x, y, w, group):
+        """grid_flow with a column count: items in rows of that many, equal widths."""
+        m = self.m
+        n = int(node.info["columns"])
+        gap = 0 if group else m.hgap
+        cw = (w - gap * (n - 1)) / n
+        count = -(-len(kids) // n)  # rows
+        if node.info.get("row_major", False):
+            rows = [kids[r * n:(r + 1) * n] for r in range(count)]
+        else:  # column-major (Blender's default): down the first column first
+            rows = [kids[r::count] for r in range(count)]
+        h = 0.0
+        for r, row in enumerate(rows):
+            if r:
+                h += 0 if group else m.vgap
+            h += max([self.place(k, x + i * (cw + gap), y + h, cw, group) for i, k in enumerate(row)] or [0.0])
+        return h
+
     def _split(self, node, kids, x, y, w, group):
         m = self.m
         if not kids:
@@ -787,7 +875,10 @@ class Placer:
         alpha = 1.0 if (f["enabled"] and f["active"]) else 0.5
         k = node.kind
         if k == "separator":
-            return m.unit * 0.3 * info.get("factor", 1.0)
+            gap = m.unit * 0.3 * info.get("factor", 1.0)
+            if info.get("line"):
+                self.p.rect(x, y + gap / 2, w, 1 * m.s, THEME["outline"])
+            return gap
         if k == "spacer":
             return 0.0
         if k == "label":
@@ -860,6 +951,8 @@ class Placer:
         if field.get("readonly"):
             alpha *= 0.5
         text = field["name"] if info["text"] is None else info["text"]
+        if field.get("icon_only"):
+            text = ""
         split = f["use_property_split"]
         decorate = split and f["use_property_decorate"]
         if split:
@@ -879,6 +972,8 @@ class Placer:
                     self._widget(part, "", right_x, y + i * h, right_w, h, gid, alpha, f)
                 return h * len(field["parts"])
             if kind in ("checkbox",):
+                if info.get("heading"):
+                    self._label(x, y, label_w, h, info["heading"], None, THEME["text"], alpha, "RIGHT")
                 self._widget(field, text, right_x, y, right_w, h, group, alpha, f)
                 return h
             self._label(x, y, label_w, h, text, None, THEME["text"], alpha, "RIGHT")
@@ -893,6 +988,10 @@ class Placer:
             for i, (part, ch) in enumerate(zip(field["parts"], field["chars"])):
                 self._widget(part, ch, x, y + (rows + i) * h, w, h, gid, alpha, f)
             return h * (rows + len(field["parts"]))
+        if kind in ("dropdown", "text") and text:  # Blender puts the name beside these, not inside
+            label_w = min(m.text_w(text) + 10 * m.s, w * 0.4)
+            self._label(x, y, label_w, h, text, None, THEME["text"], alpha, "LEFT")
+            x, w, text = x + label_w, w - label_w, ""
         self._widget(field, text, x, y, w, h, group, alpha, f, icon=info.get("icon"), emboss=info.get("emboss", True))
         return h
 
@@ -940,8 +1039,6 @@ class Placer:
             self.p.rect(x, y, w, h, THEME["alert_inner"] if alert else THEME["menu"], m.radius,
                         outline=THEME["outline"], group=group, alpha=alpha)
             label = field.get("text", "")
-            if text:
-                label = f"{text}: {label}" if label else text
             self._label(x + 4 * m.s, y, w - 4 * m.s - m.unit * 0.8, h, label, icon or field.get("icon"),
                         THEME["text"], alpha, "LEFT")
             self.p.shape("chevron", x + w - m.unit * 0.55, y + h / 2, m.unit * 0.35, THEME["text"], alpha)
@@ -950,7 +1047,7 @@ class Placer:
             self.p.rect(x, y, w, h, THEME["alert_inner"] if alert else THEME["text_field"], m.radius,
                         outline=THEME["outline"], group=group, alpha=alpha)
             value = field.get("value", "")
-            shown = f"{text}: {value}" if text else value
+            shown = value
             if not value and field.get("placeholder"):
                 shown = field["placeholder"]
             self._label(x + 4 * m.s, y, w - 8 * m.s, h, shown, icon, THEME["text"] if value else THEME["dim"],
@@ -1038,11 +1135,11 @@ def _items(layout):
 # ---------------------------------------------------------------------------------------------
 
 _ICON_GLYPHS = {
-    "ERROR": "⚠", "INFO": "ⓘ", "ADD": "+", "REMOVE": "−", "PRESET": "☰", "TIME": "◷", "LINKED": "∞",
+    "ERROR": "⚠", "INFO": "ℹ", "ADD": "+", "REMOVE": "−", "PRESET": "☰", "TIME": "◷", "LINKED": "∞",
     "UNLINKED": "⊘", "FILE_REFRESH": "↻", "MATERIAL": "◕", "MESH_UVSPHERE": "◍", "MOD_DISPLACE": "≋",
-    "IMAGE_REFERENCE": "▣", "CHECKMARK": "✓", "CANCEL": "✕", "QUESTION": "?", "PLAY": "▶", "PAUSE": "⏸",
-    "TRASH": "🗑", "CAMERA_DATA": "▭", "RENDER_STILL": "▭", "SETTINGS": "⚙", "PREFERENCES": "⚙",
-    "HIDE_OFF": "◉", "VIEWZOOM": "⌕", "EXPORT": "⇪", "IMPORT": "⇩", "LOOP_BACK": "↺", "X": "✕",
+    "IMAGE_REFERENCE": "▣", "CHECKMARK": "✓", "CANCEL": "✕", "QUESTION": "?", "PLAY": "▶", "PAUSE": "‖",
+    "CAMERA_DATA": "▭", "RENDER_STILL": "▭", "SETTINGS": "⚙", "PREFERENCES": "⚙",
+    "HIDE_OFF": "◉", "VIEWZOOM": "⊕", "EXPORT": "⇪", "IMPORT": "⇩", "LOOP_BACK": "↺", "X": "✕",
 }
 
 
