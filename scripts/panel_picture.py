@@ -330,6 +330,12 @@ def resolve_prop(data, name, index=-1, expand=False, slider=False, toggle=-1, ic
         style = "toggle" if toggle is True or toggle == 1 or icon_only else "checkbox"
         field["icon_only"] = bool(icon_only)
         return _array_or_one(field, prop, index, [{"kind": style, "checked": v} for v in values])
+    if kind == "FLOAT" and prop.subtype in ("COLOR", "COLOR_GAMMA") and prop.array_length and index < 0:
+        rgba = [float(v) for v in value] + [1.0] * (4 - prop.array_length)
+        if prop.subtype == "COLOR":  # scene linear: shown as the display (sRGB) colour
+            rgba[:3] = [_srgb(c) for c in rgba[:3]]
+        field.update(kind="color", rgba=tuple(min(1.0, max(0.0, c)) for c in rgba))
+        return field
     if kind in ("INT", "FLOAT"):
         values = list(value) if prop.array_length else [value]
         slide = bool(slider) or prop.subtype in ("FACTOR", "PERCENTAGE")
@@ -350,6 +356,10 @@ def resolve_prop(data, name, index=-1, expand=False, slider=False, toggle=-1, ic
         return field
     field.update(kind="text", value=f"{len(value)} items" if kind == "COLLECTION" else str(value))
     return field
+
+
+def _srgb(linear):
+    return 12.92 * linear if linear <= 0.0031308 else 1.055 * linear ** (1 / 2.4) - 0.055
 
 
 def _array_or_one(field, prop, index, parts):
@@ -518,8 +528,8 @@ def addon_panels(addon):
         if cls in seen or not cls.__module__.startswith(addon.__name__):
             continue
         seen.add(cls)
-        if not getattr(cls, "is_registered", False):
-            continue
+        if not getattr(cls, "is_registered", False) or "INSTANCED" in getattr(cls, "bl_options", set()):
+            continue  # an instanced panel (a modifier's, a popover's) is not in the sidebar's list
         if (getattr(cls, "bl_space_type", "") == "VIEW_3D" and getattr(cls, "bl_region_type", "") == "UI"
                 and getattr(cls, "bl_category", "") == CATEGORY) or getattr(cls, "bl_parent_id", ""):
             found.append(cls)
@@ -554,6 +564,8 @@ def record_panels(classes, context):
         children.setdefault(getattr(c, "bl_parent_id", "") or None, []).append(c)
 
     def one(cls):
+        if getattr(cls, "bl_context", "") not in ("", "objectmode"):  # the scene is in Object Mode
+            return None
         try:
             if hasattr(cls, "poll") and not cls.poll(context):
                 return None
@@ -660,6 +672,8 @@ def _field_text(info):
     if kind == "enum_row":
         on = {f.get("ident"), *f.get("idents", ())}
         return f"{name}: " + " | ".join(f"[{n}]" if i in on else n for i, n, _ic in f["items"])
+    if kind == "color":
+        return f"{name}: " + "#%02x%02x%02x" % tuple(round(255 * c) for c in f["rgba"][:3])
     if kind == "array":
         return f"{name}: " + ", ".join(p.get("value", "x" if p.get("checked") else "-") for p in f["parts"])
     if kind in ("checkbox", "toggle"):
@@ -988,7 +1002,7 @@ class Placer:
             for i, (part, ch) in enumerate(zip(field["parts"], field["chars"])):
                 self._widget(part, ch, x, y + (rows + i) * h, w, h, gid, alpha, f)
             return h * (rows + len(field["parts"]))
-        if kind in ("dropdown", "text") and text:  # Blender puts the name beside these, not inside
+        if kind in ("dropdown", "text", "color") and text:  # Blender puts the name beside these, not inside
             label_w = min(m.text_w(text) + 10 * m.s, w * 0.4)
             self._label(x, y, label_w, h, text, None, THEME["text"], alpha, "LEFT")
             x, w, text = x + label_w, w - label_w, ""
@@ -1052,6 +1066,10 @@ class Placer:
                 shown = field["placeholder"]
             self._label(x + 4 * m.s, y, w - 8 * m.s, h, shown, icon, THEME["text"] if value else THEME["dim"],
                         alpha, "LEFT")
+            return
+        if kind == "color":
+            self.p.rect(x, y, w, h, "#%02x%02x%02x" % tuple(round(255 * c) for c in field["rgba"][:3]), m.radius,
+                        outline=THEME["outline"], group=group, alpha=alpha)
             return
         if kind == "number":
             inner = THEME["alert_inner"] if alert else THEME["num"]

@@ -158,3 +158,25 @@ def test_panel_picture_bad_arguments(args, status):
     r = run_script("panel_picture.py", *args)
     assert r.returncode == status, r.stdout + r.stderr
     assert "error" in one_line_error(r)
+
+
+def test_panel_picture_records_a_layout_call_it_does_not_know(tmp_path):
+    """The picture's recorder draws a UILayout call it has no drawing for as a named
+    placeholder, in its place, and goes on (a panel may use a call added later)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("panel_picture", REPO / "scripts" / "panel_picture.py")
+    pp = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(pp)
+    layout = pp.Layout("column")
+    layout.template_not_in_blender("UI_UL_list", rows=3).label(text="inside the unknown call")
+    layout.label(text="after")
+    assert [c.kind for c in layout.children] == ["unknown", "label"]
+    assert layout.unknown == ["template_not_in_blender"]
+    painter = pp.Painter()
+    placer = pp.Placer(pp.Metrics(1, pp.make_measure(11)), painter)
+    height = placer.layout(layout, 0, 0, 200)
+    assert height == 2 * 20 + 2  # two rows of one unit and the column's gap, at scale 1
+    assert [op["text"] for op in painter.ops if op["op"] == "text"] == ["[template_not_in_blender(UI_UL_list)]", "after"]
+    pp.paint(painter.ops, 200, int(height), 1, str(tmp_path / "p.png"), 11)
+    assert (tmp_path / "p.png").stat().st_size > 100
