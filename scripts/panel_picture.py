@@ -686,15 +686,58 @@ def _field_text(info):
 # Layout: positions in pixels, Blender's sizes (UI_UNIT = 20 px at scale 1)
 # ---------------------------------------------------------------------------------------------
 
+# Blender's default dark theme (4.2-5.3): what the picture falls back to where the running
+# Blender's theme lacks a colour; ``apply_theme`` replaces them with the theme's own.
 THEME = {
-    "region": "#303030", "panel": "#3d3d3d", "header": "#3d3d3d", "sub_back": "#383838",
+    "region": "#303030", "panel": "#3d3d3d", "sub_back": "#383838",
     "tab": "#282828", "tab_active": "#3d3d3d", "text": "#e6e6e6", "text_hi": "#ffffff", "dim": "#9a9a9a",
     "alert_text": "#ff7a7a", "box": "#333333", "box_outline": "#2a2a2a",
     "tool": "#545454", "num": "#545454", "slider_fill": "#4772b3", "radio": "#545454",
     "radio_on": "#4772b3", "option": "#545454", "option_on": "#4772b3", "menu": "#2c2c2c",
     "text_field": "#1d1d1d", "outline": "#262626", "alert_inner": "#7a2a2a", "decorator": "#8c8c8c",
-    "unknown": "#4a4a4a",
+    "unknown": "#4a4a4a", "check": "#ffffff",
 }
+ROUNDNESS = {"widget": 0.4, "panel": 0.4}
+
+
+def apply_theme(addon):
+    """The colours and roundness of the running Blender's theme (the scripts run with a fresh
+    user folder: its default theme)."""
+    theme = _bpy().context.preferences.themes[0]
+    ui = theme.user_interface
+
+    def colour(rgba, under=None):
+        rgba = tuple(rgba) + (1.0,) * (4 - len(rgba))
+        if under is not None and rgba[3] < 1.0:  # blended over what it is drawn on
+            base = [int(under[i:i + 2], 16) / 255 for i in (1, 3, 5)]
+            rgba = tuple(rgba[3] * c + (1 - rgba[3]) * b for c, b in zip(rgba[:3], base)) + (1.0,)
+        return "#%02x%02x%02x" % tuple(round(255 * min(1.0, max(0.0, c))) for c in rgba[:3])
+
+    def widget(name, part, under=None):
+        return colour(getattr(getattr(ui, name), part), under)
+
+    sidebar = addon.studio.compat.sidebar_theme_colors(theme)
+    THEME["region"] = colour(sidebar["region"][:3])  # its alpha is the viewport showing through: left out
+    THEME["panel"] = colour(sidebar["back"], THEME["region"])
+    THEME["sub_back"] = colour(sidebar["sub_back"], THEME["panel"])
+    THEME["tab"] = colour(sidebar["tab_back"][:3])
+    THEME["tab_active"] = colour(sidebar["tab_active"], THEME["tab"])
+    THEME["text"], THEME["text_hi"] = widget("wcol_regular", "text"), widget("wcol_regular", "text_sel")
+    THEME["tool"] = widget("wcol_tool", "inner", THEME["panel"])
+    THEME["num"] = widget("wcol_num", "inner", THEME["panel"])
+    THEME["slider_fill"] = widget("wcol_numslider", "item", THEME["panel"])
+    THEME["radio"], THEME["radio_on"] = widget("wcol_radio", "inner", THEME["panel"]), widget("wcol_radio", "inner_sel")
+    THEME["option"] = widget("wcol_option", "inner", THEME["panel"])
+    THEME["option_on"], THEME["check"] = widget("wcol_option", "inner_sel"), widget("wcol_option", "item")
+    THEME["menu"] = widget("wcol_menu", "inner", THEME["panel"])
+    THEME["text_field"] = widget("wcol_text", "inner", THEME["panel"])
+    THEME["box"] = widget("wcol_box", "inner", THEME["panel"])
+    THEME["box_outline"] = widget("wcol_box", "outline", THEME["panel"])
+    THEME["outline"] = widget("wcol_tool", "outline", THEME["panel"])
+    if hasattr(ui.wcol_state, "error"):  # 4.5 on
+        THEME["alert_inner"] = colour(ui.wcol_state.error, THEME["panel"])
+    ROUNDNESS["widget"] = float(ui.wcol_regular.roundness)
+    ROUNDNESS["panel"] = float(getattr(ui, "panel_roundness", ROUNDNESS["panel"]))
 
 
 class Metrics:
@@ -707,7 +750,8 @@ class Metrics:
         self.header = round(24 * scale)
         self.margin = 8 * scale          # panel content inset
         self.panel_gap = 4 * scale
-        self.radius = 4 * scale
+        self.radius = ROUNDNESS["widget"] * self.unit  # Blender: roundness × widget unit
+        self.panel_radius = ROUNDNESS["panel"] * self.unit / 2
         self.icon = 16 * scale
         self.measure = measure           # text -> width in px
 
@@ -797,9 +841,9 @@ class Placer:
             return self._inline_panel(node, x, y, w)
         if node.kind == "grid" and node.info.get("columns", 0) > 1:
             return self._grid(node, kids, x, y, w, group)
-        return self._column(kids, x, y, w, group, heading=node.info.get("heading", ""))
+        return self._column(kids, x, y, w, group)
 
-    def _column(self, kids, x, y, w, group, heading=""):
+    def _column(self, kids, x, y, w, group):
         m = self.m
         h = 0.0
         gap = 0 if group else m.vgap
@@ -979,7 +1023,7 @@ class Placer:
             label_w = w * 0.4
             right_x, right_w = x + label_w + m.hgap / 2, w - label_w - m.hgap / 2
             if kind == "array":
-                gid = self._new_group()
+                gid = group or self._new_group()  # an array's fields are aligned, with their layout's
                 for i, (part, ch) in enumerate(zip(field["parts"], field["chars"])):
                     name = f"{text} {ch}".strip() if i == 0 else ch
                     self._label(x, y + i * h, label_w, h, name, None, THEME["text"], alpha, "RIGHT")
@@ -998,7 +1042,7 @@ class Placer:
             if text:
                 self._label(x, y, w, h, f"{text}:", None, THEME["text"], alpha)
                 rows = 1
-            gid = self._new_group()
+            gid = group or self._new_group()
             for i, (part, ch) in enumerate(zip(field["parts"], field["chars"])):
                 self._widget(part, ch, x, y + (rows + i) * h, w, h, gid, alpha, f)
             return h * (rows + len(field["parts"]))
@@ -1040,7 +1084,7 @@ class Placer:
             self.p.rect(x + 2 * m.s, by, box, box, THEME["option_on"] if on else THEME["option"], 3 * m.s,
                         outline=THEME["outline"], alpha=alpha)
             if on:
-                self.p.shape("check", x + 2 * m.s + box / 2, by + box / 2, box * 0.7, THEME["text_hi"], alpha)
+                self.p.shape("check", x + 2 * m.s + box / 2, by + box / 2, box * 0.7, THEME["check"], alpha)
             if text:
                 self.p.text(x + box + 8 * m.s, y, h, text, THEME["text"], width=w - box - 8 * m.s, alpha=alpha)
             return
@@ -1106,7 +1150,7 @@ class Placer:
         m = self.m
         top = y
         bg = self.p.rect(x, y, w, 0, THEME["panel"] if depth == 0 else THEME["sub_back"],
-                         m.radius if depth == 0 else 0)
+                         m.panel_radius if depth == 0 else 0)
         if not record.hide_header:
             if depth:
                 self.p.rect(x, y, w, 1 * m.s, THEME["outline"])
@@ -1135,7 +1179,7 @@ class Placer:
             for child in record.children:
                 y += self.panel(child, x, y, w, depth + 1)
         if record.children and depth == 0:
-            y += m.radius
+            y += m.panel_radius
         bg["h"] = y - top
         return y - top
 
@@ -1409,6 +1453,7 @@ def main(argv=None) -> int:
     addon = _bootstrap.enable_addon()
     import bpy
 
+    apply_theme(addon)
     classes = addon_panels(addon)
     if not classes:
         raise _bootstrap.ScriptError(f"the add-on registered no panels in the sidebar's {CATEGORY} tab")
