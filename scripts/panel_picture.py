@@ -12,9 +12,16 @@ and registration order followed, DEFAULT_CLOSED panels shown closed, and the pan
 ``self.layout``.  Every ``prop()`` is looked up in RNA (the property's UI name, type, subtype,
 enum item names and its current value), every ``operator()`` gets the operator's own label and
 poll, every ``menu()`` the menu's label.  The recorded layout is then drawn with matplotlib in
-the colours of Blender's default dark theme.  The picture is not pixel-exact; its order, words
-and values are the panels' own.  Layout calls the recorder does not know are drawn as a grey
-placeholder naming the call and listed on stderr, so a new kind of call never stops the script.
+the running Blender's theme colours and roundness, at Blender's sizes (a 20 px unit at scale 1),
+in DejaVu Sans (Blender's Inter ships as WOFF2, which matplotlib cannot read).  The picture is
+not pixel-exact and icons are stand-in glyphs; its order, words and values are the panels' own.
+Layout calls the recorder does not know are drawn as a grey placeholder naming the call and
+listed on stderr, so a new kind of call never stops the script.
+
+``--width`` is the sidebar's width in Blender's pixels at scale 1, tab strip included; the PNG
+is ``--scale`` times that wide (two sidebars side by side with ``--twin``: the teapot selected,
+then its displaced twin, adaptive by default so that its own sub-panel shows).  ``--outline``
+prints what was recorded as text.
 
 A panel whose draw raises is drawn up to the failing call (as Blender does), and the script then
 exits 1 with a one-line error.
