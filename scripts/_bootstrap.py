@@ -10,7 +10,7 @@ the real HOME already, the zip goes into a temporary local repository that lives
 (background Blender does not save preferences).  Add ``--factory-startup`` there so that an
 installed copy of the add-on is not loaded beside the checkout's.
 
-API: ``enable_addon() -> module``, ``script_args() -> list[str]``, ``run(main)``,
+API: ``enable_addon() -> module``, ``import_bpy() -> bpy``, ``script_args() -> list[str]``, ``run(main)``,
 ``ScriptError``, ``ArgumentParser`` and the argument types ``int_in``, ``finite_float``,
 ``positive_float``; ``output_file``, ``output_dir``.
 
@@ -127,18 +127,10 @@ def enable_addon():
     """Build the extension zip from this checkout, install and enable it; return its top-level
     module (``bl_ext.<repository>.analytic_bump``) with its sub-packages imported.  Under plain Python, bpy is imported here
     (after HOME is redirected) unless the caller imported it first.  Idempotent."""
-    global _addon, _own_home
+    global _addon
     if _addon is not None:
         return _addon
-    if "bpy" not in sys.modules:
-        os.environ["HOME"] = tempfile.mkdtemp(prefix="analytic_bump_home_")
-        if sys.platform == "win32":
-            os.environ["APPDATA"] = os.environ["HOME"]
-        _own_home = True
-    try:
-        import bpy
-    except ImportError:
-        raise ScriptError("no Blender: run under 'blender -b -P' or install the bpy module (pip install bpy)") from None
+    bpy = import_bpy()
     cli = os.path.join(bpy.utils.system_resource("SCRIPTS"), "addons_core", "bl_pkg", "cli", "blender_ext.py")
     out = tempfile.mkdtemp(prefix="analytic_bump_zip_")
     # sys.executable is Blender's bundled Python under the binary, the venv's under bpy.
@@ -161,6 +153,22 @@ def enable_addon():
         if info.ispkg:
             importlib.import_module(f"{name}.{info.name}")
     return _addon
+
+
+def import_bpy():
+    """The bpy module: under plain Python imported here, after HOME points at a throw-away
+    folder (unless the caller imported it first); under Blender the running one."""
+    global _own_home
+    if "bpy" not in sys.modules:
+        os.environ["HOME"] = tempfile.mkdtemp(prefix="analytic_bump_home_")
+        if sys.platform == "win32":
+            os.environ["APPDATA"] = os.environ["HOME"]
+        _own_home = True
+    try:
+        import bpy
+    except ImportError:
+        raise ScriptError("no Blender: run under 'blender -b -P' or install the bpy module (pip install bpy)") from None
+    return bpy
 
 
 def _temporary_repository(bpy) -> str:

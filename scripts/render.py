@@ -5,6 +5,7 @@ comparison -- the pipeline tool (a farm can split the work by frame).
     python scripts/render.py --out frames/teapot_####.png --frames 1-24 \\
         --key amplitude=1:0.0,24:0.02                       # with the bpy module
     python scripts/render.py --config shot.json --frames 5   # flags override the file
+    python scripts/render.py --blend shot.blend --out frames/####.png --frames 1-24  # a saved file
 
 Every panel setting is a flag (``--pattern --param NAME=VALUE --amplitude --scale --rotation
 --shear --matrix --offset --period-min --period-max --pole-fade --expression
@@ -15,6 +16,10 @@ displacement_analytic | compare, ``--engine`` cycles | eevee, ``--frames`` N or 
 progress line per frame; '#'s in --out become the zero-padded frame number, else _NNNN is
 added).  ``--key NAME=F:V,F:V`` keyframes a setting (NAME may be indexed: ``scale[0]``).
 Bad flags or config: one line and exit status 2; other user errors one line and status 1.
+
+``--blend FILE`` renders a saved .blend instead, with its own scene, camera and render settings
+(only ``--out`` and ``--frames`` apply; the add-on is neither built nor needed: a saved file of
+it renders without it).
 """
 
 import json
@@ -114,6 +119,8 @@ def parser():
                         "union of all of them")
     p.add_argument("--tangent-frame", type=str.upper, choices=("MESH", "PATCH"), default=None,
                    help="the bump's frame: MESH (interpolated attributes) or PATCH (exact)")
+    p.add_argument("--blend", metavar="FILE.blend", default=None,
+                   help="render this saved file's own scene and settings instead (only --out and --frames apply)")
     return p
 
 
@@ -208,6 +215,8 @@ def apply_settings(args, ob, addon):
 def main(argv=None) -> int:
     argv = _bootstrap.script_args() if argv is None else argv
     args = parse(argv)
+    if args.blend is not None:
+        return _render_blend(args)
     compare = args.mode == "compare"
     out = _bootstrap.output_dir(args.out) if compare else _bootstrap.output_file(args.out, ".png")
     if args.key and args.frames is None:
@@ -220,6 +229,7 @@ def main(argv=None) -> int:
     studio = addon.studio
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
+    check_frames(scene, args.frames)
     if bpy.ops.mesh.primitive_bezier_teapot_add(resolution=args.resolution, size=args.size) != {"FINISHED"}:
         raise _bootstrap.ScriptError("could not add the teapot")
     teapot = bpy.context.active_object
@@ -354,6 +364,53 @@ def _compare(args, addon, teapot, out):
     except (ValueError, MemoryError, OSError) as exc:
         raise _bootstrap.ScriptError(str(exc)) from None
     print(addon.compare.report.table(metrics))
+    return 0
+
+
+def check_frames(scene, frames):
+    """--frames within the frames a Blender scene can be set to (frame_set would clamp silently)."""
+    if frames is None:
+        return
+    prop = scene.bl_rna.properties["frame_current"]
+    if frames[0] < prop.hard_min or frames[1] > prop.hard_max:
+        span = f"{frames[0]}" if frames[0] == frames[1] else f"{frames[0]}-{frames[1]}"
+        raise _bootstrap.ScriptError(f"--frames {span}: Blender's frames run from {prop.hard_min} to {prop.hard_max}")
+
+
+def _render_blend(args) -> int:
+    """--blend FILE: the file's own scene, camera and settings, each frame to a PNG."""
+    p = parser()
+    own = {"help", "out", "frames", "blend"}
+    given = [a.option_strings[0] for a in p._actions
+             if a.option_strings and a.dest not in own and getattr(args, a.dest) != a.default]
+    if given:
+        p.error(f"--blend renders the file's own scene and settings: {', '.join(given)} cannot be combined with it")
+    blend = os.path.abspath(args.blend)
+    if not os.path.isfile(blend):
+        raise _bootstrap.ScriptError(f"--blend {blend}: no such file")
+    out = _bootstrap.output_file(args.out, ".png")
+    bpy = _bootstrap.import_bpy()
+    try:
+        bpy.ops.wm.open_mainfile(filepath=blend, load_ui=False)
+    except RuntimeError as exc:
+        raise _bootstrap.ScriptError(f"--blend {blend}: {str(exc).strip().splitlines()[-1]}") from None
+    scene = bpy.context.scene
+    if scene.camera is None:
+        raise _bootstrap.ScriptError(f"--blend {blend}: its scene {scene.name!r} has no camera")
+    check_frames(scene, args.frames)
+    scene.render.image_settings.file_format = "PNG"
+    frames = range(args.frames[0], args.frames[1] + 1) if args.frames else [scene.frame_current]
+    for i, frame in enumerate(frames):
+        t0 = time.perf_counter()
+        scene.frame_set(frame)
+        path = frame_path(out, frame) if args.frames else out
+        scene.render.filepath = path
+        try:
+            bpy.ops.render.render(write_still=True, scene=scene.name)
+        except RuntimeError as exc:
+            raise _bootstrap.ScriptError(f"{scene.render.engine} cannot render here: "
+                                         f"{str(exc).strip().splitlines()[-1]}") from None
+        print(f"frame {frame} ({i + 1}/{len(frames)}): wrote {path} in {time.perf_counter() - t0:.2f} s", flush=True)
     return 0
 
 

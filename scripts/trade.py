@@ -47,6 +47,8 @@ QUICK_TWINS = (16, 64, 256)
 # run at 16 % of the pixels and half the samples, to finish in a few minutes on 2 busy cores.
 FULL = {"width": 640, "height": 480, "samples": 32, "repeat": 3, "pixel_sizes": (1.0, 0.5), "eevee": True}
 QUICK = {"width": 256, "height": 192, "samples": 16, "repeat": 2, "pixel_sizes": (1.0,), "eevee": False}
+SHADING = "shading"  # --scene's name for the shading-cost table
+PART_FILE = "trade_part.json"  # one part's figures (--scene), joined by --merge
 BUMP_RESOLUTION = 32  # segments of the bump teapots (the comparison's)
 CYCLES_BASE = 16  # segments of the base mesh Cycles dices (the issue's first reading)
 ELEVATION_DEG, AZIMUTH_DEG = 18.0, 0.0  # the comparison's camera (compare.scene.frame)
@@ -65,6 +67,10 @@ def _scene_arg(text: str):
     if not sep or pattern not in PATTERNS:
         raise _bootstrap.argparse.ArgumentTypeError(f"expected PATTERN:AMPLITUDE with a library pattern, got {text!r}")
     return pattern, _bootstrap.finite_float(amp)
+
+
+def _part_arg(text: str):
+    return SHADING if text.strip().lower() == SHADING else _scene_arg(text)
 
 
 def parser():
@@ -87,6 +93,11 @@ def parser():
                    help="also the bump rows on EEVEE (first scene only; default: full run yes, quick no)")
     p.add_argument("--shading-patterns", type=str.upper, nargs="*", default=list(PATTERNS), choices=PATTERNS,
                    help="patterns of the shading-cost table (none: skip it)")
+    p.add_argument("--scene", type=_part_arg, default=None, metavar="PATTERN:AMP|shading",
+                   help=f"measure one part of the run only (a render farm's task): one of its scenes, or 'shading' "
+                        f"(the shading-cost table); writes {PART_FILE} into --out for --merge")
+    p.add_argument("--merge", nargs="+", default=None, metavar="DIR",
+                   help=f"join the parts in these folders ({PART_FILE} each) into trade.md, trade.json, trade.png")
     return p
 
 
@@ -368,43 +379,88 @@ def measure_method(addon, m: Method, scene, studio_tag, size, id_views: dict):
 
 
 def main(argv=None) -> int:
-    args = parser().parse_args(_bootstrap.script_args() if argv is None else argv)
+    p = parser()
+    args = p.parse_args(_bootstrap.script_args() if argv is None else argv)
+    if args.scene is not None and args.merge is not None:
+        p.error("--scene measures one part and --merge joins parts: give one of them")
     o = _options(args)
-    _need_matplotlib()
+    if args.scene is not None and args.scene != SHADING and args.scene not in o["scenes"]:
+        p.error(f"--scene {args.scene[0]}:{args.scene[1]:g} is not one of this run's scenes "
+                f"({' '.join(f'{pt}:{a:g}' for pt, a in o['scenes'])}; see --scenes, --quick)")
+    if args.scene is None:
+        _need_matplotlib()
     out_dir = _bootstrap.output_dir(args.out)
+    if args.merge is not None:
+        return merge(args.merge, out_dir)
     started = time.perf_counter()
-    addon = _bootstrap.enable_addon()
-    import bpy
-
-    core_tm = _mod(addon, "core.trade_measures")
-    stage, engines = _mod(addon, "studio.stage"), _mod(addon, "studio.engines")
-    bpy.ops.wm.read_homefile(use_empty=True)
-    scene = bpy.context.scene
-    stage.set_output(scene, o["width"], o["height"])
-    engines.use_cycles_cpu(scene, samples=o["samples"])
-    engines.use_standard_view(scene)
-    probe = _teapot(2)
-    stage.add_camera(scene, [probe], azimuth_deg=AZIMUTH_DEG, elevation_deg=ELEVATION_DEG, margin=1.12)
-    stage.add_lights(scene)
-    size = _mod(addon, "bump.twin").teapot_parameters(probe.data)["size"]
-    bpy.data.objects.remove(probe)
-
-    methods_plan = plan_methods(o)
-    avail = [m for m in methods_plan if m.available]
-    bump_methods = [m for m in avail if m.family == "bump"]
-    per_scene = len(avail) * (1 + (o["repeat"] + 1) + 1) + 1
-    total = len(o["scenes"]) * per_scene + (len(bump_methods) * (o["repeat"] + 1) if o["eevee"] else 0) \
-        + len(o["shading_patterns"]) * (1 + 3 * (o["repeat"] + 1)) + 2
+    studio = Studio(o)
+    core_tm, report = _mod(studio.addon, "core.trade_measures"), _mod(studio.addon, "compare.report")
+    if args.scene is None:
+        scenes, shading = list(enumerate(o["scenes"])), bool(o["shading_patterns"])
+    elif args.scene == SHADING:
+        scenes, shading = [], bool(o["shading_patterns"])
+    else:
+        scenes, shading = [(o["scenes"].index(args.scene), args.scene)], False
+    per_scene = len(studio.available) * (1 + (o["repeat"] + 1) + 1) + 1
+    eevee_steps = len(studio.bump_methods) * (o["repeat"] + 1) if o["eevee"] and any(i == 0 for i, _ in scenes) else 0
+    total = len(scenes) * per_scene + eevee_steps + (len(o["shading_patterns"]) * (1 + 3 * (o["repeat"] + 1))
+                                                      if shading else 0) + 2
     progress = Progress(total)
-    rows, unavailable, scenes_meta, eevee_note = [], [], [], ""
-    tmp = tempfile.mkdtemp(prefix="analytic_bump_trade_")
-    renderer = Renderer(addon, scene, tmp)
-    for si, (pattern, amplitude) in enumerate(o["scenes"]):
+    parts = [studio.measure_scene(pattern, amplitude, o, progress, eevee=o["eevee"] and index == 0)
+             for index, (pattern, amplitude) in scenes]
+    shading_rows = studio.shading_cost(o, progress) if shading else []
+    duration = time.perf_counter() - started
+    result = {**studio.meta(o, duration), "scenes": [part["scene"] for part in parts],
+              "eevee_note": next((part["eevee_note"] for part in parts if part["eevee_note"]), ""),
+              "rows": [r for part in parts for r in part["rows"]],
+              "unavailable": [u for part in parts for u in part["unavailable"]], "shading_cost": shading_rows}
+    if args.scene is not None:
+        progress(f"writing {PART_FILE}")
+        result["part"] = SHADING if args.scene == SHADING else scenes[0][0]
+        _write_json(os.path.join(out_dir, PART_FILE), result, report)
+        progress(f"done in {_mmss(duration)} ({duration:.0f} s)")
+        return 0
+    progress("writing trade.json, trade.md, trade.png")
+    write_results(out_dir, result, core_tm, report)
+    progress(f"done in {_mmss(duration)} ({duration:.0f} s)")
+    print(markdown(result))
+    return 0
+
+
+class Studio:
+    """The trade's scene (frame, camera, light: the comparison's) and the measuring of its
+    parts: one scene of methods, or the shading-cost table."""
+
+    def __init__(self, o):
+        self.addon = addon = _bootstrap.enable_addon()
+        import bpy
+
+        self.stage, self.engines = _mod(addon, "studio.stage"), _mod(addon, "studio.engines")
+        self.core_tm = _mod(addon, "core.trade_measures")
+        bpy.ops.wm.read_homefile(use_empty=True)
+        self.scene = scene = bpy.context.scene
+        self.stage.set_output(scene, o["width"], o["height"])
+        self.engines.use_cycles_cpu(scene, samples=o["samples"])
+        self.engines.use_standard_view(scene)
+        probe = _teapot(2)
+        self.stage.add_camera(scene, [probe], azimuth_deg=AZIMUTH_DEG, elevation_deg=ELEVATION_DEG, margin=1.12)
+        self.stage.add_lights(scene)
+        self.size = _mod(addon, "bump.twin").teapot_parameters(probe.data)["size"]
+        bpy.data.objects.remove(probe)
+        self.available = [m for m in plan_methods(o) if m.available]
+        self.bump_methods = [m for m in self.available if m.family == "bump"]
+        self.renderer = Renderer(addon, scene, tempfile.mkdtemp(prefix="analytic_bump_trade_"))
+
+    def measure_scene(self, pattern, amplitude, o, progress, eevee) -> dict:
+        """Every method on one scene: {rows, unavailable, scene, eevee_note} (EEVEE's bump rows
+        too when ``eevee``: the first scene of a run)."""
+        import bpy
+
+        addon, scene, stage, core_tm, renderer = self.addon, self.scene, self.stage, self.core_tm, self.renderer
         label = f"{pattern.title()} {amplitude:g}"
         methods = plan_methods(o)
-        for m in methods:
-            if not m.available:
-                unavailable.append({"method": m.id, "pattern": pattern, "amplitude": amplitude, "reason": m.reason})
+        unavailable = [{"method": m.id, "pattern": pattern, "amplitude": amplitude, "reason": m.reason}
+                       for m in methods if not m.available]
         methods = [m for m in methods if m.available]
         progress(f"{label} · building the height groups (once per pattern)")
         groups_s = warm_groups(addon, scene, pattern, amplitude, stage.STUDIO_TAG)
@@ -418,11 +474,11 @@ def main(argv=None) -> int:
         measured, id_views = {}, {}
         for m in methods:
             progress(f"{label} · {m.id} · data views (ids, normals)")
-            measured[m.id] = measure_method(addon, m, scene, stage.STUDIO_TAG, size, id_views)
+            measured[m.id] = measure_method(addon, m, scene, stage.STUDIO_TAG, self.size, id_views)
         twins = [m for m in methods if m.family == "twin" and m.id.startswith("twin_uniform_") and not m.id.endswith("_analytic")]
         reference = max(twins, key=lambda m: m.extra["resolution"]) if twins else None
         ref_alpha = measured[reference.id][2] if reference else None
-        scene_rows = []
+        rows = []
         for m in methods:
             t = timed[m.id]
             render_s = _median(t["times"])
@@ -442,46 +498,96 @@ def main(argv=None) -> int:
                 "silhouette_px": core_tm.silhouette_px(alpha, ref_alpha) if ref_alpha is not None else None,
                 "teapot_px": int(core_tm.coverage_mask(alpha).sum()),
             }
-            scene_rows.append(row)
-        _mark_pareto(core_tm, scene_rows)
-        rows += scene_rows
-        scenes_meta.append({"pattern": pattern, "amplitude": amplitude, "reference": reference.id if reference else None,
-                            "groups_s": groups_s})
-        if o["eevee"] and si == 0 and bump_methods:
-            eevee_rows, eevee_note = _eevee_rows(engines, renderer, scene, stage.STUDIO_TAG, methods, builds, o,
+            rows.append(row)
+        _mark_pareto(core_tm, rows)
+        eevee_note = ""
+        if eevee and self.bump_methods:
+            eevee_rows, eevee_note = _eevee_rows(self.engines, renderer, scene, stage.STUDIO_TAG, methods, builds, o,
                                                  progress, label, pattern, amplitude, depsgraph, run)
             rows += eevee_rows
         clear_scene(scene, stage.STUDIO_TAG)
+        return {"rows": rows, "unavailable": unavailable, "eevee_note": eevee_note,
+                "scene": {"pattern": pattern, "amplitude": amplitude,
+                          "reference": reference.id if reference else None, "groups_s": groups_s}}
 
-    shading_rows = []
-    if o["shading_patterns"]:
-        objects_now = []
+    def shading_cost(self, o, progress) -> list:
+        scene, stage, renderer = self.scene, self.stage, self.renderer
 
         def render_variant(objects, key):
-            nonlocal objects_now
-            objects_now = list(objects.values())
-            seconds, _ = renderer.render(objects_now, objects[key])
+            seconds, _ = renderer.render(list(objects.values()), objects[key])
             return seconds
 
-        shading_rows = _shading.shading_cost(addon, o["shading_patterns"], o["repeat"], o["bump_resolution"],
-                                             progress, render_variant, lambda: clear_scene(scene, stage.STUDIO_TAG))
-    duration = time.perf_counter() - started
-    progress("writing trade.json, trade.md, trade.png")
-    meta = {
-        "blender": bpy.app.version_string, "machine": _machine(), "duration_s": duration,
-        "image": {"width": o["width"], "height": o["height"], "samples": o["samples"], "engine": "CYCLES (CPU)",
-                  "threads": scene.render.threads},
-        "repeat": o["repeat"], "quick": o["quick"], "bump_resolution": o["bump_resolution"],
-        "cycles_base_resolution": o["cycles_base"], "scenes": scenes_meta, "eevee_note": eevee_note,
-    }
-    result = {**meta, "rows": rows, "unavailable": unavailable, "shading_cost": shading_rows}
-    with open(os.path.join(out_dir, "trade.json"), "w") as fh:
-        json.dump(_mod(addon, "compare.report").json_safe(result), fh, indent=2)
+        return _shading.shading_cost(self.addon, o["shading_patterns"], o["repeat"], o["bump_resolution"],
+                                     progress, render_variant, lambda: clear_scene(scene, stage.STUDIO_TAG))
+
+    def meta(self, o, duration) -> dict:
+        import bpy
+
+        return {
+            "blender": bpy.app.version_string, "machine": _machine(), "duration_s": duration,
+            "image": {"width": o["width"], "height": o["height"], "samples": o["samples"], "engine": "CYCLES (CPU)",
+                      "threads": self.scene.render.threads},
+            "repeat": o["repeat"], "quick": o["quick"], "bump_resolution": o["bump_resolution"],
+            "cycles_base_resolution": o["cycles_base"],
+        }
+
+
+def _write_json(path, result, report):
+    with open(path, "w") as fh:
+        json.dump(report.json_safe(result), fh, indent=2)
+
+
+def write_results(out_dir, result, core_tm, report):
+    """trade.json, trade.md and trade.png of a run (or of merged parts)."""
+    _write_json(os.path.join(out_dir, "trade.json"), result, report)
     with open(os.path.join(out_dir, "trade.md"), "w") as fh:
         fh.write(markdown(result))
-    plot(os.path.join(out_dir, "trade.png"), rows, core_tm)
-    progress(f"done in {_mmss(duration)} ({duration:.0f} s)")
-    print(markdown(result))
+    plot(os.path.join(out_dir, "trade.png"), result["rows"], core_tm)
+
+
+# What must agree between the parts of one merged trade (else their figures do not compare).
+_SAME_IN_EVERY_PART = ("blender", "image", "repeat", "quick", "bump_resolution", "cycles_base_resolution")
+
+
+def merge(folders, out_dir) -> int:
+    """--merge: the parts (trade_part.json, one per folder) as one trade, in the run's order
+    of scenes, the shading-cost table after them."""
+    parts = []
+    for folder in folders:
+        path = os.path.join(folder, PART_FILE)
+        try:
+            with open(path) as fh:
+                parts.append(json.load(fh))
+        except OSError as exc:
+            raise _bootstrap.ScriptError(f"--merge: cannot read {path}: {exc.strerror}") from None
+        except json.JSONDecodeError as exc:
+            raise _bootstrap.ScriptError(f"--merge: {path} is not JSON: {exc.msg} (line {exc.lineno})") from None
+        if not isinstance(parts[-1], dict) or "part" not in parts[-1]:
+            raise _bootstrap.ScriptError(f"--merge: {path} is not a part written by trade.py --scene")
+    keys = [part["part"] for part in parts]
+    repeated = sorted({str(k) for k in keys if keys.count(k) > 1})
+    if repeated:
+        raise _bootstrap.ScriptError(f"--merge: the same part more than once ({', '.join(repeated)})")
+    for key in _SAME_IN_EVERY_PART:
+        values = {json.dumps(part.get(key), sort_keys=True) for part in parts}
+        if len(values) > 1:
+            raise _bootstrap.ScriptError(f"--merge: the parts were measured with different {key} "
+                                         f"({' / '.join(sorted(values))}): run them alike")
+    scene_parts = sorted((p for p in parts if p["part"] != SHADING), key=lambda p: p["part"])
+    machines = sorted({part["machine"] for part in parts})
+    first = parts[0]
+    result = {"blender": first["blender"],
+              "machine": machines[0] if len(machines) == 1 else f"{len(machines)} machines: " + "; ".join(machines),
+              "duration_s": sum(part["duration_s"] for part in parts),
+              **{key: first[key] for key in _SAME_IN_EVERY_PART if key != "blender"},
+              "scenes": [s for part in scene_parts for s in part["scenes"]],
+              "eevee_note": next((part["eevee_note"] for part in scene_parts if part["eevee_note"]), ""),
+              "rows": [r for part in scene_parts for r in part["rows"]],
+              "unavailable": [u for part in scene_parts for u in part["unavailable"]],
+              "shading_cost": [r for part in parts if part["part"] == SHADING for r in part["shading_cost"]]}
+    addon = _bootstrap.enable_addon()
+    write_results(out_dir, result, _mod(addon, "core.trade_measures"), _mod(addon, "compare.report"))
+    print(f"merged {len(parts)} parts into {out_dir}: trade.json, trade.md, trade.png")
     return 0
 
 

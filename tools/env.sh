@@ -36,8 +36,11 @@ AB_JOBS="${AB_JOBS:-$(n="$(nproc 2>/dev/null || echo 1)"; [ "$n" -gt 4 ] && n=4;
 # numpy-using parts fail to import ("numpy.core.multiarray failed to import"): pin numpy there.
 AB_NUMPY_1=(4.3 4.4)
 # What the tests and scripts import besides bpy (hypothesis: the parser fuzz tests;
-# matplotlib: scripts/trade.py's plot).  Module names, then pip requirement names.
-AB_EXTRA_MODULES=(numpy pytest hypothesis matplotlib)
+# matplotlib: scripts/trade.py's plot): module names, each its own pip name unless AB_PIP_FOR says.
+AB_EXTRA_MODULES=(numpy pytest hypothesis matplotlib openjd.cli)
+# The pip requirement of a module whose name is not its pip name (openjd.cli: the render-farm
+# templates' runner, tests/blender/test_farm.py).
+declare -A AB_PIP_FOR=([openjd.cli]=openjd-cli)
 
 ab_find_python() {  # ab_find_python 3.13 -> path of a python3.13 that runs, or nothing
     local want="$1" c
@@ -81,7 +84,7 @@ ab_venv() {  # ab_venv 5.2 -> prints the venv's python, creating or completing i
     fi
     local missing=() m
     for m in "${AB_EXTRA_MODULES[@]}"; do
-        "$dir/bin/python" -c "import importlib.util, sys; sys.exit(importlib.util.find_spec('$m') is None)" >/dev/null 2>&1 || missing+=("$m")
+        "$dir/bin/python" -c "import importlib.util, sys; sys.exit(importlib.util.find_spec('$m') is None)" >/dev/null 2>&1 || missing+=("${AB_PIP_FOR[$m]:-$m}")
     done
     if [ ${#missing[@]} -gt 0 ]; then
         echo "installing ${missing[*]} into $dir ..." >&2
