@@ -24,6 +24,8 @@ STRICT = os.environ.get("AB_STRICT") == "1"
 ALLOWED_SKIPS = (
     ("tests/blender/test_eevee.py::", r"EEVEE cannot render here: no GPU/EGL", 1,
      "EEVEE needs a GPU context (EGL); a headless machine without one cannot open it"),
+    ("tests/blender/test_farm.py::test_flamenco", r"needs node", 1,
+     "the Flamenco job compiler is JavaScript: node (a system package, not pip) runs it where installed"),
 )
 
 try:  # the parser fuzz tests (tests/core/test_expr_fuzz.py); tools/env.sh installs hypothesis

@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import re
+import shutil
 import subprocess
 import sys
 
@@ -249,3 +250,42 @@ def test_trade_merge_of_no_part(tmp_path):
     r = run_script("trade.py", "--merge", str(tmp_path), "--out", str(tmp_path / "o"))
     assert r.returncode == 1, r.stdout + r.stderr
     assert "cannot read" in one_line_error(r)
+
+
+_FLAMENCO_STAND_IN = r"""
+// The Manager's globals, as far as the job compiler uses them (a stand-in: no Flamenco here).
+const tasks = [];
+const author = {
+    Task: (name, type) => { const t = {name, type, commands: []}; t.addCommand = (c) => t.commands.push(c); return t; },
+    Command: (type, params) => ({type, ...params}),
+};
+const path = {join: (...parts) => parts.join("/")};
+function frameChunker(frames, size) {  // "1-5", 2 -> ["1-2", "3-4", "5"]
+    const [a, b] = frames.split("-").map(Number), out = [];
+    for (let f = a; f <= b; f += size) { const e = Math.min(f + size - 1, b); out.push(e > f ? `${f}-${e}` : `${f}`); }
+    return out;
+}
+const job = {settings: JSON.parse(process.argv[2]), addTask: (t) => tasks.push(t)};
+for (const s of JOB_TYPE.settings) { if (!(s.key in job.settings) && "default" in s) job.settings[s.key] = s.default; }
+compileJob(job);
+console.log(JSON.stringify(tasks));
+"""
+
+
+@pytest.mark.skipif(shutil.which("node") is None, reason="needs node to check the Flamenco job compiler")
+def test_flamenco_job_compiles_to_the_templates_command(tmp_path):
+    """farm/flamenco's job compiler (JavaScript, run by node with a stand-in for the Manager's
+    globals): one task per chunk, each the command render.yaml's tasks run."""
+    script = tmp_path / "compile.js"
+    script.write_text((REPO / "farm" / "flamenco" / "analytic_bump_render.js").read_text() + _FLAMENCO_STAND_IN)
+    settings = {"blender": "/opt/blender/blender", "project_dir": "/farm/ab", "blendfile": "/shots/a.blend",
+                "frames": "1-5", "chunk_size": 2, "out_dir": "/renders/a"}
+    r = subprocess.run(["node", str(script), json.dumps(settings)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    tasks = json.loads(r.stdout)
+    assert [t["name"] for t in tasks] == ["render-1-2", "render-3-4", "render-5"]
+    head = ["-b", "--python-exit-code", "1", "-P", "/farm/ab/scripts/render.py", "--",
+            "--out", "/renders/a/frame_####.png", "--frames"]
+    assert [c for t in tasks for c in t["commands"]] == [
+        {"type": "exec", "exe": "/opt/blender/blender", "args": head + [chunk, "--blend", "/shots/a.blend"]}
+        for chunk in ("1-2", "3-4", "5")]
