@@ -156,7 +156,8 @@ def test_render_task_of_a_saved_blend_needs_no_addon(addon, clean_scene, tmp_pat
     output = "\n".join(task_output(r))
     assert "analytic_bump" not in output  # nothing built, installed or enabled
     farm, ours = _pixels(out / "frame_0001.png"), _pixels(here)
-    assert ours[..., 3].mean() > 0.05  # the teapot is in the picture
+    # the teapot is in the picture, not one flat colour (RGB standard deviation measured 0.147)
+    assert ours[..., :3].std() > 0.05
     # Cycles on the CPU, one sample, fixed seed: measured identical (max difference 0).
     assert np.abs(farm - ours).max() <= 1e-6
 
