@@ -51,9 +51,10 @@ parameterDefinitions:
   minLength: 1
 - name: ChunkSize
   type: INT
-  description: Frames per task (Blender starts once per task).
+  description: Frames per task (Blender starts once per task; AWS Deadline Cloud takes at most 150).
   default: 1
   minValue: 1
+  maxValue: 150
 - name: Config
   type: PATH
   objectType: FILE
