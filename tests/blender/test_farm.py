@@ -27,11 +27,12 @@ TEMPLATES = REPO / "farm" / "openjd"
 # A tiny trade: the smallest frame and sizes test_trade.py uses, one twin, one dicing rate.
 TINY_TRADE = ["--width", "48", "--height", "36", "--samples", "1", "--repeat", "1", "--resolutions", "2",
               "--shading-patterns", "WAVES", "--bump-resolution", "4", "--cycles-base", "2", "--no-eevee"]
-# What a trade measures in seconds (and the Pareto flags, which follow from seconds): these
-# differ between any two runs; every other figure must not.
+# What a trade measures in seconds (and the Pareto flags, which follow from seconds and
+# memory), and Cycles' peak memory (compared with a margin below): these differ between any
+# two runs; every other figure must not.
 TIMINGS = {"render_s", "prep_s", "build_s", "first_render_s", "sync_s", "duration_s", "groups_s", "none_s",
            "analytic_s", "bump_node_s", "analytic_overhead_pct", "bump_node_overhead_pct", "ratio_to_bump_node",
-           "pareto_time", "pareto_memory"}
+           "pareto_time", "pareto_memory", "peak_mib"}
 
 
 def openjd(*args, timeout=600) -> subprocess.CompletedProcess:
@@ -122,6 +123,15 @@ def test_render_task_writes_its_frame(tmp_path):
     assert any("frame 2 (1/1): wrote" in ln for ln in task_output(r))
 
 
+def differences(a, b, where="") -> list[str]:
+    """Where two JSON values differ, as 'path: a != b' lines."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [d for k in sorted(set(a) | set(b)) for d in differences(a.get(k), b.get(k), f"{where}.{k}")]
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in differences(x, y, f"{where}[{i}]")]
+    return [] if a == b else [f"{where}: {a!r} != {b!r}"]
+
+
 def _pixels(path):
     img = bpy.data.images.load(str(path), check_existing=False)
     try:
@@ -190,7 +200,11 @@ def test_trade_task_and_merge_equal_the_single_machine_run(tmp_path):
     assert list(a) == list(b)
     assert len(a["rows"]) >= 8 and [r["method"] for r in a["rows"]] == [r["method"] for r in b["rows"]]
     assert [c["pattern"] for c in b["shading_cost"]] == ["WAVES"]
-    assert figures(a) == figures(b)
+    assert figures(a) == figures(b), differences(figures(a), figures(b))
+    # Cycles' reported peak memory varies a little between runs of the same render: measured
+    # equal on bpy 5.2.4, 0.77 against 0.79 MiB (Cycles' adaptive dicing) on 4.2.23.
+    for ra, rb in zip(a["rows"], b["rows"]):
+        assert abs(ra["peak_mib"] - rb["peak_mib"]) <= max(0.1, 0.1 * ra["peak_mib"]), (ra["method"], ra, rb)
 
 
 def test_bad_frame_range_is_refused_before_any_task(tmp_path):
@@ -290,3 +304,27 @@ def test_flamenco_job_compiles_to_the_templates_command(tmp_path):
     assert [c for t in tasks for c in t["commands"]] == [
         {"type": "exec", "exe": "/opt/blender/blender", "args": head + [chunk, "--blend", "/shots/a.blend"]}
         for chunk in ("1-2", "3-4", "5")]
+
+
+def _fake_part(folder, part, **changes):
+    """A trade_part.json with the keys --merge compares (no figures: it refuses before reading them)."""
+    data = {"part": part, "blender": "5.2.4", "machine": "here", "duration_s": 1.0,
+            "image": {"width": 48, "height": 36, "samples": 1, "engine": "CYCLES (CPU)", "threads": 2},
+            "repeat": 1, "quick": False, "bump_resolution": 4, "cycles_base_resolution": 2,
+            "scenes": [], "eevee_note": "", "rows": [], "unavailable": [], "shading_cost": [], **changes}
+    folder.mkdir()
+    (folder / "trade_part.json").write_text(json.dumps(data))
+    return str(folder)
+
+
+@pytest.mark.parametrize("second,message", [
+    ({"part": 1, "blender": "4.2.23"}, "measured with different blender"),
+    ({"part": 1, "image": {"width": 64}}, "measured with different image"),
+    ({"part": 0}, "the same part more than once (0)"),
+])
+def test_trade_merge_refuses_unlike_parts(second, message, tmp_path):
+    first = _fake_part(tmp_path / "a", 0)
+    other = _fake_part(tmp_path / "b", **second)
+    r = run_script("trade.py", "--merge", first, other, "--out", str(tmp_path / "o"))
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert message in one_line_error(r)
