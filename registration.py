@@ -6,6 +6,7 @@ import bpy
 from . import operators, ui
 from .ui import group_builds, preferences
 from .bump import animation, settings
+from .bump import session
 
 _classes = (
     *settings.CLASSES,
@@ -20,6 +21,7 @@ def register():
     settings.register_properties()
     operators.register_menus()
     animation.register_handlers()
+    session.register()
     group_builds.register()
     preferences.apply_saved()
     bpy.types.WindowManager.analytic_bump_compare = bpy.props.StringProperty(
@@ -31,6 +33,7 @@ def unregister():
     del bpy.types.WindowManager.analytic_bump_compare
     group_builds.unregister()
     animation.unregister_handlers()
+    session.unregister()
     operators.unregister_menus()
     settings.unregister_properties()
     for cls in reversed(_classes):

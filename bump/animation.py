@@ -30,6 +30,7 @@ from . import material as bump_material
 from . import properties
 
 MODIFIER_NAME = "AB Displace"  # = sync.MODIFIER_NAME (not imported: sync imports this module)
+TWIN_KEY = "analytic_bump_twin"  # = twin.TWIN_KEY (not imported: twin imports sync, which imports this)
 SETTINGS = "analytic_bump"
 # offset reduced into [0, b − a), as core.height.reduce_offset, in the driver language
 _OFFSET_EXPRESSION = "t - (b - a) * floor(t / (b - a))"
@@ -282,6 +283,8 @@ def _sources_and_twins() -> dict:
     out = {}
     for ob in bpy.data.objects:
         s = ob.analytic_bump
+        if ob.get(TWIN_KEY):  # a twin, its teapot deleted or not: its settings drive nothing
+            continue
         if s.source is None and (s.material is not None or s.bump_node_material is not None or ob in twins):
             out[ob] = twins.get(ob, [])
     return out
@@ -337,6 +340,11 @@ def _lost_source(driver) -> bool:
 
 
 _object_count = [-1]  # objects at the last depsgraph update: a deletion makes it drop
+
+
+def reset_state() -> None:
+    """Forget what was counted in the file before (a file load, the add-on disabled)."""
+    _object_count[0] = -1
 
 
 @persistent

@@ -45,7 +45,16 @@ def suspended():
     try:
         yield
     finally:
-        _suspended -= 1
+        _suspended = max(0, _suspended - 1)  # a file loaded inside the block reset it to 0
+
+
+def reset_state() -> None:
+    """Forget what the module knows of the objects of the file before (keyed by their names,
+    which the next file reuses): on a file load and when the add-on is disabled."""
+    global _suspended
+    _suspended = 0
+    last_structure.clear()
+    _fade_variant.clear()
 
 
 def settings_of(ob):

@@ -22,6 +22,10 @@ TWIN_SUFFIX = " · Displaced"
 # a third of a uniform twin's memory; only the PATCH frame reads them): ``needs_control_points``.
 SHADINGS = ("MESH", "ANALYTIC")
 ANALYTIC_PREFIX = "AB Twin · "
+# Object custom property that marks a displaced twin (``make_twin``): what the add-on recognises a
+# twin by, its teapot deleted or not.  Not its AB Displace modifier, which Copy Modifiers puts on
+# any object (the teapot included), nor its ``source`` pointer, which a deleted teapot clears.
+TWIN_KEY = "analytic_bump_twin"
 
 
 def needs_control_points(shading: str) -> bool:
@@ -38,11 +42,27 @@ def teapot_parameters(mesh) -> dict:
     raise ValueError(f"{mesh.name!r} is not a Bézier teapot made by Analytic Bump (Add › Mesh › Bézier Teapot)")
 
 
+def is_twin(ob) -> bool:
+    """Whether ``ob`` is a displaced twin (its teapot there or deleted): tagged ``TWIN_KEY``, or,
+    in a file from before the tag, following a teapot (``tag_untagged_twins`` tags those on load)."""
+    return ob is not None and (bool(ob.get(TWIN_KEY)) or ob.analytic_bump.source is not None)
+
+
+def tag_untagged_twins() -> int:
+    """Tag (``TWIN_KEY``) every object that follows a teapot but has no tag (a file saved before
+    twins were tagged); returns how many."""
+    count = 0
+    for ob in bpy.data.objects:
+        if ob.analytic_bump.source is not None and TWIN_KEY not in ob and ob.library is None:
+            ob[TWIN_KEY] = True
+            count += 1
+    return count
+
+
 def is_orphan(ob) -> bool:
     """A displaced twin whose teapot was deleted: it keeps its AB Displace modifier and its
     material as they were (``animation.mute_orphaned_drivers``), with no settings to follow."""
-    return (ob is not None and ob.analytic_bump.source is None and ob.type == "MESH"
-            and ob.modifiers.get(sync.MODIFIER_NAME) is not None)
+    return ob is not None and ob.analytic_bump.source is None and ob.type == "MESH" and bool(ob.get(TWIN_KEY))
 
 
 def orphan_message(ob) -> str:
@@ -103,6 +123,7 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
             coll.objects.link(twin)
         twin.matrix_world = placed
         twin.analytic_bump.source = source
+        twin[TWIN_KEY] = True
     else:
         twin_plan.replace_mesh(twin, mesh)
     if kept:  # in their slots, as they were

@@ -21,6 +21,11 @@ REFRESH_S = 1.0
 _cache: dict[int, tuple[float, str, bool]] = {}
 
 
+def clear_cache() -> None:
+    """Forget every cached answer (mesh pointers of a file that was closed)."""
+    _cache.clear()
+
+
 def positions_checksum(positions) -> str:
     """The checksum of flat float32 positions (x0 y0 z0 x1 ...), as stored on the mesh."""
     flat = np.ascontiguousarray(positions, dtype=np.float32).reshape(-1)

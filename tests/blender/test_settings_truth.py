@@ -1,0 +1,168 @@
+"""What the user made stays theirs and what they set is what renders: the user's material kept,
+a twin recognised by its tag, Apply Scale followed, drift from the teapot refused or followed,
+state reset when a file loads, and a comparison that leaves the user's scene and screen alone."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from .conftest import addon_modules  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def ab(addon):
+    return addon_modules(addon, sync="bump.sync", twin="bump.twin", material="bump.material",
+                         animation="bump.animation", build="mesh.build", compat="studio.compat",
+                         run="compare.run", session="bump.session", topology="core.adaptive_topology", groups="nodes.groups")
+
+
+def _teapot(resolution=4, size=1.0, **settings):
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=resolution, size=size) == {"FINISHED"}
+    ob = bpy.context.active_object
+    if settings:
+        assert bpy.ops.analytic_bump.add_bump_material(**settings) == {"FINISHED"}
+    return ob
+
+
+def _twin(ob, **kw):
+    bpy.context.view_layer.objects.active = ob
+    before = set(bpy.data.objects)
+    assert bpy.ops.analytic_bump.add_displaced_twin(**{"resolution": 4, **kw}) == {"FINISHED"}
+    new = set(bpy.data.objects) - before
+    return new.pop() if new else None
+
+
+def _select(*obs, active):
+    for o in bpy.context.view_layer.objects:
+        o.select_set(o in obs)
+    bpy.context.view_layer.objects.active = active
+
+
+def _gold(ab):
+    gold = bpy.data.materials.new("MyGold")
+    tree = ab.compat.node_tree(gold)
+    bsdf = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeBsdfPrincipled")
+    bsdf.inputs["Base Color"].default_value = (1.0, 0.7, 0.2, 1.0)
+    bsdf.inputs["Metallic"].default_value = 1.0
+    return gold, bsdf.name
+
+
+def _reload(tmp_path):
+    path = str(tmp_path / "kept.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+
+
+# -- item 4: the user's material ------------------------------------------------------------------
+
+def test_add_bump_material_bumps_the_users_material_and_keeps_it(clean_scene, ab, tmp_path):
+    ob = _teapot()
+    gold, bsdf_name = _gold(ab)
+    ob.data.materials.append(gold)
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="SCALES", amplitude=0.02) == {"FINISHED"}
+    assert ob.material_slots[0].material == gold
+    tree = gold.node_tree
+    bsdf = tree.nodes[bsdf_name]
+    assert tuple(bsdf.inputs["Base Color"].default_value) == pytest.approx((1.0, 0.7, 0.2, 1.0))
+    assert bsdf.inputs["Metallic"].default_value == 1.0
+    normal = bsdf.inputs["Normal"]
+    assert normal.is_linked and normal.links[0].from_node.name == ab.material.BUMP_NODE_NAME
+    # Re-applying (another pattern, then the same again) adds no nodes and no groups.
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="TILES") == {"FINISHED"}
+    counts = len(tree.nodes), len(tree.links), len(bpy.data.node_groups), len(bpy.data.materials)
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="TILES") == {"FINISHED"}
+    assert (len(tree.nodes), len(tree.links), len(bpy.data.node_groups), len(bpy.data.materials)) == counts
+    _reload(tmp_path)
+    gold = bpy.data.materials["MyGold"]
+    ob = bpy.data.objects[ob.name]
+    assert ob.material_slots[0].material == gold and gold.users >= 1
+    assert tuple(gold.node_tree.nodes[bsdf_name].inputs["Base Color"].default_value) == pytest.approx((1.0, 0.7, 0.2, 1.0))
+
+
+def test_a_material_shared_with_another_object_is_left_as_it_was(clean_scene, ab):
+    """Bumping a material that another object also wears would bump (and, without the
+    teapot's attributes, break) that object too: the teapot gets a copy, the original stays."""
+    ob = _teapot()
+    gold, bsdf_name = _gold(ab)
+    ob.data.materials.append(gold)
+    bpy.ops.mesh.primitive_cube_add()
+    cube = bpy.context.active_object
+    cube.data.materials.append(gold)
+    nodes = len(gold.node_tree.nodes)
+    bpy.context.view_layer.objects.active = ob
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="SCALES") == {"FINISHED"}
+    assert cube.material_slots[0].material == gold and len(gold.node_tree.nodes) == nodes
+    mine = ob.material_slots[0].material
+    assert mine != gold and mine.name.startswith("MyGold")
+    assert mine.node_tree.nodes[bsdf_name].inputs["Normal"].is_linked
+
+
+# -- item 7: a twin is recognised by its tag --------------------------------------------------------
+
+def test_copy_modifiers_from_a_twin_does_not_lock_its_teapot_out(clean_scene, ab):
+    ob = _teapot(pattern="SCALES")
+    twin = _twin(ob)
+    _select(ob, twin, active=twin)
+    assert bpy.ops.object.make_links_data(type="MODIFIERS") == {"FINISHED"}
+    assert ob.modifiers.get(ab.sync.MODIFIER_NAME) is not None
+    assert not ab.twin.is_orphan(ob)
+    _select(ob, active=ob)
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="TILES") == {"FINISHED"}
+    assert ob.analytic_bump.pattern == "TILES"
+    # the twin itself is still one, and still an orphan once its teapot goes
+    assert ab.twin.is_twin(twin) and not ab.twin.is_twin(ob)
+    bpy.data.objects.remove(ob)
+    assert ab.twin.is_orphan(twin)
+
+
+# -- item 11: state that belongs to the file --------------------------------------------------------
+
+def test_module_state_is_reset_when_a_file_loads(clean_scene, ab, addon, tmp_path):
+    ob = _teapot(pattern="SCALES")
+    assert ab.sync.last_structure and ab.sync._fade_variant
+    ab.sync._suspended = 3  # as left by a script that loaded a file inside ``suspended()``
+    ab.animation._object_count[0] = 1000
+    ab.topology._pieces.put(("stale",), object(), 8)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    assert ab.sync._suspended == 0
+    assert not ab.sync.last_structure and not ab.sync._fade_variant
+    assert ab.animation._object_count[0] <= len(bpy.data.objects)
+    assert ab.topology._pieces.get(("stale",)) is None
+    # the handler is there once, and a second register does not add another
+    ab.session.register()
+    assert list(bpy.app.handlers.load_post).count(ab.session.on_load_post) == 1
+
+
+def test_module_state_is_reset_on_unregister(clean_scene, ab, addon):
+    _teapot(pattern="SCALES")
+    ab.topology._pieces.put(("stale",), object(), 8)
+    addon.unregister()
+    try:
+        assert not ab.sync.last_structure and not ab.sync._fade_variant
+        assert ab.topology._pieces.get(("stale",)) is None
+        assert not [h for h in bpy.app.handlers.load_post
+                    if getattr(h, "__module__", "").startswith(addon.__name__)]
+    finally:
+        addon.register()
+
+
+def test_a_file_with_an_orphan_twin_loads_without_driver_errors(clean_scene, ab, tmp_path, capfd):
+    """An analytic twin's material holds drivers too; with its teapot deleted they are muted,
+    and stay muted through a save and a load (an unmuted one divides 0 by 0 and says so)."""
+    ob = _teapot(pattern="SCALES", amplitude=0.02)
+    name = _twin(ob, shading="ANALYTIC").name
+    bpy.data.objects.remove(ob)
+    path = str(tmp_path / "orphan.blend")
+    capfd.readouterr()
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    bpy.context.scene.frame_set(2)
+    out, err = capfd.readouterr()
+    assert "Error in Driver" not in out + err
+    assert ab.twin.is_orphan(bpy.data.objects[name])
