@@ -50,6 +50,11 @@ PATCH_FRAME_NODE = "AB Patch Frame"
 MESH_FRAME_ATTRIBUTES = {"Tangent U": "dp_du", "Tangent V": "dp_dv", "Normal": "patch_normal",
                          "Normal U": "dn_du", "Normal V": "dn_dv"}
 
+# Custom property of a user's own material that the bump was put into (``adopt``): the add-on
+# manages only its own "AB ..." nodes there, and wires the bump into the user's shaders' Normal
+# inputs (as Node Wrangler does), never touching their settings or the output's links.
+USER_KEY = "analytic_bump_user_material"
+
 BASE_COLOR = (0.80, 0.78, 0.72, 1.0)  # glazed porcelain
 ROUGHNESS = 0.3
 
@@ -72,6 +77,50 @@ def new_material(name: str, method: str = ANALYTIC):
     material = bpy.data.materials.new(name)
     compat.node_tree(material)  # a new 4.x material has none until asked
     material[METHOD_KEY] = method
+    return material
+
+
+def is_users(material) -> bool:
+    """Whether ``material`` is the user's own (the add-on did not make it)."""
+    return material is not None and (material.get(METHOD_KEY) is None or bool(material.get(USER_KEY)))
+
+
+def _managed(node) -> bool:
+    return node.name.startswith("AB ")
+
+
+def bumpable_normals(material) -> list:
+    """The Normal inputs of the user's shader nodes in ``material`` that the bump may take: on a
+    node with a shader output, not linked, or linked from the bump already (a normal map the user
+    wired there is theirs)."""
+    tree = material.node_tree if material is not None else None
+    if tree is None:
+        return []
+    out = []
+    for node in tree.nodes:
+        if _managed(node) or not any(o.type == "SHADER" for o in node.outputs):
+            continue
+        sock = node.inputs.get("Normal")
+        if sock is None or sock.hide:
+            continue
+        if not sock.is_linked or sock.links[0].from_node.name == BUMP_NODE_NAME:
+            out.append(sock)
+    return out
+
+
+def check_takes_bump(material) -> None:
+    """ValueError with a message if the user's ``material`` has no shader whose Normal input the
+    bump could take (``bumpable_normals``)."""
+    if material.node_tree is None or not bumpable_normals(material):
+        raise ValueError(f"{material.name!r} has no shader with a free Normal input to take the bump: add a "
+                         "Principled BSDF to it, or empty the teapot's first material slot")
+
+
+def adopt(material):
+    """Make the user's ``material`` take the bump (``USER_KEY``; ``check_takes_bump`` first)."""
+    check_takes_bump(material)
+    material[USER_KEY] = True
+    material[METHOD_KEY] = ANALYTIC
     return material
 
 
@@ -139,6 +188,8 @@ def build(material, hg, method: str = ANALYTIC, frame: str = FRAME_MESH, bump_mo
         raise ValueError(f"bump model must be one of {MODELS}, not {bump_model!r}")
     tree = material.node_tree
     links = tree.links
+    users = bool(material.get(USER_KEY))
+    before = {n.name for n in tree.nodes}
     uv = _node(tree, "ShaderNodeUVMap", "AB UV", (-900, 0), "UVMap")
     uv.uv_map = "UVMap"  # the patch parameters (u, v)
     pole = _attribute(tree, "pole_axis", (-900, -200))
@@ -146,6 +197,11 @@ def build(material, hg, method: str = ANALYTIC, frame: str = FRAME_MESH, bump_mo
     height.node_tree = height_group(hg, "SHADER")
     links.new(uv.outputs["UV"], height.inputs["UV"])
     links.new(pole.outputs["Vector"], height.inputs["Pole Axis"])
+    if users:
+        if method != ANALYTIC:
+            raise ValueError(f"only the analytic bump goes into a user's material, not {method}")
+        _bump_users_material(material, tree, height, frame, bump_model, before)
+        return height
     bsdf = tree.nodes.get(BSDF_NODE)
     if bsdf is None:
         # Adopt the material's own Principled BSDF (a new material has one) or make one.
@@ -157,18 +213,7 @@ def build(material, hg, method: str = ANALYTIC, frame: str = FRAME_MESH, bump_mo
         bsdf.inputs["Base Color"].default_value = BASE_COLOR
         bsdf.inputs["Roughness"].default_value = ROUGHNESS
     if method == ANALYTIC:
-        exact = bump_model == EXACT
-        bump = _node(tree, "ShaderNodeGroup", BUMP_NODE_NAME, (-250, 0), "AB Bump")
-        group = bump_group(bump_model)
-        if bump.node_tree != group:
-            bump.node_tree = group
-        bump.label = group.name
-        for socket, source in frame_sockets(tree, frame, second_order=exact).items():
-            links.new(source, bump.inputs[socket])
-        links.new(height.outputs[GRADIENT], bump.inputs["Gradient"])
-        if exact:
-            links.new(height.outputs[HEIGHT], bump.inputs["Height"])
-        _remove_unused_frame_nodes(tree, frame, exact)
+        bump = _analytic_bump(tree, height, frame, bump_model)
         links.new(bump.outputs["Normal"], bsdf.inputs["Normal"])
         material[MODEL_KEY] = bump_model
     elif method == BUMP_NODE:
@@ -189,6 +234,40 @@ def build(material, hg, method: str = ANALYTIC, frame: str = FRAME_MESH, bump_mo
         material.displacement_method = "DISPLACEMENT"
     material[METHOD_KEY] = method
     return height
+
+
+def _analytic_bump(tree, height, frame: str, bump_model: str):
+    """The AB Bump group node fed by the frame and the height group; returns it."""
+    links = tree.links
+    exact = bump_model == EXACT
+    bump = _node(tree, "ShaderNodeGroup", BUMP_NODE_NAME, (-250, 0), "AB Bump")
+    group = bump_group(bump_model)
+    if bump.node_tree != group:
+        bump.node_tree = group
+    bump.label = group.name
+    for socket, source in frame_sockets(tree, frame, second_order=exact).items():
+        links.new(source, bump.inputs[socket])
+    links.new(height.outputs[GRADIENT], bump.inputs["Gradient"])
+    if exact:
+        links.new(height.outputs[HEIGHT], bump.inputs["Height"])
+    _remove_unused_frame_nodes(tree, frame, exact)
+    return bump
+
+
+def _bump_users_material(material, tree, height, frame: str, bump_model: str, before: set) -> None:
+    """The bump in the user's own material: the managed nodes, placed left of the user's
+    (where they were made now), the bump's Normal into each of ``bumpable_normals``."""
+    bump = _analytic_bump(tree, height, frame, bump_model)
+    for sock in bumpable_normals(material):
+        tree.links.new(bump.outputs["Normal"], sock)
+    material[MODEL_KEY] = bump_model
+    material[METHOD_KEY] = ANALYTIC
+    made = [n for n in tree.nodes if _managed(n) and n.name not in before]
+    theirs = [n for n in tree.nodes if not _managed(n)]
+    if made and theirs:
+        dx = min(n.location.x for n in theirs) - 250.0 - max(n.location.x for n in made)
+        for n in made:
+            n.location.x += dx
 
 
 def _remove_unused_frame_nodes(tree, frame: str, second_order: bool) -> None:

@@ -17,9 +17,31 @@ from ..core import seams
 MATERIAL_PREFIX = "AB Bump · "
 
 
-def _material_for(ob, method: str):
-    """The object's managed material of ``method``: its own if it has one, else a new one."""
+def users_material(ob):
+    """The user's own material in ``ob``'s first slot that the bump goes into, or None: the
+    material itself, or where another object wears it too (the bump would reach that object,
+    without the teapot's attributes), a copy of it for the teapot, the original left as it was.
+    ValueError (``material.adopt``) if it cannot take the bump."""
+    slot = ob.material_slots[0].material if ob.material_slots else None
+    if slot is None or slot == ob.analytic_bump.material or not bump_material.is_users(slot):
+        return None
+    if slot.get(bump_material.USER_KEY):  # the bump is in it already (``sync`` copies it per teapot)
+        return slot
+    bump_material.check_takes_bump(slot)
+    if slot.users > 1:
+        copy = slot.copy()
+        copy.name = f"{slot.name} · Bump"
+        slot = copy
+    return bump_material.adopt(slot)
+
+
+def _material_for(ob, method: str, users=None):
+    """The object's managed material of ``method``: the user's (``users_material``) if given,
+    else its own if it has one, else a new one."""
     s = ob.analytic_bump
+    if users is not None:
+        s.material = users
+        return users
     current = s.material if method == bump_material.ANALYTIC else s.bump_node_material
     if current is not None:
         return current
@@ -44,21 +66,20 @@ def apply(ob, owner, method: str = bump_material.ANALYTIC):
                       "the analytic bump needs its exact tangents, normal and patch UVs")
     try:
         sync.validated(properties.to_height_settings(owner))  # before anything changes
+        users = users_material(ob) if method == bump_material.ANALYTIC else None
     except ValueError as exc:
         return None, str(exc)
     with sync.suspended():
         properties.copy_height_properties(owner, ob.analytic_bump)
         properties.copy_shading_properties(owner, ob.analytic_bump)
-    mat = _material_for(ob, method)
+    mat = _material_for(ob, method, users)
     error = sync.sync(ob)
     if error:
         return None, error
-    mats = ob.data.materials
-    if mat.name not in mats:
-        if len(mats) == 0:
-            mats.append(mat)
-        else:
-            mats[0] = mat
+    if not ob.material_slots:
+        ob.data.materials.append(mat)
+    elif ob.material_slots[0].material != mat and mat not in [slot.material for slot in ob.material_slots]:
+        ob.material_slots[0].material = mat  # ours, or the copy of a user's material shared elsewhere
     return mat, ""
 
 

@@ -78,9 +78,10 @@ def test_add_bump_material_bumps_the_users_material_and_keeps_it(clean_scene, ab
     counts = len(tree.nodes), len(tree.links), len(bpy.data.node_groups), len(bpy.data.materials)
     assert bpy.ops.analytic_bump.add_bump_material(pattern="TILES") == {"FINISHED"}
     assert (len(tree.nodes), len(tree.links), len(bpy.data.node_groups), len(bpy.data.materials)) == counts
+    name = ob.name
     _reload(tmp_path)
     gold = bpy.data.materials["MyGold"]
-    ob = bpy.data.objects[ob.name]
+    ob = bpy.data.objects[name]
     assert ob.material_slots[0].material == gold and gold.users >= 1
     assert tuple(gold.node_tree.nodes[bsdf_name].inputs["Base Color"].default_value) == pytest.approx((1.0, 0.7, 0.2, 1.0))
 
