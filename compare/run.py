@@ -15,6 +15,7 @@ Writes into the output folder:
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import time
@@ -43,24 +44,44 @@ class Options:
     samples: int = 32
     error_max_deg: float = 10.0  # top of the heat map's scale
     methods: tuple = compare_scene.METHODS  # which teapots (compare.scene.METHODS ids)
+    # The "bump" teapot's bump model ('FIRST_ORDER' | 'EXACT'), and the frame of both bump
+    # teapots ('MESH' | 'PATCH'): the operator passes the active teapot's.
+    bump_model: str = "FIRST_ORDER"
+    frame: str = "MESH"
 
 
 def _progress_print(fraction: float, message: str) -> None:
     print(f"[{fraction * 100:5.1f}%] {message}", flush=True)
 
 
+def os_error_message(exc: OSError, path: str) -> str:
+    """A sentence for a file error while writing the comparison into ``path``."""
+    reasons = {errno.EEXIST: "a file of that name is in the way (choose a folder)",
+               errno.ENOTDIR: "part of the path is a file, not a folder",
+               errno.EACCES: "permission denied", errno.EPERM: "permission denied",
+               errno.ENOSPC: "the disk is full", errno.EROFS: "the disk is read-only",
+               errno.ENOENT: "the folder does not exist"}
+    reason = reasons.get(exc.errno) or (exc.strerror or str(exc)).lower()
+    where = exc.filename if isinstance(exc.filename, str) else path
+    return f"Could not write the comparison to {where}: {reason}"
+
+
+def check_out_dir(path: str) -> None:
+    """ValueError with a sentence if ``path`` cannot be the comparison's folder (a file there)."""
+    if not path:
+        raise ValueError("no output folder for the comparison")
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise ValueError(f"Could not write the comparison to {path}: it is a file, not a folder (choose a folder)")
+
+
 def new_scene():
-    """A fresh scene for the comparison (an older one of the same name is removed first)."""
-    old = bpy.data.scenes.get(SCENE_NAME)
-    if old is not None:
-        for ob in list(old.objects):
-            if ob.get(compare_scene.COMPARE_TAG) is not None or ob.get(stage.STUDIO_TAG):
-                bpy.data.objects.remove(ob)
-        bpy.data.scenes.remove(old)
+    """A fresh scene for the comparison (an older one of the same name is removed first, with
+    everything it made: ``remove_comparison``)."""
+    remove_comparison()
     scene = bpy.data.scenes.new(SCENE_NAME)
     window = getattr(bpy.context, "window", None)
     if window is not None:
-        window.scene = scene  # so the comparison is what the user sees, and its depsgraph is live
+        window.scene = scene  # while it works: its depsgraph is live (``stages`` gives the user's back)
     return scene
 
 
@@ -117,14 +138,34 @@ def stages(options: Options):
     and stop between stages (then ``cleanup``)."""
     hs = options.settings
     hs.validate()
-    os.makedirs(options.out_dir, exist_ok=True)
+    check_out_dir(options.out_dir)
+    try:
+        os.makedirs(options.out_dir, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(os_error_message(exc, options.out_dir)) from None
     yield (0.0, "building the scene")
+    window = getattr(bpy.context, "window", None)
+    users_scene = window.scene if window is not None else None
+    try:
+        return (yield from _stages(options, hs))
+    except OSError as exc:
+        raise ValueError(os_error_message(exc, options.out_dir)) from None
+    finally:
+        if window is not None and users_scene is not None:
+            try:
+                if window.scene != users_scene:
+                    window.scene = users_scene  # a script's next render renders the user's scene
+            except ReferenceError:  # the window or the scene went meanwhile
+                pass
+
+
+def _stages(options: Options, hs):
     scene = new_scene()
     stage.set_output(scene, options.width, options.height)
     engines.use_cycles_cpu(scene, samples=options.samples)
     engines.use_standard_view(scene)
     objects = compare_scene.build(scene, hs, options.resolution, options.twin_resolution, options.size,
-                                  methods=options.methods)
+                                  methods=options.methods, bump_model=options.bump_model, frame=options.frame)
     methods = tuple(objects)
     camera, labels = compare_scene.frame(scene, objects)
     compare_scene.plan_adaptive(scene, objects)
@@ -165,6 +206,7 @@ def stages(options: Options):
     metrics.update({
         "settings": _settings_dict(hs),
         "mesh": {"resolution": options.resolution, "twin_resolution": options.twin_resolution, "size": options.size},
+        "bump": {"bump_model": options.bump_model, "frame": options.frame},
         "image": {"width": options.width, "height": options.height, "samples": options.samples},
         # where the exact surface p + d n folds or turns grazing (core.fold): no normal is right there
         "fold": fold.fold_report(hs, size=options.size).as_dict(),
@@ -193,27 +235,44 @@ def run(options: Options, progress=_progress_print) -> dict:
 
 def _data_collection(block):
     for kind, collection in ((bpy.types.Mesh, bpy.data.meshes), (bpy.types.Curve, bpy.data.curves),
-                             (bpy.types.Camera, bpy.data.cameras), (bpy.types.Light, bpy.data.lights)):
+                             (bpy.types.Camera, bpy.data.cameras), (bpy.types.Light, bpy.data.lights),
+                             (bpy.types.Material, bpy.data.materials), (bpy.types.World, bpy.data.worlds)):
         if isinstance(block, kind):
             return collection
     return None
 
 
-def cleanup(out_dir: str) -> None:
-    """Undo a comparison stopped between stages: its scene and objects, its temporary file."""
+def remove_comparison() -> None:
+    """Remove the comparison scene and what it made: its tagged objects, then their meshes,
+    curves, cameras, lights and materials and the scene's world where nothing else uses them
+    (a rerun then leaves as many data-blocks as the first run did)."""
     old = bpy.data.scenes.get(SCENE_NAME)
-    if old is not None:
-        data = []
-        for ob in list(old.objects):
-            if ob.get(compare_scene.COMPARE_TAG) is not None or ob.get(stage.STUDIO_TAG):
-                if ob.data is not None:
-                    data.append(ob.data)
-                bpy.data.objects.remove(ob)
-        bpy.data.scenes.remove(old)
-        for block in data:  # the meshes, curves, cameras and lights the comparison made
-            collection = _data_collection(block)
-            if block.users == 0 and collection is not None:
-                collection.remove(block)
+    if old is None:
+        return
+    data = [old.world] if old.world is not None else []
+    for ob in list(old.objects):
+        if ob.get(compare_scene.COMPARE_TAG) is None and not ob.get(stage.STUDIO_TAG):
+            continue
+        if ob.data is not None:
+            data.append(ob.data)
+            data += [m for m in getattr(ob.data, "materials", ()) if m is not None]
+        s = ob.analytic_bump
+        data += [m for m in (s.material, s.bump_node_material) if m is not None]
+        data += [slot.material for slot in ob.material_slots if slot.material is not None]
+        bpy.data.objects.remove(ob)
+    bpy.data.scenes.remove(old)
+    for block in dict.fromkeys(data):  # data first, then the materials they held
+        collection = _data_collection(block)
+        if collection is not None and block.users == 0 and not isinstance(block, bpy.types.Material):
+            collection.remove(block)
+    for block in dict.fromkeys(data):
+        if isinstance(block, bpy.types.Material) and block.users == 0:
+            bpy.data.materials.remove(block)
+
+
+def cleanup(out_dir: str) -> None:
+    """Undo a comparison stopped between stages: its scene and what it made, its temporary file."""
+    remove_comparison()
     tmp = os.path.join(out_dir, ".timing.png")
     if os.path.exists(tmp):
         os.remove(tmp)

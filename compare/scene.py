@@ -79,12 +79,13 @@ def check_methods(methods) -> tuple:
     return tuple(m for m in ALL_METHODS if m in methods)
 
 
-def _bump_teapot(scene, hs, name, method, resolution, size, bump_model):
-    """A teapot with its own settings ``hs`` and an analytic material of ``bump_model``."""
+def _bump_teapot(scene, hs, name, method, resolution, size, bump_model, frame=bump_material.FRAME_MESH):
+    """A teapot with its own settings ``hs`` and an analytic material of ``bump_model`` on ``frame``."""
     ob = _teapot(scene, name, resolution, size, method)
     with sync.suspended():
         properties.set_from_height_settings(ob.analytic_bump, hs)
         ob.analytic_bump.bump_model = bump_model
+        ob.analytic_bump.frame = frame
     mat = bump_material.new_material(name, bump_material.ANALYTIC)
     ob.analytic_bump.material = mat
     ob.data.materials.append(mat)
@@ -97,7 +98,7 @@ def _bump(scene, hs, source, opts):
 
 def _bump_exact(scene, hs, source, opts):
     return _bump_teapot(scene, hs, "AB Compare · Exact Bump", "bump_exact", opts["resolution"], opts["size"],
-                        bump_material.EXACT)
+                        bump_material.EXACT, opts["frame"])
 
 
 def _bump_node(scene, hs, source, opts):
@@ -144,14 +145,14 @@ BUILDERS = {"bump": _bump, "bump_exact": _bump_exact, "displacement": _twin("MES
 
 
 def build(scene, hs, resolution: int = 32, twin_resolution: int = 128, size: float = 1.0,
-          methods=METHODS) -> dict:
+          methods=METHODS, bump_model: str = bump_material.FIRST_ORDER, frame: str = bump_material.FRAME_MESH) -> dict:
     """Add a teapot per method (``METHODS`` order) for the height settings ``hs`` to ``scene``;
-    {method: object}.  The first-order bump teapot carries the settings the twins and the
-    Bump-node material follow; without "bump" among ``methods`` it stays hidden."""
+    {method: object}.  The "bump" teapot (``bump_model``, first order by default) carries the
+    settings the twins and the Bump-node material follow; without "bump" among ``methods`` it
+    stays hidden.  Both bump teapots shade on ``frame``."""
     methods = check_methods(methods)
-    source = _bump_teapot(scene, hs, "AB Compare · Analytic Bump", "bump", resolution, size,
-                          bump_material.FIRST_ORDER)
-    opts = {"resolution": resolution, "twin_resolution": twin_resolution, "size": size}
+    source = _bump_teapot(scene, hs, "AB Compare · Analytic Bump", "bump", resolution, size, bump_model, frame)
+    opts = {"resolution": resolution, "twin_resolution": twin_resolution, "size": size, "frame": frame}
     objects = {}
     for method in methods:
         if method in ("displacement", "displacement_analytic", "twin_adaptive"):

@@ -2,9 +2,10 @@
 """``analytic_bump.compare``: the side-by-side comparison, from the active teapot's settings.
 
 From the UI it opens a dialog, then runs as a modal job (``ui.jobs``): one stage per step, the
-stage in the status bar, Esc removes the half-made comparison scene.  When done it shows
-compare.png in an Image Editor and the metrics in the sidebar.  Called from a script
-(``EXEC_DEFAULT``) or headless it runs to the end in the call, as before.
+stage in the status bar, Esc removes the half-made comparison scene.  When done the user's scene
+is the active one again, compare.png is shown in an Image Editor if one is open (no area of the
+user's screen changes type), its path is reported and the metrics are in the sidebar.  Called
+from a script (``EXEC_DEFAULT``) or headless it runs to the end in the call.
 """
 
 import os
@@ -13,6 +14,7 @@ import tempfile
 import bpy
 
 from ..bump import sync
+from ..bump import twin as bump_twin
 from ..compare import report, run
 from ..compare import scene as compare_scene
 from ..core import height
@@ -47,22 +49,17 @@ def summary_lines(metrics) -> str:
     return "\n".join(lines)
 
 
-def show_image(context, path: str) -> None:
-    """``path`` in an Image Editor: an open one, else the largest area that is not the 3D View."""
+def show_image(context, path: str) -> bool:
+    """``path`` in an Image Editor the user has open (the image loaded once and reloaded on a
+    rerun); True if one showed it.  No area changes type: the user's layout is theirs."""
+    screen = getattr(context, "screen", None)
+    editors = [a for a in screen.areas if a.type == "IMAGE_EDITOR"] if screen is not None else []
+    if not editors:
+        return False
     image = bpy.data.images.load(path, check_existing=True)
     image.reload()
-    screen = getattr(context, "screen", None)
-    if screen is None:
-        return
-    editors = [a for a in screen.areas if a.type == "IMAGE_EDITOR"]
-    if not editors:
-        others = sorted((a for a in screen.areas if a.type not in {"VIEW_3D", "PROPERTIES", "OUTLINER"}),
-                        key=lambda a: a.width * a.height, reverse=True)
-        if not others:
-            return
-        others[0].type = "IMAGE_EDITOR"
-        editors = others[:1]
     editors[0].spaces.active.image = image
+    return True
 
 
 class AB_OT_compare(bpy.types.Operator):
@@ -123,13 +120,27 @@ class AB_OT_compare(bpy.types.Operator):
         layout.column(heading="Methods").prop(self, "methods")
 
     def _options(self, context):
-        ob = teapot_of(active_mesh(context))  # a twin: its teapot's settings, as the panel shows
+        active = active_mesh(context)
+        if bump_twin.is_orphan(active):
+            raise ValueError(bump_twin.orphan_message(active))
+        ob = teapot_of(active)  # a twin: its teapot's settings, as the panel shows
         hs = sync.height_settings(ob) if ob is not None else height.HeightSettings()
         if not self.methods:
             raise ValueError("choose at least one method")
-        return run.Options(out_dir=self._out_dir(context), settings=hs, resolution=self.resolution,
+        shading = {}
+        if ob is not None:
+            s = ob.analytic_bump
+            shading = {"bump_model": s.bump_model, "frame": s.frame}
+            try:
+                shading["size"] = bump_twin.teapot_parameters(ob.data)["size"]
+            except ValueError:
+                pass  # not a teapot of the add-on's: the comparison's own teapots at size 1
+        out_dir = self._out_dir(context)
+        run.check_out_dir(out_dir)
+        return run.Options(out_dir=out_dir, settings=hs, resolution=self.resolution,
                            twin_resolution=self.twin_resolution, width=self.width, height=self.height,
-                           samples=self.samples, methods=compare_scene.check_methods(sorted(self.methods)))
+                           samples=self.samples, methods=compare_scene.check_methods(sorted(self.methods)),
+                           **shading)
 
     def execute(self, context):
         try:
@@ -146,7 +157,10 @@ class AB_OT_compare(bpy.types.Operator):
         try:
             metrics = run.run(options, progress=lambda f, msg: (wm.progress_update(int(100 * f)),
                                                                   run._progress_print(f, msg)))
-        except (ValueError, MemoryError, OSError) as exc:
+        except OSError as exc:
+            self.report({"ERROR"}, run.os_error_message(exc, options.out_dir))
+            return {"CANCELLED"}
+        except (ValueError, MemoryError) as exc:
             self.report({"ERROR"}, f"Comparison failed: {exc}")
             return {"CANCELLED"}
         finally:
@@ -180,7 +194,7 @@ class AB_OT_compare(bpy.types.Operator):
 
 def finish(context, options, metrics) -> str:
     """After a comparison: the table on stdout, the metrics in the sidebar, compare.png in an
-    Image Editor; returns the one-line summary."""
+    Image Editor if one is open; returns the one-line summary, which names compare.png."""
     if not metrics:
         return ""
     print(report.table(metrics))
@@ -189,8 +203,8 @@ def finish(context, options, metrics) -> str:
     if os.path.exists(path):
         show_image(context, path)
     bump = metrics["methods"].get("bump", {}).get("angle_deg", {}).get("median")
-    return (f"Wrote {options.out_dir} (analytic bump median error {bump:.3f}°)" if bump is not None
-            else f"Wrote {options.out_dir}")
+    return (f"Wrote {path} (analytic bump median error {bump:.3f}°)" if bump is not None
+            else f"Wrote {path}")
 
 
 CLASSES = (AB_OT_compare,)

@@ -124,9 +124,8 @@ def test_compare_operator_uses_the_active_teapots_settings(clean_scene, ab, addo
     saved = json.loads((tmp_path / "metrics.json").read_text())
     assert saved["settings"]["pattern"] == "TILES"
     assert saved["settings"]["amplitude"] == pytest.approx(0.015)
-    assert bpy.context.window.scene.name == ab.run.SCENE_NAME
+    assert bpy.context.window.scene.name == "Scene"  # the user's scene is given back
     # running it again replaces the comparison scene instead of piling up copies
-    bpy.context.window.scene = bpy.data.scenes["Scene"]
     bpy.context.view_layer.objects.active = ob
     assert bpy.ops.analytic_bump.compare(out_dir=str(tmp_path), resolution=4, twin_resolution=8,
                                          width=128, height=48, samples=1) == {"FINISHED"}

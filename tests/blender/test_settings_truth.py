@@ -167,3 +167,52 @@ def test_a_file_with_an_orphan_twin_loads_without_driver_errors(clean_scene, ab,
     out, err = capfd.readouterr()
     assert "Error in Driver" not in out + err
     assert ab.twin.is_orphan(bpy.data.objects[name])
+
+
+# -- item 6: the comparison leaves the user's scene, data and screen as they were --------------------
+
+_COMPARE = dict(resolution=4, twin_resolution=6, width=96, height=40, samples=1,
+                methods={"bump", "bump_exact", "displacement"})
+_COUNTED = ("meshes", "materials", "objects", "images", "node_groups", "curves", "cameras", "lights",
+            "worlds", "scenes")
+
+
+def _counts():
+    return {name: len(getattr(bpy.data, name)) for name in _COUNTED}
+
+
+def test_comparison_leaves_the_users_scene_screen_and_data_as_they_were(clean_scene, ab, tmp_path):
+    ob = _teapot(size=2.0, pattern="SCALES", amplitude=0.02, bump_model="EXACT", frame="PATCH")
+    users_scene = bpy.context.window.scene
+    areas = [(a.type, getattr(a, "ui_type", "")) for a in bpy.context.screen.areas]
+    assert areas  # the default screen, a Timeline among its areas
+    assert bpy.ops.analytic_bump.compare(out_dir=str(tmp_path), **_COMPARE) == {"FINISHED"}
+    assert bpy.context.window.scene == users_scene and bpy.context.scene == users_scene
+    assert [(a.type, getattr(a, "ui_type", "")) for a in bpy.context.screen.areas] == areas
+    first = _counts()
+    bpy.context.view_layer.objects.active = ob
+    assert bpy.ops.analytic_bump.compare(out_dir=str(tmp_path), **_COMPARE) == {"FINISHED"}
+    assert _counts() == first
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["mesh"]["size"] == pytest.approx(2.0)
+    assert metrics["bump"] == {"bump_model": "EXACT", "frame": "PATCH"}
+    bump = next(o for o in bpy.data.scenes[ab.run.SCENE_NAME].objects if o.get("analytic_bump_compare") == "bump")
+    assert (bump.analytic_bump.bump_model, bump.analytic_bump.frame) == ("EXACT", "PATCH")
+    assert bump.dimensions.x == pytest.approx(ob.dimensions.x, rel=1e-3)
+
+
+def test_comparison_refuses_an_orphan_twin_and_says_file_errors_in_words(clean_scene, ab, tmp_path):
+    ob = _teapot(pattern="SCALES")
+    twin = _twin(ob)
+    blocker = tmp_path / "not_a_folder"
+    blocker.write_text("")
+    bpy.context.view_layer.objects.active = ob
+    with pytest.raises(RuntimeError) as caught:
+        bpy.ops.analytic_bump.compare(out_dir=str(blocker), **_COMPARE)
+    assert "Errno" not in str(caught.value) and "is a file, not a folder" in str(caught.value)
+    bpy.data.objects.remove(ob)
+    bpy.context.view_layer.objects.active = twin
+    scenes = len(bpy.data.scenes)
+    with pytest.raises(RuntimeError, match="twin of a deleted teapot"):
+        bpy.ops.analytic_bump.compare(out_dir=str(tmp_path), **_COMPARE)
+    assert len(bpy.data.scenes) == scenes and not os.path.exists(tmp_path / "metrics.json")
