@@ -11,7 +11,7 @@ from bpy.app.handlers import persistent
 
 from ..core import adaptive_topology
 from ..mesh import checksum
-from . import animation, sync
+from . import animation, applied_scale, sync
 from . import twin as bump_twin
 
 
@@ -20,6 +20,7 @@ def reset() -> None:
     sync.reset_state()
     animation.reset_state()
     checksum.clear_cache()
+    applied_scale.clear_cache()
     adaptive_topology.clear_caches()
 
 
@@ -29,12 +30,32 @@ def on_load_post(*_args) -> None:
     bump_twin.tag_untagged_twins()  # a file saved before twins were tagged
 
 
+@persistent
+def on_depsgraph_update_post(_scene, depsgraph) -> None:
+    """After Apply Scale (or any change of a teapot's vertices): ``applied_scale.follow``, so the
+    bump's tangents are right before the next render.  Only meshes whose geometry changed, and
+    only teapots (not twins) that are shaded or have twins."""
+    for update in depsgraph.updates:
+        ob = update.id.original if isinstance(update.id, bpy.types.Object) else None
+        if ob is None or not update.is_updated_geometry or ob.type != "MESH" or bump_twin.is_twin(ob):
+            continue
+        if ob.analytic_bump.material is not None or sync.twins_of(ob):
+            applied_scale.follow(ob)
+
+
+_HANDLERS = (("load_post", on_load_post), ("depsgraph_update_post", on_depsgraph_update_post))
+
+
 def register() -> None:
-    if on_load_post not in bpy.app.handlers.load_post:
-        bpy.app.handlers.load_post.insert(0, on_load_post)  # before the handlers that count objects
+    for name, fn in _HANDLERS:
+        handlers = getattr(bpy.app.handlers, name)
+        if fn not in handlers:
+            handlers.insert(0, fn)  # load_post: before the handlers that count objects
 
 
 def unregister() -> None:
-    if on_load_post in bpy.app.handlers.load_post:
-        bpy.app.handlers.load_post.remove(on_load_post)
+    for name, fn in _HANDLERS:
+        handlers = getattr(bpy.app.handlers, name)
+        if fn in handlers:
+            handlers.remove(fn)
     reset()

@@ -17,7 +17,7 @@ from ..core import height as core_height
 from ..nodes import groups as node_groups
 from ..nodes.displace_group import displace_group
 from ..nodes.height_group import set_inputs
-from . import animation
+from . import animation, applied_scale
 from . import mapping as bump_mapping
 from . import material as bump_material
 from . import properties
@@ -149,6 +149,7 @@ def sync(ob) -> str:
         hg = height_graph_of(ob, hs)
     except ValueError as exc:
         return _failed(s, str(exc))
+    applied_scale.follow(ob)  # an applied scale: the tangents along (an unequal one: the operators say so)
     values = hs.socket_values()  # exactly the sockets a user sets: not UV / Pole Axis (the mesh's)
     twins = twins_of(ob)
     _own_all(ob, twins)

@@ -10,7 +10,7 @@ from ..core import progress as core_progress
 from ..mesh import adaptive as mesh_adaptive
 from ..mesh import build as mesh_build
 from . import material as bump_material
-from . import sync, twin_plan
+from . import applied_scale, sync, twin_plan
 
 TWIN_SUFFIX = " · Displaced"
 # How the twin is shaded: 'MESH' with the displaced mesh's own normals, 'ANALYTIC' with the exact
@@ -95,6 +95,9 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
         raise ValueError(f"resolution_mode must be one of {twin_plan.RESOLUTION_MODES}, not {resolution_mode!r}")
     if is_orphan(source):
         raise ValueError(orphan_message(source))
+    scaled = applied_scale.follow(source)  # Apply Scale on the teapot: the twin at its new size
+    if scaled:
+        raise ValueError(scaled)
     params = teapot_parameters(source.data)
     twin = None if new else find_twin(source)
     if twin is None:

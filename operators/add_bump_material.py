@@ -9,6 +9,7 @@ the analytic twin's own material, which ``sync`` rebuilds from the teapot's sett
 import bpy
 
 from ..selection import active_mesh, teapot_of
+from ..bump import applied_scale
 from ..bump import material as bump_material
 from ..bump import properties, sync
 from ..bump import twin as bump_twin
@@ -118,7 +119,7 @@ class AB_OT_add_bump_material(bpy.types.Operator):
         if error:
             self.report({"ERROR"}, error)
             return {"CANCELLED"}
-        warning = seams.period_warning(sync.height_settings(ob))
+        warning = applied_scale.follow(ob) or seams.period_warning(sync.height_settings(ob))
         if warning:
             self.report({"WARNING"}, warning)
         else:

@@ -20,14 +20,15 @@ PATCH_FRAME_COST = "Patch: about +25% render time (Waves), +20% (Rough)"
 
 
 def frame_note(ob, frame: str) -> str:
-    """The panel's note on the frame: with 'PATCH' on a mesh whose vertices were moved since it
-    was built, that the bump shades the patches, not the edited mesh ('' otherwise).  Cheap: the
-    checksum comparison is cached (``mesh.checksum``)."""
-    if frame != "PATCH" or ob is None or ob.type != "MESH":
+    """The panel's note on the frame, for a mesh whose vertices were moved since it was built
+    (an equal Apply Scale is followed, ``bump.applied_scale``): with 'PATCH' that the bump
+    shades the patches, with 'MESH' that its tangents are the patches' ('' otherwise).  Cheap:
+    the checksum comparison is cached (``mesh.checksum``)."""
+    if ob is None or ob.type != "MESH" or not checksum.is_edited(ob.data):
         return ""
-    if checksum.is_edited(ob.data):
+    if frame == "PATCH":
         return "Mesh edited: Patch shades the patches, not the edited mesh"
-    return ""
+    return "Mesh edited: the bump's tangents are the patches', not the edited mesh's"
 
 
 class _SidebarPanel:

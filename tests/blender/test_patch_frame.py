@@ -165,7 +165,7 @@ def test_edited_mesh_keeps_rendering_with_mesh_and_patch_says_so(clean_scene, ab
     mesh.update()
     assert ab.checksum.is_edited(mesh, now=1e9) is True
     assert "patches" in ab.panel.frame_note(ob, "PATCH")
-    assert ab.panel.frame_note(ob, "MESH") == ""
+    assert "tangents" in ab.panel.frame_note(ob, "MESH")  # said for every frame
     node = mesh.materials[0].node_tree.nodes["AB Bump"]
     normal, covered = bake.bake_emission(ob, node.outputs["Normal"], (64, 64))
     assert covered.sum() > 500 and np.isfinite(normal[covered]).all()

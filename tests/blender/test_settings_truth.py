@@ -18,7 +18,7 @@ from .conftest import addon_modules  # noqa: E402
 @pytest.fixture(scope="module")
 def ab(addon):
     return addon_modules(addon, sync="bump.sync", twin="bump.twin", material="bump.material",
-                         animation="bump.animation", build="mesh.build", compat="studio.compat",
+                         animation="bump.animation", build="mesh.build", compat="studio.compat", checksum="mesh.checksum",
                          run="compare.run", session="bump.session", topology="core.adaptive_topology", groups="nodes.groups")
 
 
@@ -216,3 +216,57 @@ def test_comparison_refuses_an_orphan_twin_and_says_file_errors_in_words(clean_s
     with pytest.raises(RuntimeError, match="twin of a deleted teapot"):
         bpy.ops.analytic_bump.compare(out_dir=str(tmp_path), **_COMPARE)
     assert len(bpy.data.scenes) == scenes and not os.path.exists(tmp_path / "metrics.json")
+
+
+# -- item 8: Apply Scale on the teapot ---------------------------------------------------------------
+
+def _vectors(mesh, name):
+    attr = mesh.attributes[name]
+    out = np.empty(3 * len(attr.data), np.float32)
+    attr.data.foreach_get("vector", out)
+    return out.reshape(-1, 3)
+
+
+def _apply_scale(ob, scale):
+    _select(ob, active=ob)
+    ob.scale = scale
+    assert bpy.ops.object.transform_apply(location=False, rotation=False, scale=True) == {"FINISHED"}
+
+
+def test_apply_scale_on_the_teapot_is_followed_by_its_attributes_and_its_twin(clean_scene, ab):
+    ob = _teapot(size=1.0, pattern="SCALES", amplitude=0.01, frame="PATCH")
+    twin = _twin(ob)
+    _apply_scale(ob, (2.0, 2.0, 2.0))
+    bpy.context.view_layer.update()  # what a redraw does: the depsgraph handler follows the scale
+    truth = ab.build.teapot_mesh(4, size=2.0, name="truth")
+    try:
+        for name in ("dp_du", "dp_dv", ab.build.CONTROL_POINTS[5]):
+            # float32 of the same products: measured equal to 2.4e-7 relative
+            np.testing.assert_allclose(_vectors(ob.data, name), _vectors(truth, name), rtol=0, atol=2e-6)
+    finally:
+        bpy.data.meshes.remove(truth)
+    assert ab.twin.teapot_parameters(ob.data)["size"] == pytest.approx(2.0)
+    assert not ab.checksum.is_edited(ob.data, now=1e9)
+    bpy.context.view_layer.objects.active = twin
+    assert bpy.ops.analytic_bump.add_displaced_twin() == {"FINISHED"}
+    assert ab.twin.teapot_parameters(twin.data)["size"] == pytest.approx(2.0)
+    rest = np.empty(3 * len(twin.data.vertices), np.float32)
+    twin.data.vertices.foreach_get("co", rest)
+    truth = ab.build.teapot_mesh(int(twin.data[ab.build.PARAMETERS_KEY]["resolution"]), size=2.0, name="truth")
+    built = np.empty(3 * len(truth.vertices), np.float32)
+    truth.vertices.foreach_get("co", built)
+    bpy.data.meshes.remove(truth)
+    # the size found from float32 vertices is 2 to about 1e-7: measured 4.8e-7 apart at most
+    np.testing.assert_allclose(rest, built, rtol=0, atol=2e-6)
+
+
+def test_an_unequal_apply_scale_is_said_for_every_frame(clean_scene, ab, addon):
+    panel = addon_modules(addon, panel="ui.panel").panel
+    ob = _teapot(pattern="SCALES", amplitude=0.01)
+    _twin(ob)
+    _apply_scale(ob, (1.0, 1.0, 1.5))
+    for frame in ("MESH", "PATCH"):
+        assert panel.frame_note(ob, frame)
+    _select(ob, active=ob)
+    with pytest.raises(RuntimeError, match="scaled unequally"):
+        bpy.ops.analytic_bump.add_displaced_twin()
