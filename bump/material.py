@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import bpy
 
+from ..nodes import groups as node_groups
 from ..nodes.bump_group import EXACT, FIRST_ORDER, MODELS, bump_group
 from ..nodes.height_group import GRADIENT, HEIGHT, height_group
 from ..nodes.patch_frame_group import patch_frame_group
@@ -194,7 +195,10 @@ def build(material, hg, method: str = ANALYTIC, frame: str = FRAME_MESH, bump_mo
     uv.uv_map = "UVMap"  # the patch parameters (u, v)
     pole = _attribute(tree, "pole_axis", (-900, -200))
     height = _node(tree, "ShaderNodeGroup", HEIGHT_NODE, (-600, 0), "AB Height")
-    height.node_tree = height_group(hg, "SHADER")
+    group = height_group(hg, "SHADER", keep=height.node_tree)  # the user's edit of it stays
+    if height.node_tree != group:
+        node_groups.keep_or_let_go(height.node_tree, group)
+        height.node_tree = group
     links.new(uv.outputs["UV"], height.inputs["UV"])
     links.new(pole.outputs["Vector"], height.inputs["Pole Axis"])
     if users:

@@ -33,13 +33,18 @@ def on_load_post(*_args) -> None:
 @persistent
 def on_depsgraph_update_post(_scene, depsgraph) -> None:
     """After Apply Scale (or any change of a teapot's vertices): ``applied_scale.follow``, so the
-    bump's tangents are right before the next render.  Only meshes whose geometry changed, and
-    only teapots (not twins) that are shaded or have twins."""
+    bump's tangents are right before the next render (only teapots that are shaded or have
+    twins); after an AB Displace modifier was added to a twin by hand: the teapot's settings
+    into it (``sync.displace_modifier``).  Only objects whose geometry changed."""
     for update in depsgraph.updates:
         ob = update.id.original if isinstance(update.id, bpy.types.Object) else None
-        if ob is None or not update.is_updated_geometry or ob.type != "MESH" or bump_twin.is_twin(ob):
+        if ob is None or not update.is_updated_geometry or ob.type != "MESH":
             continue
-        if ob.analytic_bump.material is not None or sync.twins_of(ob):
+        if bump_twin.is_twin(ob):
+            source = ob.analytic_bump.source
+            if source is not None and sync.hand_added_displace(ob):
+                sync.sync(source)  # the teapot's settings into it, at once
+        elif ob.analytic_bump.material is not None or sync.twins_of(ob):
             applied_scale.follow(ob)
 
 

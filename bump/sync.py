@@ -15,7 +15,7 @@ import bpy
 
 from ..core import height as core_height
 from ..nodes import groups as node_groups
-from ..nodes.displace_group import displace_group
+from ..nodes.displace_group import displace_group, is_displace_group
 from ..nodes.height_group import set_inputs
 from . import animation, applied_scale
 from . import mapping as bump_mapping
@@ -23,6 +23,11 @@ from . import material as bump_material
 from . import properties
 
 MODIFIER_NAME = "AB Displace"
+# Object custom property that marks a displaced twin (``twin.make_twin``): what the add-on
+# recognises a twin by, its teapot deleted or not.  Not its AB Displace modifier, which Copy
+# Modifiers puts on any object (the teapot included), nor its ``source`` pointer, which a
+# deleted teapot clears.
+TWIN_KEY = "analytic_bump_twin"
 # Custom property of a managed material: the object whose settings hold it (``_own``).
 OWNER_KEY = "analytic_bump_owner"
 # The settings' material pointers ``_own`` looks after: a source's (its bump material, and the
@@ -76,6 +81,53 @@ def height_settings(ob) -> core_height.HeightSettings:
 
 def twins_of(ob):
     return [t for t in bpy.data.objects if t.analytic_bump.source == ob and t != ob]
+
+
+def is_twin(ob) -> bool:
+    """Whether ``ob`` is a displaced twin (its teapot there or deleted): tagged ``TWIN_KEY``, or,
+    in a file from before the tag, following a teapot (``twin.tag_untagged_twins`` tags those on load)."""
+    return ob is not None and (bool(ob.get(TWIN_KEY)) or ob.analytic_bump.source is not None)
+
+
+def twin_message(twin) -> str:
+    """What a change of a twin's own settings gets: they are not its (it follows its teapot's)."""
+    source = twin.analytic_bump.source
+    if source is None:
+        return f"{twin.name!r} is the twin of a deleted teapot: it has no settings to change"
+    return f"{twin.name!r} is a displaced twin: it follows {source.name!r}'s settings (set them there)"
+
+
+def displace_modifier(twin):
+    """The twin's AB Displace modifier: the one of that name, else a Geometry Nodes modifier the
+    user added by hand with a generated AB Displace group, which then takes the name (and so the
+    teapot's settings)."""
+    mod = twin.modifiers.get(MODIFIER_NAME)
+    if mod is not None:
+        return mod if mod.type == "NODES" else None
+    for mod in twin.modifiers:
+        if mod.type == "NODES" and is_displace_group(mod.node_group):
+            mod.name = MODIFIER_NAME
+            return mod
+    return None
+
+
+def hand_added_displace(twin) -> bool:
+    """Whether ``twin`` has a Geometry Nodes modifier with a generated AB Displace group that is
+    not its AB Displace modifier yet (added by hand): ``displace_modifier`` takes it on the next sync."""
+    return twin.modifiers.get(MODIFIER_NAME) is None and any(
+        mod.type == "NODES" and is_displace_group(mod.node_group) for mod in twin.modifiers)
+
+
+def stray_displace(ob) -> str:
+    """'' or a note for an object that is not a twin but has an AB Displace group on a modifier
+    (Copy Modifiers from a twin, or added by hand): it displaces by the group's own values."""
+    if ob is None or ob.type != "MESH" or is_twin(ob):
+        return ""
+    for mod in ob.modifiers:
+        if mod.type == "NODES" and is_displace_group(mod.node_group):
+            return (f"Modifier {mod.name!r} displaces by its group's own values, not these settings "
+                    "(remove it: Add Displaced Twin makes a twin that follows them)")
+    return ""
 
 
 _fade_variant: dict = {}  # {object name: whether its groups have the pole-fade stage}
@@ -144,6 +196,11 @@ def sync(ob) -> str:
     """Push ``ob``'s settings into its material and twins.  Returns '' or the error message
     (also stored in the settings' ``error``); on error nothing is changed."""
     s = settings_of(ob)
+    if is_twin(ob):  # a script set a twin's own (hidden) settings: its teapot's are the ones
+        source = s.source
+        if source is not None and source != ob:
+            sync(source)
+        return _failed(s, twin_message(ob))
     try:
         hs = height_settings(ob)
         hg = height_graph_of(ob, hs)
@@ -172,11 +229,12 @@ def _sync_groups(ob, s, hg, values, twins) -> None:
         node = bump_material.height_node(mat)
         set_inputs(node, values)
     for twin in twins:
-        mod = twin.modifiers.get(MODIFIER_NAME)
-        if mod is None or mod.type != "NODES":
+        mod = displace_modifier(twin)
+        if mod is None:
             continue
-        group = displace_group(hg)
+        group = displace_group(hg, keep=mod.node_group)  # the user's edit of it stays
         if mod.node_group != group:
+            node_groups.keep_or_let_go(mod.node_group, group)
             mod.node_group = group
         set_inputs(mod, values)
         shading = twin.analytic_bump.material  # the analytic twin's material (bump.twin), or None
@@ -195,8 +253,8 @@ def _value_targets(ob, twins):
         if node is not None:
             yield node
     for twin in twins:
-        mod = twin.modifiers.get(MODIFIER_NAME)
-        if mod is not None and mod.type == "NODES" and mod.node_group is not None:
+        mod = displace_modifier(twin)
+        if mod is not None and mod.node_group is not None:
             yield mod
 
 
@@ -205,6 +263,8 @@ def push_values(ob) -> str:
     pattern -- no group lookup, no fingerprint, no relinking (``sync`` does those when the
     pattern or the groups change).  Falls back to ``sync`` if an input is missing."""
     s = settings_of(ob)
+    if is_twin(ob):
+        return sync(ob)  # refused, the twin kept in step with its teapot
     try:
         hs = height_settings(ob)
         values = hs.socket_values()
@@ -231,7 +291,7 @@ def on_setting_changed(self, context):
         return
     ob = self.id_data
     if isinstance(ob, bpy.types.Object):
-        if long_work is not None and long_work(ob):
+        if not is_twin(ob) and long_work is not None and long_work(ob):
             return
         sync(ob)
 

@@ -22,10 +22,8 @@ TWIN_SUFFIX = " · Displaced"
 # a third of a uniform twin's memory; only the PATCH frame reads them): ``needs_control_points``.
 SHADINGS = ("MESH", "ANALYTIC")
 ANALYTIC_PREFIX = "AB Twin · "
-# Object custom property that marks a displaced twin (``make_twin``): what the add-on recognises a
-# twin by, its teapot deleted or not.  Not its AB Displace modifier, which Copy Modifiers puts on
-# any object (the teapot included), nor its ``source`` pointer, which a deleted teapot clears.
-TWIN_KEY = "analytic_bump_twin"
+TWIN_KEY = sync.TWIN_KEY  # what a twin is recognised by (``sync.is_twin``)
+is_twin = sync.is_twin
 
 
 def needs_control_points(shading: str) -> bool:
@@ -40,12 +38,6 @@ def teapot_parameters(mesh) -> dict:
     if stored is not None:
         return {"parts": list(stored["parts"]), "size": float(stored["size"])}
     raise ValueError(f"{mesh.name!r} is not a Bézier teapot made by Analytic Bump (Add › Mesh › Bézier Teapot)")
-
-
-def is_twin(ob) -> bool:
-    """Whether ``ob`` is a displaced twin (its teapot there or deleted): tagged ``TWIN_KEY``, or,
-    in a file from before the tag, following a teapot (``tag_untagged_twins`` tags those on load)."""
-    return ob is not None and (bool(ob.get(TWIN_KEY)) or ob.analytic_bump.source is not None)
 
 
 def tag_untagged_twins() -> int:
@@ -77,12 +69,13 @@ def find_twin(source):
 
 
 def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str = "MESH", new: bool = False,
-              resolution_mode: str = "UNIFORM", pixel_size: float = 1.0, scene=None, frames=None, progress=None):
+              resolution_mode: str = "UNIFORM", pixel_size: float = 1.0, scene=None, frames=None, progress=None,
+              twin=None):
     """Create (or update) ``source``'s displaced twin at ``resolution``; returns the object.
 
     A new twin is placed beside the source (``spacing`` times its width along world X) in the
-    source's collections; an existing twin keeps its place and gets a new mesh (``new``: always
-    add another twin, as the comparison does for its two).  ``shading``: see ``SHADINGS``.
+    source's collections; an existing twin (``twin``, else the first of ``source``'s) keeps its
+    place and gets a new mesh (``new``: always add another twin, as the comparison does for its two).  ``shading``: see ``SHADINGS``.
     ``resolution_mode`` 'ADAPTIVE' plans the mesh for the camera of ``scene`` (default: the
     context's) at its render size, within ``pixel_size`` pixels of p + h n (``twin_plan``; with
     ``frames``, the union of one plan per frame), instead of using ``resolution``.  A twin shaded
@@ -99,7 +92,10 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     if scaled:
         raise ValueError(scaled)
     params = teapot_parameters(source.data)
-    twin = None if new else find_twin(source)
+    if twin is not None and twin.analytic_bump.source != source:
+        raise ValueError(f"{twin.name!r} is not a displaced twin of {source.name!r}")
+    if twin is None and not new:
+        twin = find_twin(source)
     if twin is None:
         placed = source.matrix_world.copy()
         placed.translation.x += spacing * max(source.dimensions.x, 1e-9)

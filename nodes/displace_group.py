@@ -11,7 +11,7 @@ drives the bump material and this modifier alike.
 
 from __future__ import annotations
 
-from .groups import get_or_create_group
+from .groups import HASH_KEY, get_or_create_group
 from .height_group import HEIGHT, height_group, new_interface_socket, variant_label
 
 NAME_PREFIX = "AB Displace · "
@@ -76,7 +76,14 @@ def build(tree, hg) -> None:
     links.new(smooth.outputs["Geometry"], go.inputs["Geometry"])
 
 
-def displace_group(hg):
-    """The AB Displace group for ``hg`` (a core.height.HeightGraph), reused when unedited."""
+def displace_group(hg, keep=None):
+    """The AB Displace group for ``hg`` (a core.height.HeightGraph), reused when unedited;
+    ``keep``: the group in use, kept if it is the user's edit of this one."""
     return get_or_create_group(group_name(hg), "GeometryNodeTree", f"ab-displace-{VERSION}-{hg.key}",
-                               lambda tree: build(tree, hg))
+                               lambda tree: build(tree, hg), keep=keep)
+
+
+def is_displace_group(tree) -> bool:
+    """Whether ``tree`` is a generated AB Displace group (or the user's edit of one)."""
+    return (tree is not None and tree.bl_idname == "GeometryNodeTree" and tree.get(HASH_KEY) is not None
+            and tree.name.startswith(NAME_PREFIX))

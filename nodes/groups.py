@@ -199,13 +199,28 @@ def _alive(tree) -> bool:
     return True
 
 
-def get_or_create_group(name: str, tree_type: str, content_hash: str, build_fn):
-    """The group generated from ``content_hash``: an unedited existing one, else a new one.
+def keep_or_let_go(current, wanted) -> None:
+    """``current`` is being replaced by ``wanted`` (the settings now need other content): an
+    edited generated group is kept in the file (a fake user) rather than lost on save, and said."""
+    if (current is None or current == wanted or current.get(HASH_KEY) is None or is_unedited(current)
+            or current.use_fake_user):
+        return
+    current.use_fake_user = True
+    print(f"Analytic Bump: your edited node group {current.name!r} is no longer used by the new settings; "
+          "it is kept in the file (fake user)")
+
+
+def get_or_create_group(name: str, tree_type: str, content_hash: str, build_fn, keep=None):
+    """The group generated from ``content_hash``: ``keep`` (the group in use) if it was generated
+    from that very content, edited by the user since or not (a sync leaves the user's edit in
+    place: the hash alone says so, no fingerprint), else an unedited existing one, else a new one.
 
     ``build_fn(tree)`` fills a new, empty tree of ``tree_type`` ('ShaderNodeTree',
     'GeometryNodeTree').  The new group is called ``name`` unless that name is taken, in which
     case Blender appends ".001".  Edited groups are never modified.
     """
+    if keep is not None and keep.bl_idname == tree_type and keep.get(HASH_KEY) == versioned_hash(content_hash):
+        return keep
     tree = find_group(tree_type, content_hash)
     if tree is not None:
         return tree
@@ -223,6 +238,7 @@ def get_or_create_group(name: str, tree_type: str, content_hash: str, build_fn):
 
 
 __all__ = [
+    "keep_or_let_go",
     "EMITTER_VERSION", "HASH_KEY", "FINGERPRINT_KEY", "versioned_hash", "fingerprint",
     "is_unedited", "find_group", "get_or_create_group", "batch",
 ]

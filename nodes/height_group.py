@@ -75,13 +75,14 @@ def content_hash(hg, kind: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def height_group(hg, kind: str = "SHADER"):
-    """The node group (``bpy.types.NodeTree``) computing ``hg`` for 'SHADER' or 'GEOMETRY'."""
+def height_group(hg, kind: str = "SHADER", keep=None):
+    """The node group (``bpy.types.NodeTree``) computing ``hg`` for 'SHADER' or 'GEOMETRY';
+    ``keep``: the group in use, kept if it is the user's edit of this one (``get_or_create_group``)."""
     if kind not in TREE_TYPES:
         raise ValueError(f"kind must be one of {sorted(TREE_TYPES)}, not {kind!r}")
     return get_or_create_group(
         group_name(hg, kind), TREE_TYPES[kind], content_hash(hg, kind),
-        lambda tree: build(tree, hg, kind),
+        lambda tree: build(tree, hg, kind), keep=keep,
     )
 
 

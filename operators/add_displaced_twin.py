@@ -10,6 +10,17 @@ from ..mesh import build as mesh_build
 from . import cursor_progress
 
 
+def _twin_to_rebuild(context, source):
+    """The twin the operator rebuilds: the active object if it is one of ``source``'s twins (with
+    several, the one asked on), else ``source``'s first; None for none (an orphan twin has none)."""
+    if source is None:
+        return None
+    active = active_mesh(context)
+    if active is not None and active != source and active.analytic_bump.source == source:
+        return active
+    return bump_twin.find_twin(source)
+
+
 class AB_OT_add_displaced_twin(bpy.types.Operator):
     """Add a copy of the active teapot, displaced by its height pattern with Geometry Nodes
     (AB Displace), at its own resolution; it follows the teapot's height settings"""
@@ -50,7 +61,7 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
         # Start from the twin's own settings where there is one (the redo panel then edits them):
         # a click on an adaptive twin's teapot would otherwise rebuild it uniform at 64 segments.
         source = teapot_of(active_mesh(context))
-        twin = bump_twin.find_twin(source) if source is not None else None  # an orphan twin has none
+        twin = _twin_to_rebuild(context, source)
         if twin is not None:
             for prop, value in bump_twin.build_settings(twin).items():
                 if not self.properties.is_property_set(prop):
@@ -66,7 +77,8 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
             with cursor_progress.shown(context) as progress:  # a twin at 256 segments takes seconds
                 twin = bump_twin.make_twin(source, self.resolution, spacing=self.spacing, shading=self.shading,
                                            resolution_mode=self.resolution_mode, pixel_size=self.pixel_size,
-                                           scene=context.scene, progress=progress)
+                                           scene=context.scene, progress=progress,
+                                           twin=_twin_to_rebuild(context, source))
         except (ValueError, MemoryError) as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}

@@ -5,7 +5,7 @@ import bpy
 
 from .. import icons
 from ..bump import mapping as bump_mapping
-from ..bump import properties
+from ..bump import properties, sync
 from ..bump import twin as bump_twin
 from ..mesh import checksum
 from ..selection import active_mesh, teapot_of
@@ -79,6 +79,9 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
             box = layout.box()
             box.alert = True
             box.label(text=s.error, icon="ERROR")
+        stray = sync.stray_displace(source)
+        if stray:
+            layout.box().label(text=stray, icon="INFO")
         layout.row(align=True).prop(s, "bump_model", expand=True)
         report = report_cache.fold_report_for(source)
         if report is not None and report.warning():

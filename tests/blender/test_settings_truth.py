@@ -118,6 +118,7 @@ def test_copy_modifiers_from_a_twin_does_not_lock_its_teapot_out(clean_scene, ab
     assert ob.analytic_bump.pattern == "TILES"
     # the twin itself is still one, and still an orphan once its teapot goes
     assert ab.twin.is_twin(twin) and not ab.twin.is_twin(ob)
+    assert "displaces by its group's own values" in ab.sync.stray_displace(ob)  # the panel's note
     bpy.data.objects.remove(ob)
     assert ab.twin.is_orphan(twin)
 
@@ -270,3 +271,75 @@ def test_an_unequal_apply_scale_is_said_for_every_frame(clean_scene, ab, addon):
     _select(ob, active=ob)
     with pytest.raises(RuntimeError, match="scaled unequally"):
         bpy.ops.analytic_bump.add_displaced_twin()
+
+
+# -- item 10: what drifts from the teapot -----------------------------------------------------------
+
+def _evaluated(ob):
+    dg = bpy.context.evaluated_depsgraph_get()
+    mesh = ob.evaluated_get(dg).to_mesh()
+    out = np.empty(3 * len(mesh.vertices), np.float32)
+    mesh.vertices.foreach_get("co", out)
+    ob.evaluated_get(dg).to_mesh_clear()
+    return out
+
+
+def test_an_ab_displace_modifier_added_by_hand_gets_the_teapots_settings(clean_scene, ab):
+    ob = _teapot(pattern="SCALES", amplitude=0.03)
+    twin = _twin(ob)
+    displaced = _evaluated(twin)
+    group = twin.modifiers[ab.sync.MODIFIER_NAME].node_group
+    twin.modifiers.remove(twin.modifiers[ab.sync.MODIFIER_NAME])
+    mod = twin.modifiers.new("GeometryNodes", "NODES")  # Add Modifier › Geometry Nodes, its group picked
+    mod.node_group = group
+    bpy.context.view_layer.update()
+    np.testing.assert_allclose(_evaluated(twin), displaced, rtol=0, atol=1e-6)  # the same floats: 0 measured
+    ob.analytic_bump.amplitude = 0.0
+    bpy.context.view_layer.update()
+    rest = np.empty(3 * len(twin.data.vertices), np.float32)
+    twin.data.vertices.foreach_get("co", rest)
+    np.testing.assert_allclose(_evaluated(twin), rest, rtol=0, atol=1e-6)  # and follows them
+
+
+def test_a_users_edit_inside_a_generated_group_is_kept_on_the_next_sync(clean_scene, ab, tmp_path):
+    ob = _teapot(pattern="SCALES", amplitude=0.02)
+    node = ab.material.height_node(ob.analytic_bump.material)
+    group = node.node_tree
+    edited = next(n for n in group.nodes if n.bl_idname == "ShaderNodeMath"
+                  and any(not i.is_linked for i in n.inputs if hasattr(i, "default_value")))
+    sock = next(i for i in edited.inputs if not i.is_linked and hasattr(i, "default_value"))
+    sock.default_value += 0.125  # the user's edit
+    groups = len(bpy.data.node_groups)
+    ob.analytic_bump.pattern = "SCALES"  # a full sync, as any structural change makes
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="SCALES", amplitude=0.02) == {"FINISHED"}
+    assert node.node_tree == group and len(bpy.data.node_groups) == groups
+    assert not ab.groups.is_unedited(group)
+    # Another pattern needs another group: the edited one is kept in the file, not lost on save.
+    ob.analytic_bump.pattern = "TILES"
+    assert node.node_tree != group and group.use_fake_user
+
+
+def test_a_twins_own_settings_set_by_a_script_do_not_reach_its_material(clean_scene, ab):
+    ob = _teapot(pattern="SCALES", amplitude=0.02)
+    twin = _twin(ob, shading="ANALYTIC")
+    teapot_group = ab.material.height_node(ob.analytic_bump.material).node_tree
+    twin.analytic_bump.pattern = "TILES"
+    twin.analytic_bump.amplitude = 0.05
+    shading = twin.analytic_bump.material
+    assert ab.material.height_node(shading).node_tree.name == teapot_group.name
+    assert ab.material.height_node(shading).inputs["Amplitude"].default_value == pytest.approx(0.02)
+    assert ob.name in twin.analytic_bump.error
+
+
+def test_with_two_twins_add_displaced_twin_rebuilds_the_active_one(clean_scene, ab):
+    ob = _teapot(pattern="SCALES", amplitude=0.02)
+    first = _twin(ob, resolution=4)
+    second = first.copy()  # Shift+D
+    second.data = first.data.copy()
+    bpy.context.scene.collection.objects.link(second)
+    second.location.x += 5.0
+    _select(second, active=second)
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution=6) == {"FINISHED"}
+    res = ab.build.PARAMETERS_KEY
+    assert (first.data[res]["resolution"], second.data[res]["resolution"]) == (4, 6)
+    assert second.location.x == pytest.approx(first.location.x + 5.0)

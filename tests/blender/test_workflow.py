@@ -102,22 +102,25 @@ def test_a_sync_checks_each_group_once_however_many_twins(clean_scene, ab):
     ab.twin.make_twin(ob, 2, new=True, shading="ANALYTIC")
     assert len(ab.sync.twins_of(ob)) == 3
     three = _fingerprints_of_a_sync(ab, ob)
-    # One twin: AB Height, AB Bump, AB Displace and the Height group inside it (4).  Three: the
-    # analytic twins' AB Patch Frame and AB Bump · Exact (2 more); without the batch, 11.
-    assert one == 4 and three == one + 2
+    # One twin: AB Bump (1: AB Height and AB Displace, the groups in use, are kept by their
+    # content hash, with no fingerprint, so that the user's edit of them stays).  Three: the
+    # analytic twins' AB Patch Frame and AB Bump · Exact (2 more); without the batch, more.
+    assert (one, three) == (1, 3)
 
 
 def test_an_edit_between_two_syncs_is_seen(clean_scene, ab):
-    """``batch`` keeps its answers for one sync only: a group edited after it is not reused by
-    the next one (a fresh group is built beside it, the edit kept)."""
+    """``batch`` keeps its answers for one sync only: a group edited after it is not handed to
+    a new twin by the next one (a fresh group is built for it), while the twin the user edited
+    it on keeps the edit."""
     ob = _teapot("WAVES", twin=True)
     twin = ab.sync.twins_of(ob)[0]
     group = twin.modifiers[ab.sync.MODIFIER_NAME].node_group
     assert ab.sync.sync(ob) == "" and twin.modifiers[ab.sync.MODIFIER_NAME].node_group == group
     group.nodes.new("ShaderNodeMath").name = "the user's node"  # an edit
-    assert ab.sync.sync(ob) == ""
-    fresh = twin.modifiers[ab.sync.MODIFIER_NAME].node_group
+    other = ab.twin.make_twin(ob, 2, new=True)  # syncs
+    fresh = other.modifiers[ab.sync.MODIFIER_NAME].node_group
     assert fresh != group and ab.groups.is_unedited(fresh) and "the user's node" in group.nodes
+    assert twin.modifiers[ab.sync.MODIFIER_NAME].node_group == group
 
 
 def test_a_group_removed_inside_a_batch_is_not_returned(clean_scene, ab):
