@@ -19,7 +19,9 @@ from ..mesh import build as mesh_build
 from ..mesh import checksum
 
 # Relative agreement of the vertices with a scaled copy of the patches, and of the three axes'
-# scales, for a scale to count as one (float32 positions: a few 1e-7 relative measured).
+# scales, for a scale to count as one.  Measured after Apply Scale (float32 vertices, 5.2.4):
+# vertices within 8.0e-8 of the fit, axes within 1.1e-8 of each other (resolutions 4, 16, 64;
+# scales 2, 0.37, 3.3); a hand edit moves vertices by far more.
 TOLERANCE = 1e-5
 # Corners read to find the scale: all of them up to this many, else an even spread.
 MAX_CORNERS = 65536
@@ -33,13 +35,10 @@ def clear_cache() -> None:
     _verdicts.clear()
 
 
-def scale_since_build(mesh):
-    """(sx, sy, sz) by which ``mesh``'s vertices were scaled since it was built, None if they were
-    not moved (or it is not a teapot the add-on built), or '' if they were moved some other way."""
-    params = mesh.get(mesh_build.PARAMETERS_KEY)
-    if params is None or not checksum.edited_now(mesh):
-        return None
-    size = float(params["size"])
+def fitted_scale(mesh):
+    """(sx, sy, sz) by which the vertices of ``mesh`` (a teapot the add-on built, whose vertices
+    moved since) were scaled about its origin since the build, or '' if they moved some other way."""
+    size = float(mesh[mesh_build.PARAMETERS_KEY]["size"])
     n_loops = len(mesh.loops)
     if n_loops == 0 or "UVMap" not in mesh.attributes or "patch_index" not in mesh.attributes:
         return ""
@@ -71,15 +70,15 @@ def follow(ob) -> str:
     mesh = ob.data if ob is not None and ob.type == "MESH" else None
     if mesh is None or ob.mode == "EDIT" or mesh.get(mesh_build.PARAMETERS_KEY) is None:
         return ""
-    if mesh.get(checksum.POSITIONS_KEY) is None:
+    stored = mesh.get(checksum.POSITIONS_KEY)
+    now = checksum.mesh_checksum(mesh) if isinstance(stored, str) else stored
+    if now == stored:  # not moved since the build (or no checksum to tell)
         return ""
-    key = (mesh.as_pointer(), checksum.mesh_checksum(mesh))
+    key = (mesh.as_pointer(), now)
     if key in _verdicts:
         return _verdicts[key]
-    scale = scale_since_build(mesh)
-    if scale is None:
-        return ""
-    k = scale[0] if scale else 0.0
+    scale = fitted_scale(mesh)
+    k = sum(scale) / 3.0 if scale else 0.0
     if not scale or min(scale) <= 0.0 or max(scale) - min(scale) > TOLERANCE * max(scale):
         # moved some other way (the panel's note says what that means), or scaled unequally
         message = "" if not scale else (
@@ -103,6 +102,6 @@ def follow(ob) -> str:
         mesh.attributes["patch_index"].data.foreach_get("value", face_patch)
         mesh_build.write_control_points(mesh, face_patch, size)
     params["size"] = size
-    mesh[checksum.POSITIONS_KEY] = checksum.mesh_checksum(mesh)
+    mesh[checksum.POSITIONS_KEY] = now  # the vertices as they are: the teapot built at ``size``
     mesh.update()
     return ""

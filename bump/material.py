@@ -201,9 +201,7 @@ def build(material, hg, method: str = ANALYTIC, frame: str = FRAME_MESH, bump_mo
         height.node_tree = group
     links.new(uv.outputs["UV"], height.inputs["UV"])
     links.new(pole.outputs["Vector"], height.inputs["Pole Axis"])
-    if users:
-        if method != ANALYTIC:
-            raise ValueError(f"only the analytic bump goes into a user's material, not {method}")
+    if users:  # only the analytic bump goes into a user's material
         _bump_users_material(material, tree, height, frame, bump_model, before)
         return height
     bsdf = tree.nodes.get(BSDF_NODE)
