@@ -10,7 +10,7 @@ from ..core import progress as core_progress
 from ..mesh import adaptive as mesh_adaptive
 from ..mesh import build as mesh_build
 from . import material as bump_material
-from . import sync, twin_plan
+from . import applied_scale, sync, twin_plan
 
 TWIN_SUFFIX = " · Displaced"
 # How the twin is shaded: 'MESH' with the displaced mesh's own normals, 'ANALYTIC' with the exact
@@ -22,6 +22,8 @@ TWIN_SUFFIX = " · Displaced"
 # a third of a uniform twin's memory; only the PATCH frame reads them): ``needs_control_points``.
 SHADINGS = ("MESH", "ANALYTIC")
 ANALYTIC_PREFIX = "AB Twin · "
+TWIN_KEY = sync.TWIN_KEY  # what a twin is recognised by (``sync.is_twin``)
+is_twin = sync.is_twin
 
 
 def needs_control_points(shading: str) -> bool:
@@ -38,11 +40,21 @@ def teapot_parameters(mesh) -> dict:
     raise ValueError(f"{mesh.name!r} is not a Bézier teapot made by Analytic Bump (Add › Mesh › Bézier Teapot)")
 
 
+def tag_untagged_twins() -> int:
+    """Tag (``TWIN_KEY``) every object that follows a teapot but has no tag (a file saved before
+    twins were tagged); returns how many."""
+    count = 0
+    for ob in bpy.data.objects:
+        if ob.analytic_bump.source is not None and TWIN_KEY not in ob and ob.library is None:
+            ob[TWIN_KEY] = True
+            count += 1
+    return count
+
+
 def is_orphan(ob) -> bool:
     """A displaced twin whose teapot was deleted: it keeps its AB Displace modifier and its
     material as they were (``animation.mute_orphaned_drivers``), with no settings to follow."""
-    return (ob is not None and ob.analytic_bump.source is None and ob.type == "MESH"
-            and ob.modifiers.get(sync.MODIFIER_NAME) is not None)
+    return ob is not None and ob.analytic_bump.source is None and ob.type == "MESH" and bool(ob.get(TWIN_KEY))
 
 
 def orphan_message(ob) -> str:
@@ -57,12 +69,13 @@ def find_twin(source):
 
 
 def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str = "MESH", new: bool = False,
-              resolution_mode: str = "UNIFORM", pixel_size: float = 1.0, scene=None, frames=None, progress=None):
+              resolution_mode: str = "UNIFORM", pixel_size: float = 1.0, scene=None, frames=None, progress=None,
+              twin=None):
     """Create (or update) ``source``'s displaced twin at ``resolution``; returns the object.
 
     A new twin is placed beside the source (``spacing`` times its width along world X) in the
-    source's collections; an existing twin keeps its place and gets a new mesh (``new``: always
-    add another twin, as the comparison does for its two).  ``shading``: see ``SHADINGS``.
+    source's collections; an existing twin (``twin``, else the first of ``source``'s) keeps its
+    place and gets a new mesh (``new``: always add another twin, as the comparison does for its two).  ``shading``: see ``SHADINGS``.
     ``resolution_mode`` 'ADAPTIVE' plans the mesh for the camera of ``scene`` (default: the
     context's) at its render size, within ``pixel_size`` pixels of p + h n (``twin_plan``; with
     ``frames``, the union of one plan per frame), instead of using ``resolution``.  A twin shaded
@@ -75,8 +88,14 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
         raise ValueError(f"resolution_mode must be one of {twin_plan.RESOLUTION_MODES}, not {resolution_mode!r}")
     if is_orphan(source):
         raise ValueError(orphan_message(source))
+    scaled = applied_scale.follow(source)  # Apply Scale on the teapot: the twin at its new size
+    if scaled:
+        raise ValueError(scaled)
     params = teapot_parameters(source.data)
-    twin = None if new else find_twin(source)
+    if twin is not None and twin.analytic_bump.source != source:
+        raise ValueError(f"{twin.name!r} is not a displaced twin of {source.name!r}")
+    if twin is None and not new:
+        twin = find_twin(source)
     if twin is None:
         placed = source.matrix_world.copy()
         placed.translation.x += spacing * max(source.dimensions.x, 1e-9)
@@ -103,6 +122,7 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
             coll.objects.link(twin)
         twin.matrix_world = placed
         twin.analytic_bump.source = source
+        twin[TWIN_KEY] = True
     else:
         twin_plan.replace_mesh(twin, mesh)
     if kept:  # in their slots, as they were
