@@ -151,6 +151,9 @@ class Plan:
     faces: int
     collapsed: tuple = field(default=())
     diagonals: np.ndarray | None = None  # (C,) +1 / -1 per cell (adaptive_topology); None: all +1
+    # The finished twin's screen error as verified (``verify``): {'p99_px', 'max_px', 'samples',
+    # 'refined_cells'}; None where it was not measured.
+    measured: dict | None = None
 
     def patch_rates(self) -> np.ndarray:
         """(K, 2) segments per patch edge at each patch's densest cell (cell rate x split)."""
@@ -163,7 +166,7 @@ class Plan:
         return {"min": int(r.min()), "median": float(np.median(r)), "max": int(r.max()),
                 "triangles": int(self.triangles), "visible_cells": int(self.visible.sum()),
                 "cells": int(len(self.rates)), "saturated_cells": int(self.saturated.sum()),
-                "tolerance_px": float(self.tolerance_px)}
+                "tolerance_px": float(self.tolerance_px), **measured_summary(self.measured)}
 
     def same_mesh(self, other: "Plan") -> bool:
         """Whether ``other`` gives the very same twin mesh: the same patches, cells, rates, edge
@@ -193,7 +196,8 @@ class Plan:
                 "bound_px": [float(x) for x in self.bound_px], "saturated": [bool(x) for x in self.saturated],
                 "tolerance_px": float(self.tolerance_px), "offscreen_scale": float(self.offscreen_scale),
                 "triangles": int(self.triangles), "vertices": int(self.vertices), "faces": int(self.faces),
-                "diagonals": None if self.diagonals is None else [int(x) for x in self.diagonals]}
+                "diagonals": None if self.diagonals is None else [int(x) for x in self.diagonals],
+                "measured": None if self.measured is None else dict(self.measured)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Plan":
@@ -210,7 +214,16 @@ class Plan:
                    saturated=np.array(d["saturated"], dtype=bool), tolerance_px=float(d["tolerance_px"]),
                    offscreen_scale=float(d["offscreen_scale"]), triangles=triangles, vertices=vertices, faces=faces,
                    collapsed=collapsed,
-                   diagonals=None if d.get("diagonals") is None else np.array(d["diagonals"], dtype=np.int64))
+                   diagonals=None if d.get("diagonals") is None else np.array(d["diagonals"], dtype=np.int64),
+                   measured=d.get("measured") if isinstance(d.get("measured"), dict) else None)
+
+
+def measured_summary(measured: dict | None) -> dict:
+    """The verified screen error as the panel and ``metrics.json``'s ``plan`` report it:
+    'p99_px', 'max_px' (None where not measured) and 'samples' (0)."""
+    m = measured or {}
+    return {"p99_px": m.get("p99_px"), "max_px": m.get("max_px"), "samples": int(m.get("samples", 0)),
+            "refined_cells": int(m.get("refined_cells", 0))}
 
 
 def collapsed_of(patches) -> tuple:
@@ -518,6 +531,165 @@ def projection_factors(camera: Camera, cam, direction, reach: float = 0.0):
     return c1, c2, cn
 
 
+# -- the measured plan ---------------------------------------------------------------------------
+
+# Samples per wavelength of the pattern (from its gradient and Hessian maxima) along a cell's
+# axes: the sampled maximum of a sine's second derivative at 6 per wavelength is at least
+# cos(pi / 6) = 0.87 of the true one.
+PER_WAVELENGTH = 4
+# Samples per cell edge: at least MEASURE_MIN (the patch's own curvature, bicubic), at most
+# MEASURE_MAX (131,072 samples over 512 cells); a pattern that needs more is not trusted to the
+# samples, and its cells keep the a-priori bound.
+MEASURE_MIN = 5
+MEASURE_MAX = 16
+# Finite-difference step (patch parameters) of the displaced surface's derivatives: rounding
+# costs 1e-16 |p^| / step^2 ~ 1e-8, truncation (k step)^2 / 12 ~ 5e-4 for a wave number k of
+# 100 per unit of u (L = 6 I Waves: 38).
+MEASURE_STEP = 2e-4
+# The candidate aspect ratios n_u : n_v of a cell (geometric, 1/16 to 16).
+RATIOS = 2.0 ** np.arange(-3.0, 3.01, 0.5)
+# Each cell's estimated largest error (a maximum over its samples and over the pattern's) is
+# aimed at AIM times the tolerance: the twin's measured p99 is what is calibrated, and at 1
+# it came out at 0.5 of the tolerance (p99 0.515 px at 1 px on the comparison's camera, 1920 x
+# 1080, Waves L = 6 I, 0.02; 3: 0.90 px, max 1.40).
+AIM = 3.0
+
+
+def _wavelengths_per_unit(settings: height.HeightSettings) -> tuple:
+    """(waves per unit of u, per unit of v) of the pattern: its wave number k ~ |h''| / |h'| in
+    pattern space (a sine's exactly), through L's columns."""
+    b = pattern_bounds(settings)
+    k_x = b["xx"] / b["x"] if b["x"] > 0 else 0.0
+    k_y = b["yy"] / b["y"] if b["y"] > 0 else 0.0
+    k = max(k_x, k_y, (b["xy"] / max(b["x"], b["y"])) if max(b["x"], b["y"]) > 0 else 0.0)
+    m00, m01, m10, m11 = (float(x) for x in settings.matrix)
+    return k * math.hypot(m00, m10) / (2 * math.pi), k * math.hypot(m01, m11) / (2 * math.pi)
+
+
+def measure_density(settings: height.HeightSettings, split: int) -> tuple:
+    """(samples per cell edge, trusted): PER_WAVELENGTH samples per wavelength of the pattern
+    along the cell's finer axis, within [MEASURE_MIN, MEASURE_MAX]; not trusted where more were
+    needed (features finer than the samples)."""
+    if float(settings.amplitude) == 0.0:
+        return MEASURE_MIN, True
+    wu, wv = _wavelengths_per_unit(settings)
+    need = int(math.ceil(PER_WAVELENGTH * max(wu, wv) / split))
+    return int(min(max(need, MEASURE_MIN), MEASURE_MAX)), need <= MEASURE_MAX
+
+
+def _settings_key(settings: height.HeightSettings):
+    import dataclasses
+    d = dataclasses.asdict(settings)
+    return repr(sorted((k, repr(v)) for k, v in d.items()))
+
+
+_MEASURE_CACHE: dict = {}
+
+
+def measured_samples(settings: height.HeightSettings, patches, split: int, size: float, n: int) -> dict:
+    """The displaced surface p^ = p + h n (object space, teapot of size 1, h / size) at n x n
+    interior points of every cell, with its first and second derivatives in patch parameters
+    (central differences of p^ itself at MEASURE_STEP), and the undisplaced p's own (exact), n,
+    and h: what the measured plan projects for each camera.  Cached per settings (the last 4)."""
+    key = (_settings_key(settings), tuple(int(k) for k in patches), int(split), float(size), int(n))
+    hit = _MEASURE_CACHE.get(key)
+    if hit is not None:
+        return hit
+    k, u, v = cell_points(patches, split, (np.arange(n) + 0.5) / n)
+    pole = np.array([teapot.pole_axis(i) for i in range(32)])
+    step = MEASURE_STEP
+    scale = 1.0 / float(size)
+
+    def displaced(du, dv):
+        uu, vv = u + du * step, v + dv * step
+        d = teapot.evaluate_patch_points(k, uu, vv)
+        h = height.evaluate(settings, np.stack([uu, vv], axis=-1), pole[k])[0] * scale
+        return d, d["position"] + h[:, None] * d["normal"], h
+
+    centre, c, h = displaced(0, 0)
+    e, w, nn, s = (displaced(*o)[1] for o in ((1, 0), (-1, 0), (0, 1), (0, -1)))
+    ne, nw, se, sw = (displaced(*o)[1] for o in ((1, 1), (-1, 1), (1, -1), (-1, -1)))
+    out = {"p": c, "pu": (e - w) / (2 * step), "pv": (nn - s) / (2 * step),
+           "puu": (e - 2 * c + w) / step ** 2, "pvv": (nn - 2 * c + s) / step ** 2,
+           "puv": (ne - nw - se + sw) / (4 * step * step),
+           "g": centre["position"], "gu": centre["dp_du"], "gv": centre["dp_dv"], "guu": centre["d2p_du2"],
+           "guv": centre["d2p_dudv"], "gvv": centre["d2p_dv2"], "n": centre["normal"], "h": h}
+    out = {key_: np.ascontiguousarray(a) for key_, a in out.items()}
+    for a in out.values():
+        a.setflags(write=False)
+    if len(_MEASURE_CACHE) >= 4:
+        _MEASURE_CACHE.pop(next(iter(_MEASURE_CACHE)))
+    _MEASURE_CACHE[key] = out
+    return out
+
+
+def screen_hessians(camera: Camera, T: np.ndarray, offset: np.ndarray, p, pu, pv, puu, puv, pvv):
+    """Screen position (x, y pixels) and its second derivatives X_uu, X_uv, X_vv ((N, 2) each)
+    of object-space points ``p`` and derivatives, with object-to-camera ``T`` (3 x 3) and
+    ``offset``; and the depth.  Perspective: xi = x / w (w = -z the depth) has
+    xi_a = (x_a - xi w_a) / w and xi_ab = (x_ab - xi w_ab - xi_a w_b - xi_b w_a) / w."""
+    c = p @ T.T + offset
+    cu, cv, cuu, cuv, cvv = (a @ T.T for a in (pu, pv, puu, puv, pvv))
+    if camera.kind == "ORTHO":
+        s = camera.ortho_px_per_unit
+        X = s * c[:, :2]
+        return X, s * cuu[:, :2], s * cuv[:, :2], s * cvv[:, :2], -c[:, 2]
+    f = camera.focal_px
+    w = np.maximum(-c[:, 2], 1e-12)[:, None]
+    wu, wv, wuu, wuv, wvv = (-a[:, 2:3] for a in (cu, cv, cuu, cuv, cvv))
+    xi = c[:, :2] / w
+    xu = (cu[:, :2] - xi * wu) / w
+    xv = (cv[:, :2] - xi * wv) / w
+    xuu = (cuu[:, :2] - xi * wuu - 2 * xu * wu) / w
+    xvv = (cvv[:, :2] - xi * wvv - 2 * xv * wv) / w
+    xuv = (cuv[:, :2] - xi * wuv - xu * wv - xv * wu) / w
+    return f * xi, f * xuu, f * xuv, f * xvv, w[:, 0]
+
+
+def _ratio_errors(Xuu, Xuv, Xvv, cells: int, mask):
+    """Per cell, aspect ratio (RATIOS) and diagonal (+1, -1): split^2 t^2 times the largest
+    midpoint error over the cell's masked samples of a triangle with n_u = t sqrt(r),
+    n_v = t / sqrt(r): 1/8 max(|X_uu| / r, |X_vv| r, |X_uu / r +- 2 X_uv + X_vv r|) (the
+    interpolation error of a quadratic on a right triangle peaks at an edge's midpoint), the
+    squared norms expanded in the samples' dot products (one pass per ratio, no vectors).
+    (cells, ratios, 2)."""
+    def dot(a, b):
+        return np.where(mask, a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1], 0.0).reshape(cells, -1)
+
+    aa, bb, cc, ab, ac, bc = (dot(Xuu, Xuu), dot(Xuv, Xuv), dot(Xvv, Xvv), dot(Xuu, Xuv), dot(Xuu, Xvv),
+                              dot(Xuv, Xvv))
+    out = np.empty((cells, len(RATIOS), 2))
+    for i, r in enumerate(RATIOS):
+        axes = np.maximum(aa / (r * r), cc * (r * r))
+        even = aa / (r * r) + 4 * bb + cc * r * r + 2 * ac
+        odd = 4 * ab / r + 4 * bc * r
+        out[:, i, 0] = np.maximum(axes, even + odd).max(axis=1)
+        out[:, i, 1] = np.maximum(axes, even - odd).max(axis=1)
+    return np.sqrt(np.maximum(out, 0.0)) / 8.0
+
+
+def _measured_rates(e, tol, split, max_rate):
+    """From ``_ratio_errors`` ``e`` (cells, ratios, 2): per cell the integer rates of the
+    fewest triangles whose estimated error is ``tol``, their diagonal and estimated error."""
+    tol = np.broadcast_to(np.maximum(np.asarray(tol, dtype=np.float64), 1e-30), (len(e),))
+    t2 = e / (split * split * tol[:, None, None])  # n_u n_v = t^2 for each ratio and diagonal
+    flat = t2.reshape(len(e), -1)
+    best = flat.argmin(axis=1)
+    ri, di = np.divmod(best, 2)
+    t = np.sqrt(flat[np.arange(len(e)), best])
+    r = RATIOS[ri]
+    rates = np.stack([t * np.sqrt(r), t / np.sqrt(r)], axis=1)
+    rates = np.clip(np.ceil(rates - 1e-9), adaptive_topology.MIN_RATE, max_rate).astype(np.int64)
+    diag = np.where(di == 0, 1, -1).astype(np.int64)
+    # the estimate at the integer rates, along the chosen ratio's nearest entry
+    ru, rv = rates[:, 0].astype(np.float64), rates[:, 1].astype(np.float64)
+    tt = np.sqrt(ru * rv)
+    rr = ru / rv
+    near = np.abs(np.log(RATIOS)[None, :] - np.log(rr)[:, None]).argmin(axis=1)
+    est = e[np.arange(len(e)), near, di] / (split * split * tt * tt)
+    return rates, diag, est
+
+
 def _solve(A_uu, A_uv, A_vv, tol):
     """Smallest n_u n_v (real) with 1/8 (A_uu/n_u^2 + 2 A_uv/(n_u n_v) + A_vv/n_v^2) <= tol:
     n_u : n_v = sqrt(A_uu) : sqrt(A_vv) minimises the product."""
@@ -553,7 +725,8 @@ def _rates(A, cap, tol, max_rate):
 
 def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, size: float = 1.0,
          tolerance_px: float = 1.0, patches=None, offscreen_scale: float = OFFSCREEN_SCALE,
-         max_rate: int = MAX_RATE, max_triangles: int = MAX_TRIANGLES, split: int = SPLIT) -> Plan:
+         max_rate: int = MAX_RATE, max_triangles: int = MAX_TRIANGLES, split: int = SPLIT,
+         measure: bool = False, verify_triangles: int = 0) -> Plan:
     """Rates for the twin of a teapot of ``size`` with ``object_matrix`` (object to world) seen
     by ``camera``, so that its triangles stay within ``tolerance_px`` of p + h n on screen."""
     tol = float(tolerance_px)
@@ -658,6 +831,19 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     turn = hmax * (s["nu"] + s["nv"]) / (adaptive_topology.MIN_RATE * split)
     vis_cap = SAMPLE_MARGIN * np.where(in_frame, h_range * cn + c1 * sigma * turn, 0.0).max(axis=1)
     rates_v, bound_v = _rates(vis_A, vis_cap, tol, max_rate)
+    diag = diagonals(settings, rates_v)
+    if measure:
+        # What the displaced surface adds to the undisplaced one's second derivatives on screen,
+        # apart from the pattern's own curvature along n: the first-order terms h_a n_b, h n_ab
+        # and the displaced tangents' perspective term, bounded per sample as above.
+        extra = [SAMPLE_MARGIN * np.where(in_frame, c1 * sigma * (R - g) + c2 * sigma * sigma * (x * y - gx * gy),
+                                          0.0).max(axis=1)
+                 for R, g, x, y, gx, gy in ((Ruu, s["puu"], Pu, Pu, s["pu"], s["pu"]),
+                                            (Ruv, s["puv"], Pu, Pv, s["pu"], s["pv"]),
+                                            (Rvv, s["pvv"], Pv, Pv, s["pv"], s["pv"]))]
+        along_n = SAMPLE_MARGIN * np.where(in_frame, cn, 0.0).max(axis=1)
+        rates_v, bound_v, diag = _measured_plan(settings, camera, patches, split, size, lin, M, tol, max_rate,
+                                                vis_cap, extra, along_n, rates_v, bound_v, diag)
     # Every patch: the distance-based bound over all samples at the off-screen tolerance.
     off_A = (A(c1_off, 0.0, c1_off * sigma, everywhere, False), A(c1_off, 0.0, c1_off * sigma, everywhere, True))
     off_cap = SAMPLE_MARGIN * (c1_off * sigma * (h_range + turn)).max(axis=1)
@@ -671,8 +857,125 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     (gu, guv, gv), (fu, fuv, fv) = vis_A
     vis_bound = np.minimum(_bound(fu, fuv, fv, ru, rv), _bound(gu, guv, gv, ru, rv) + vis_cap)
     bound = np.where(visible, vis_bound, bound)
+    if measure:
+        bound = np.where(visible, bound_v, bound)
+        out = _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles, diag)
+        if verify_triangles:
+            out = verify(out, settings, camera, M, size, verify_triangles, max_rate=max_rate,
+                         max_triangles=max_triangles)
+        return out
     return _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles,
                    diagonals(settings, rates))
+
+
+def pattern_curvature_along(settings: height.HeightSettings, size: float = 1.0) -> dict:
+    """Per aspect ratio r (RATIOS) the largest |h_ee| over the pattern's Hessian samples
+    (``pattern_bounds``' 'hessian', with PATTERN_MARGIN) along a triangle's three edges
+    e_u = (1 / sqrt r, 0), e_v = (0, sqrt r), e_d = (1 / sqrt r, +-sqrt r) in patch parameters
+    (a cell of rates (t sqrt r, t / sqrt r) has edges e / (split t)); h's Hessian in (u, v) is
+    L^T (Hessian of d~) L, times amplitude / size.  Keys 'u', 'v', '+', '-': arrays over RATIOS."""
+    hxx, hxy, hyy = pattern_bounds(settings)["hessian"]
+    amp = abs(float(settings.amplitude)) / float(size) * PATTERN_MARGIN
+    m00, m01, m10, m11 = (float(x) for x in settings.matrix)
+    huu = m00 * m00 * hxx + 2 * m00 * m10 * hxy + m10 * m10 * hyy
+    huv = m00 * m01 * hxx + (m00 * m11 + m10 * m01) * hxy + m10 * m11 * hyy
+    hvv = m01 * m01 * hxx + 2 * m01 * m11 * hxy + m11 * m11 * hyy
+    out = {key: np.zeros(len(RATIOS)) for key in ("u", "v", "+", "-")}
+    if not len(hxx):
+        return out
+    for i, r in enumerate(RATIOS):
+        out["u"][i] = np.abs(huu).max() / r
+        out["v"][i] = np.abs(hvv).max() * r
+        out["+"][i] = np.abs(huu / r + 2 * huv + hvv * r).max()
+        out["-"][i] = np.abs(huu / r - 2 * huv + hvv * r).max()
+    return {key: amp * a for key, a in out.items()}
+
+
+def _measured_plan(settings, camera, patches, split, size, lin, M, tol, max_rate, vis_cap, extra, along_n,
+                   rates_v, bound_v, diag_v):
+    """The visible cells' rates from the estimated error per triangle edge: the undisplaced
+    surface's screen second derivatives measured at ``measured_samples``' points
+    (``screen_hessians``: exact, per sample, as vectors), plus the pattern's curvature along
+    each edge (``pattern_curvature_along``) foreshortened by ``along_n`` (the cell's largest
+    |D pi T n|), plus the ``extra`` first-order terms (bounded); per cell the fewest triangles
+    within the tolerance, and the cheaper of that and leaving the pattern to the shading (the
+    undisplaced surface within the tolerance less ``vis_cap``), or the a-priori ``rates_v``
+    where they are cheaper still.  (rates, estimated error px, diagonals)."""
+    m = measured_samples(settings, patches, split, size, MEASURE_MIN)
+    W = camera.world_to_camera
+    T = W[:3, :3] @ lin
+    offset = W[:3, :3] @ M[:3, 3] + W[:3, 3]
+    C = len(rates_v)
+    n = MEASURE_MIN
+    X, Guu, Guv, Gvv, depth = screen_hessians(camera, T, offset, m["g"], m["gu"], m["gv"], m["guu"], m["guv"],
+                                              m["gvv"])
+    grid = X.reshape(C, n, n, 2)
+    spacing = np.maximum(np.linalg.norm(np.diff(grid, axis=1), axis=-1).max(axis=(1, 2)),
+                         np.linalg.norm(np.diff(grid, axis=2), axis=-1).max(axis=(1, 2)))
+    spacing = np.repeat(np.where(np.isfinite(spacing), spacing, 0.0), n * n)
+    near = max(float(camera.clip_start), 1e-9)
+    shifted = X + np.array([camera.width / 2 - camera.shift_px[0], camera.height / 2 - camera.shift_px[1]])
+    in_frame = ((depth > near) & (shifted[:, 0] > -spacing) & (shifted[:, 0] < camera.width + spacing)
+                & (shifted[:, 1] > -spacing) & (shifted[:, 1] < camera.height + spacing))
+    geo = _ratio_errors(Guu, Guv, Gvv, C, in_frame) * SAMPLE_MARGIN  # (C, ratios, 2), 1/8 included
+    # The pattern and the first-order terms along each edge, per cell (edges as in _ratio_errors).
+    curv = pattern_curvature_along(settings, size)
+    xu, xuv, xv = extra
+    r = RATIOS[None, :]
+    ext_u = xu[:, None] / r
+    ext_v = xv[:, None] * r
+    ext_d = xu[:, None] / r + 2 * xuv[:, None] + xv[:, None] * r
+    an = along_n[:, None]
+    axes = np.maximum(ext_u + an * curv["u"], ext_v + an * curv["v"])
+    full = geo + np.stack([np.maximum(axes, ext_d + an * curv["+"]), np.maximum(axes, ext_d + an * curv["-"])],
+                          axis=-1) / 8.0
+    r_f, d_f, est_f = _measured_rates(full, AIM * tol, split, max_rate)
+    options = [(r_f, est_f, d_f)]
+    slack = tol - vis_cap
+    if (slack > 0).any():
+        r_g, d_g, est_g = _measured_rates(geo, np.maximum(slack, 1e-9), split, max_rate)
+        r_g = np.where((slack > 0)[:, None], r_g, 10 ** 9)  # never picked where no slack is left
+        options.append((r_g, est_g + vis_cap, d_g))
+    options.append((rates_v, bound_v, diag_v))
+    cost = np.stack([o[0][:, 0].astype(np.float64) * o[0][:, 1] for o in options])
+    pick = cost.argmin(axis=0)
+    rates = np.choose(pick[:, None], [o[0] for o in options])
+    est = np.choose(pick, [o[1] for o in options])
+    diag = np.choose(pick, [o[2] for o in options])
+    return rates, est, diag
+
+
+def verify(plan_: Plan, settings: height.HeightSettings, camera: Camera, object_matrix=None, size: float = 1.0,
+           triangles: int = 4096, seed: int = 0, max_rate: int = MAX_RATE, max_triangles: int = MAX_TRIANGLES) -> Plan:
+    """Measure the twin ``plan_`` builds (``twin_error.sampled_errors``: ``triangles`` of its
+    triangles, seeded, against the exact p + h n on screen), refine once the visible cells whose
+    measured maximum exceeds the tolerance (their rates times sqrt(max / tolerance): the error
+    falls as the square of the triangles' width), and measure again where any were; the plan
+    returned carries what was measured last (``Plan.measured``)."""
+    from . import twin_error
+
+    M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
+
+    def measure(p):
+        e, patch, uv = twin_error.sampled_errors(settings, camera, p.topology(), p.patches, M, size, triangles, seed,
+                                                  p.split)
+        return e, twin_error.cell_maxima(e, patch, uv, p.patches, p.split)
+
+    e, worst = measure(plan_)
+    over = plan_.visible & (worst > plan_.tolerance_px)
+    refined = plan_
+    if over.any():
+        factor = np.sqrt(np.maximum(worst / plan_.tolerance_px, 1.0))
+        rates = np.where(over[:, None], np.ceil(plan_.rates * factor[:, None] - 1e-9), plan_.rates)
+        cap = max(adaptive_topology.MIN_RATE, int(max_rate) // plan_.split)
+        rates = np.clip(rates, adaptive_topology.MIN_RATE, cap).astype(np.int64)
+        refined = _finish(plan_.patches, plan_.split, rates, plan_.visible, np.maximum(plan_.bound_px, worst),
+                          plan_.saturated, plan_.tolerance_px, plan_.offscreen_scale, max_triangles, plan_.diagonals)
+        e, _ = measure(refined)
+    refined.measured = {"p99_px": float(np.percentile(e, 99)) if len(e) else 0.0,
+                        "max_px": float(e.max()) if len(e) else 0.0, "samples": int(len(e)),
+                        "refined_cells": int(over.sum())}
+    return refined
 
 
 def _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles,

@@ -111,3 +111,54 @@ def cell_maxima(errors, patch, uv, patch_ids, split: int) -> np.ndarray:
     out = np.zeros(len(where) * split * split)
     np.maximum.at(out, (position * split + j) * split + i, np.asarray(errors, dtype=np.float64))
     return out
+
+
+# The verification's barycentric points: the centroid and the edge midpoints (where linear
+# interpolation of a quadratic errs most).
+VERIFY_BARYCENTRIC = BARYCENTRIC[:4]
+
+
+def sampled_errors(settings, camera, topo, patch_ids, object_matrix=None, size: float = 1.0,
+                   triangles_: int = 4096, seed: int = 0, split: int = 0):
+    """``screen_errors(..., where=True)`` of an all-triangle twin at ``VERIFY_BARYCENTRIC`` in a
+    seeded random subset of about ``triangles_`` of its triangles (with ``split``, as many from
+    each of the ``split`` x ``split`` cells of every patch), evaluating only their vertices (the
+    adaptive twin's verification: a fixed budget whatever the twin's size).  Returns (errors,
+    patch id, uv) of the visible samples."""
+    M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
+    patch_ids = np.asarray(patch_ids)
+    tri = triangles(topo)
+    if len(tri) > triangles_ and split:
+        # Stratified by cell: as many triangles from each cell (a cell mostly out of view
+        # still gets its share), the same seeded choice for the same twin.
+        centre = topo.vertex_uv[tri].mean(axis=1)
+        cell = ((topo.vertex_patch[tri[:, 0]] * split + np.minimum((centre[:, 1] * split).astype(np.int64), split - 1))
+                * split + np.minimum((centre[:, 0] * split).astype(np.int64), split - 1))
+        order = np.lexsort((np.random.default_rng(seed).random(len(tri)), cell))
+        cell = cell[order]
+        start = np.searchsorted(cell, cell, side="left")
+        per_cell = max(1, triangles_ // max(1, len(np.unique(cell))))
+        tri = tri[order[np.arange(len(cell)) - start < per_cell]]
+    elif len(tri) > triangles_:
+        tri = tri[np.random.default_rng(seed).choice(len(tri), triangles_, replace=False)]
+    used, local = np.unique(tri, return_inverse=True)
+    local = local.reshape(tri.shape)
+    vpatch = patch_ids[topo.vertex_patch[used]]
+    vuv = topo.vertex_uv[used]
+    vert_p = _surface(settings, vpatch, vuv, size)[0]
+    k = len(VERIFY_BARYCENTRIC)
+    uv = np.einsum("wk,tkx->wtx", VERIFY_BARYCENTRIC, vuv[local]).reshape(-1, 2)
+    mesh_p = np.einsum("wk,tkx->wtx", VERIFY_BARYCENTRIC, vert_p[local]).reshape(-1, 3)
+    patch = np.tile(vpatch[local[:, 0]], k)
+    order = np.argsort(patch, kind="stable")  # runs of one patch: the fast evaluation path
+    uv, mesh_p, patch = uv[order], mesh_p[order], patch[order]
+    exact, d, h, hu, hv = _surface(settings, patch, uv, size)
+    normal = bump.transform_normal(M, bump.displaced_normal(d, h, hu, hv))
+    world_e = exact @ M[:3, :3].T + M[:3, 3]
+    world_m = mesh_p @ M[:3, :3].T + M[:3, 3]
+    xe, ye, de = camera.project(world_e)
+    xm, ym, _ = camera.project(world_m)
+    to_cam = -camera.view_direction() if camera.kind == "ORTHO" else camera.position() - world_e
+    facing = np.einsum("ti,ti->t", normal, np.broadcast_to(to_cam, normal.shape)) > 0
+    keep = facing & (de > camera.clip_start) & (xe >= 0) & (xe <= camera.width) & (ye >= 0) & (ye <= camera.height)
+    return np.hypot(xe - xm, ye - ym)[keep], patch[keep], uv[keep]
