@@ -93,8 +93,11 @@ def plan_for(source, matrix_world, scene, pixel_size: float = 1.0, frames=None, 
     now = planner_camera(scene), sync.height_settings(source)  # their messages before any frame changes
 
     def one(camera, settings):
+        # Planned to the tolerance from the measured error, and the twin's triangles then verified
+        # on screen (a fixed, seeded sample; the cells over the tolerance refined once).
         return planner.plan(settings, camera, np.array(matrix_world() if callable(matrix_world) else matrix_world),
-                            params["size"], tolerance_px=pixel_size, patches=ids)
+                            params["size"], tolerance_px=pixel_size, patches=ids, measure=True,
+                            verify_triangles=planner.VERIFY_TRIANGLES)
 
     if frames is None:
         return one(*now)
@@ -246,6 +249,15 @@ def replace_mesh(ob, mesh) -> None:
         name = old.name
         bpy.data.meshes.remove(old)
         mesh.name = name
+
+
+def measured(twin) -> dict | None:
+    """What the adaptive twin's plan measured of its triangles on screen: {'tolerance_px',
+    'p99_px', 'max_px', 'samples'} (``metrics.json``'s ``plan``), or None for a uniform twin."""
+    s = summary(twin)
+    if s is None:
+        return None
+    return {key: s[key] for key in ("tolerance_px", "p99_px", "max_px", "samples")}
 
 
 def summary(twin) -> dict | None:

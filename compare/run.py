@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass, field
 import bpy
 import numpy as np
 
+from ..bump import twin_plan
 from ..core import fold, height, normal_error, seams
 from ..studio import engines, stage
 from . import poster, report as metrics_report, scene as compare_scene, views
@@ -155,6 +156,8 @@ def stages(options: Options):
         entry = metrics["methods"][method]
         entry.update(measured["methods"][method])
         entry["triangles"] = triangle_count(ob, depsgraph)
+        if method == "twin_adaptive" and twin_plan.measured(ob) is not None:
+            entry["plan"] = twin_plan.measured(ob)  # the planner's own measurement of the twin on screen
 
     yield (0.9, "writing error.png")
     columns = _columns(scene, camera, objects)

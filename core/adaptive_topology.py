@@ -290,7 +290,15 @@ def _strip(m: int, n: int, ring_first: bool, collapsed: bool):
     mid_a, mid_b = _strip_midpoints(m, n)
     tie = np.concatenate([np.full(m, int(ring_first)), np.full(n - 2, int(not ring_first))])
     mids = np.concatenate([mid_a, mid_b])
-    events = np.lexsort((tie, mids))
+    # Where the rows do not line up, every step of the zip leans the way of the cell's diagonal
+    # (the boundary's steps a third of a segment earlier, or later where the ring goes first):
+    # a zip by midpoints alone leans either way, and a triangle leaning across the pattern's
+    # crests errs like the other diagonal (up to 2.8 times the cell's estimate in the close-up).
+    # Tied midpoints (the quads) keep their exact values.
+    untied = ~np.isin(mid_a, mid_b)
+    lean = np.concatenate([np.where(untied, (1.0 if ring_first else -1.0) / (2.0 * max(m, n)), 0.0),
+                           np.zeros(n - 2)])
+    events = np.lexsort((tie, mids + lean))
     is_a = events < m
     i_before = np.cumsum(is_a) - is_a  # A steps taken before each event
     j_before = np.cumsum(~is_a) - (~is_a)

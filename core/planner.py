@@ -86,6 +86,9 @@ DIAGONAL_STRIDE = 4
 # A cell takes diagonal -1 only when it bends this much less along it (else Blender's default).
 DIAGONAL_GAIN = 0.9
 MAX_RATE = 512  # = mesh.build.MAX_RESOLUTION
+# Triangles of the built twin measured on screen by ``verify`` (as many from each visible cell):
+# 4,096 triangles at 4 points each.
+VERIFY_TRIANGLES = 4096
 MAX_TRIANGLES = 8_000_000  # default cap on the whole twin (about 0.5 GiB in Blender)
 FRONT_MARGIN = 0.25  # radians added to the displaced normal's tilt bound (the samples' spacing)
 
@@ -549,10 +552,11 @@ MEASURE_STEP = 2e-4
 # The candidate aspect ratios n_u : n_v of a cell (geometric, 1/16 to 16).
 RATIOS = 2.0 ** np.arange(-3.0, 3.01, 0.5)
 # Each cell's estimated largest error (a maximum over its samples and over the pattern's) is
-# aimed at AIM times the tolerance: the twin's measured p99 is what is calibrated, and at 1
-# it came out at 0.5 of the tolerance (p99 0.515 px at 1 px on the comparison's camera, 1920 x
-# 1080, Waves L = 6 I, 0.02; 3: 0.90 px, max 1.40).
-AIM = 3.0
+# aimed at AIM times the tolerance: what is calibrated is the twin's measured p99 (within the
+# tolerance) and max (about twice it).  Measured (1920 x 1080, Waves L = 6 I, 0.02, at 0.5, 1
+# and 2 px): 1.6 put the p99 at 0.47-0.97 of the tolerance on the comparison's camera, a
+# close-up and a 12-unit view, the max at 0.73-2.3; 2 had the close-up's p99 at 1.11, 3 at 1.48.
+AIM = 1.6
 
 
 def _wavelengths_per_unit(settings: height.HeightSettings) -> tuple:
@@ -848,7 +852,10 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     off_A = (A(c1_off, 0.0, c1_off * sigma, everywhere, False), A(c1_off, 0.0, c1_off * sigma, everywhere, True))
     off_cap = SAMPLE_MARGIN * (c1_off * sigma * (h_range + turn)).max(axis=1)
     rates_o, bound_o = _rates(off_A, off_cap, tol * offscreen_scale, max_rate)
-    rates = np.where(visible[:, None], np.maximum(rates_v, rates_o), rates_o)
+    # Visible cells: at least the off-screen rates (a-priori) where planned by the bound; the
+    # measured plan's own where measured (the bound at 4x the tolerance is looser than the
+    # measurement at 1x where the depth range is large: the close-up's 367,542 against ... triangles).
+    rates = np.where(visible[:, None], rates_v if measure else np.maximum(rates_v, rates_o), rates_o)
     bound = np.where(visible, bound_v, bound_o)
     saturated = np.where(visible, _rates(vis_A, vis_cap, tol, 10 ** 9)[0].max(axis=1) > max_rate,
                          _rates(off_A, off_cap, tol * offscreen_scale, 10 ** 9)[0].max(axis=1) > max_rate)
@@ -958,7 +965,7 @@ def verify(plan_: Plan, settings: height.HeightSettings, camera: Camera, object_
 
     def measure(p):
         e, patch, uv = twin_error.sampled_errors(settings, camera, p.topology(), p.patches, M, size, triangles, seed,
-                                                  p.split)
+                                                  p.split, p.visible)
         return e, twin_error.cell_maxima(e, patch, uv, p.patches, p.split)
 
     e, worst = measure(plan_)
@@ -1007,8 +1014,15 @@ def union(plans, max_triangles: int = MAX_TRIANGLES) -> Plan:
     visible = np.any([p.visible for p in plans], axis=0)
     bound = np.max([p.bound_px for p in plans], axis=0)
     saturated = np.any([p.saturated for p in plans], axis=0)
-    return _finish(first.patches, first.split, rates, visible, bound, saturated, first.tolerance_px,
-                   first.offscreen_scale, max_triangles, first.diagonals)  # one pattern: the first's choice
+    out = _finish(first.patches, first.split, rates, visible, bound, saturated, first.tolerance_px,
+                  first.offscreen_scale, max_triangles, first.diagonals)  # one pattern: the first's choice
+    measured = [p.measured for p in plans if p.measured is not None]
+    if len(measured) == len(plans):
+        # Each frame's twin as verified; the union's is finer in every cell, so these are its worst.
+        out.measured = {"p99_px": max(m["p99_px"] for m in measured), "max_px": max(m["max_px"] for m in measured),
+                        "samples": sum(int(m["samples"]) for m in measured),
+                        "refined_cells": sum(int(m.get("refined_cells", 0)) for m in measured)}
+    return out
 
 
 def from_cell_rates(rates, split: int, patches=None, visible=None, max_triangles: int = MAX_TRIANGLES,

@@ -119,10 +119,11 @@ VERIFY_BARYCENTRIC = BARYCENTRIC[:4]
 
 
 def sampled_errors(settings, camera, topo, patch_ids, object_matrix=None, size: float = 1.0,
-                   triangles_: int = 4096, seed: int = 0, split: int = 0):
+                   triangles_: int = 4096, seed: int = 0, split: int = 0, cells=None):
     """``screen_errors(..., where=True)`` of an all-triangle twin at ``VERIFY_BARYCENTRIC`` in a
     seeded random subset of about ``triangles_`` of its triangles (with ``split``, as many from
-    each of the ``split`` x ``split`` cells of every patch), evaluating only their vertices (the
+    each of the ``split`` x ``split`` cells of every patch, only from ``cells`` (a mask over them)
+    where given), evaluating only their vertices (the
     adaptive twin's verification: a fixed budget whatever the twin's size).  Returns (errors,
     patch id, uv) of the visible samples."""
     M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
@@ -135,6 +136,8 @@ def sampled_errors(settings, camera, topo, patch_ids, object_matrix=None, size: 
         cell = ((topo.vertex_patch[tri[:, 0]] * split + np.minimum((centre[:, 1] * split).astype(np.int64), split - 1))
                 * split + np.minimum((centre[:, 0] * split).astype(np.int64), split - 1))
         order = np.lexsort((np.random.default_rng(seed).random(len(tri)), cell))
+        if cells is not None:
+            order = order[np.asarray(cells, dtype=bool)[cell[order]]]
         cell = cell[order]
         start = np.searchsorted(cell, cell, side="left")
         per_cell = max(1, triangles_ // max(1, len(np.unique(cell))))

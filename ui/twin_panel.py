@@ -47,6 +47,8 @@ def summary_lines(s: dict, changes=()) -> list[str]:
              f"Triangles: {s['triangles']:,}",
              f"Cells in view: {s['visible_cells']} of {s['cells']}"
              + (f", {s['saturated_cells']} at the rate cap" if s["saturated_cells"] else "")]
+    if s.get("p99_px") is not None:
+        lines.append(f"Measured on screen: p99 {s['p99_px']:.2f} px, max {s['max_px']:.2f} px ({s['samples']:,} samples)")
     if changes:
         lines += [OUT_OF_DATE, *changes]
     return lines

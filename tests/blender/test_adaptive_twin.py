@@ -289,10 +289,12 @@ def test_building_a_twin_reports_its_progress(clean_scene, ab):
     """make_twin (Add Displaced Twin shows it on the cursor): planning over frames first, then
     the mesh build's steps and blocks, then the sync; non-decreasing to exactly 1."""
     add_camera(clean_scene)
-    ob, twin = adaptive_twin(pattern="WAVES", amplitude=0.02, pixel_size=0.5)
+    # 0.1 px: the plan to the tolerance needs two blocks of vertices there (6,826 vertices at 0.5
+    # px, 16,150 at 0.15 on 5.2).
+    ob, twin = adaptive_twin(pattern="WAVES", amplitude=0.02, pixel_size=0.1)
     for kw in (dict(resolution_mode="UNIFORM", resolution=40), dict(resolution_mode="ADAPTIVE", frames=range(1, 4))):
         reported = []
-        ab.twin.make_twin(ob, shading="MESH", scene=clean_scene, pixel_size=0.5, progress=reported.append, **kw)
+        ab.twin.make_twin(ob, shading="MESH", scene=clean_scene, pixel_size=0.1, progress=reported.append, **kw)
         assert reported[-1] == 1.0 and len(reported) > 6, reported
         assert all(0.0 < a <= b <= 1.0 for a, b in zip(reported, reported[1:])), reported
         assert any(0.0 < f < 0.95 * ab.build.UNIFORM_STEP_ENDS[0] for f in reported), reported  # during the evaluation
@@ -302,7 +304,7 @@ def test_building_a_twin_reports_its_progress(clean_scene, ab):
     # The adaptive mesh's own steps: its topology arrays, its evaluation block by block, the writes.
     plan = ab.adaptive.stored_plan(twin.data)
     vertices = plan.topology().vertex_count
-    assert vertices > ab.build.BLOCK_POINTS, vertices  # two blocks (26,397 vertices on 5.2)
+    assert vertices > ab.build.BLOCK_POINTS, vertices  # two blocks
     reported = []
     parts = ab.twin.teapot_parameters(ob.data)["parts"]
     bpy.data.meshes.remove(ab.adaptive.adaptive_mesh(plan, parts, progress=reported.append))
@@ -474,7 +476,9 @@ def test_frame_range_plans_each_frames_own_settings(clean_scene, ab):
     clean_scene.frame_set(1)
     first = ab.twin_plan.replan(twin, clean_scene)
     union = ab.twin_plan.replan(twin, clean_scene, frames=range(1, 4))
-    assert last.triangles > 5 * first.triangles, (first.triangles, last.triangles)
+    # Planned to the tolerance, frame 1 has the minimum rates (4,056 triangles on 5.2) and frame 3
+    # 12,739 (the a-priori bound had 5,707 against 63,855).
+    assert last.triangles > 2 * first.triangles, (first.triangles, last.triangles)
     assert (union.rates >= np.maximum(first.rates, last.rates)).all()
     assert clean_scene.frame_current == 1 and s.amplitude == pytest.approx(0.002)  # restored
 

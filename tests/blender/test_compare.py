@@ -48,6 +48,10 @@ def test_files_and_metric_keys(comparison):
     assert saved["methods"]["displacement"]["triangles"] > saved["methods"]["bump"]["triangles"]
     assert saved["methods"]["bump"]["triangles"] == saved["methods"]["bump_node"]["triangles"]
     assert "summary" in saved["seams"]
+    # The adaptive twin's plan as it measured the twin on screen (bump.twin_plan.measured).
+    plan = saved["methods"]["twin_adaptive"]["plan"]
+    assert set(plan) == {"tolerance_px", "p99_px", "max_px", "samples"}
+    assert plan["samples"] > 100 and 0 <= plan["p99_px"] <= plan["max_px"]
 
 
 def test_the_readmes_ordering_on_scales(comparison):
