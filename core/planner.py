@@ -1,5 +1,19 @@
 """Per-patch resolutions of the displaced twin, from the camera (pure numpy, no bpy).
 
+Two plans share this module.  ``plan(measure=True, verify_triangles=N)``, the product's
+(``bump.twin_plan``), plans to the tolerance: per cell, the fewest triangles whose *estimated*
+largest error is AIM times the tolerance, the estimate per triangle edge (the interpolation error
+of a quadratic on a right triangle peaks at an edge's midpoint) from the undisplaced surface's
+screen second derivatives measured at samples (``screen_hessians``, exact, as vectors), the
+pattern's curvature along that edge (``pattern_curvature_along``: its Hessian samples, not a
+sum of bounds) foreshortened by the cell's |D pi T n|, and the first-order terms bounded as
+below; the a-priori plan's rates where they are cheaper, and the leave-it-to-the-shading option
+as below.  ``verify`` then measures the twin's own triangles against the exact p + h n on screen
+(a fixed, seeded, stratified sample) and refines once the cells over the tolerance; the plan
+carries what was measured (``Plan.measured``).  docs/adaptive.md has the calibration and the
+figures.  The rest of this docstring is the a-priori plan (``measure=False``), whose bound the
+measured plan keeps as its cap:
+
 Each patch is planned as SPLIT x SPLIT cells, each with its own rates along u and v (a patch's
 part at a silhouette needs more than its part facing the camera); cells meet crack-free
 (``core.adaptive_topology``), within a patch and across the teapot's 52 shared edges.
@@ -87,8 +101,8 @@ DIAGONAL_STRIDE = 4
 DIAGONAL_GAIN = 0.9
 MAX_RATE = 512  # = mesh.build.MAX_RESOLUTION
 # Triangles of the built twin measured on screen by ``verify`` (as many from each visible cell):
-# 4,096 triangles at 4 points each.
-VERIFY_TRIANGLES = 4096
+# 2,048 triangles at 4 points each.
+VERIFY_TRIANGLES = 2048
 MAX_TRIANGLES = 8_000_000  # default cap on the whole twin (about 0.5 GiB in Blender)
 FRONT_MARGIN = 0.25  # radians added to the displaced normal's tilt bound (the samples' spacing)
 
@@ -963,12 +977,23 @@ def verify(plan_: Plan, settings: height.HeightSettings, camera: Camera, object_
 
     M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
 
-    def measure(p):
-        e, patch, uv = twin_error.sampled_errors(settings, camera, p.topology(), p.patches, M, size, triangles, seed,
-                                                  p.split, p.visible)
-        return e, twin_error.cell_maxima(e, patch, uv, p.patches, p.split)
+    def measure(p, cells):
+        budget = max(1, int(round(triangles * cells.sum() / max(1, plan_.visible.sum()))))  # the same per cell
+        e, patch, uv = twin_error.sampled_errors(settings, camera, p.topology(), p.patches, M, size, budget, seed,
+                                                  p.split, cells)
+        return e, cell_of(patch, uv)
 
-    e, worst = measure(plan_)
+    def cell_of(patch, uv):
+        where = np.full(32, -1, dtype=np.int64)
+        where[np.asarray(plan_.patches)] = np.arange(len(plan_.patches))
+        S = plan_.split
+        i = np.minimum((uv[:, 0] * S).astype(np.int64), S - 1)
+        j = np.minimum((uv[:, 1] * S).astype(np.int64), S - 1)
+        return (where[patch] * S + j) * S + i
+
+    e, cell = measure(plan_, plan_.visible)
+    worst = np.zeros(len(plan_.rates))
+    np.maximum.at(worst, cell, e)
     over = plan_.visible & (worst > plan_.tolerance_px)
     refined = plan_
     if over.any():
@@ -978,7 +1003,17 @@ def verify(plan_: Plan, settings: height.HeightSettings, camera: Camera, object_
         rates = np.clip(rates, adaptive_topology.MIN_RATE, cap).astype(np.int64)
         refined = _finish(plan_.patches, plan_.split, rates, plan_.visible, np.maximum(plan_.bound_px, worst),
                           plan_.saturated, plan_.tolerance_px, plan_.offscreen_scale, max_triangles, plan_.diagonals)
-        e, _ = measure(refined)
+        # The refined cells measured again (their budget's share), the others' samples kept:
+        # a cell's triangles change only where its own or a neighbour's rates did (its strips),
+        # so the refined cells' neighbours are measured again too.
+        again = over.copy()
+        ca, _, cb, _ = (np.array(x) for x in zip(*cell_edges(plan_.patches, plan_.split)))
+        again[ca[over[cb]]] = True
+        again[cb[over[ca]]] = True
+        again &= plan_.visible
+        e_again, cell_again = measure(refined, again)
+        keep = ~again[cell]
+        e = np.concatenate([e[keep], e_again])
     refined.measured = {"p99_px": float(np.percentile(e, 99)) if len(e) else 0.0,
                         "max_px": float(e.max()) if len(e) else 0.0, "samples": int(len(e)),
                         "refined_cells": int(over.sum())}
@@ -1050,6 +1085,53 @@ def uniform(resolution: int, patches=None, settings: height.HeightSettings | Non
     itself, ``mesh.build.teapot_mesh``, keeps Blender's default, +1)."""
     patches = tuple(int(k) for k in (range(32) if patches is None else patches))
     return from_cell_rates(np.full(len(patches), int(resolution)), 1, patches, max_triangles=10 ** 12, settings=settings)
+
+
+def cycles_dice_count(camera: Camera, object_matrix=None, size: float = 1.0, base_resolution: int = 16,
+                      dicing_rate: float = 1.0, offscreen_scale: float = OFFSCREEN_SCALE, patches=None) -> int:
+    """Triangles Cycles' adaptive subdivision would dice a uniform teapot mesh of
+    ``base_resolution`` segments into, by its rule: each base quad's sides split into segments of
+    ``dicing_rate`` pixels on screen (the longer of two opposite sides sets the quad's count
+    along them), ``offscreen_scale`` times that outside the frame (and f / distance for a point
+    behind the camera), two triangles per diced quad.  The sides are straight between the
+    base vertices on the undisplaced surface (what Cycles measures), so this is the count, not a
+    render of it."""
+    patches = tuple(int(k) for k in (range(32) if patches is None else patches))
+    M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
+    r = int(base_resolution)
+    t = np.linspace(0.0, 1.0, r + 1)
+    gu, gv = np.meshgrid(t, t)
+    k = np.repeat(np.asarray(patches), gu.size)
+    d = teapot.evaluate_patch_points(k, np.tile(gu.ravel(), len(patches)), np.tile(gv.ravel(), len(patches)))
+    world = (d["position"] * float(size)) @ M[:3, :3].T + M[:3, 3]
+    x, y, depth = camera.project(world)
+    near = max(float(camera.clip_start), 1e-9)
+    if camera.kind == "ORTHO":
+        per_unit = np.full(depth.shape, camera.ortho_px_per_unit)
+    else:
+        per_unit = camera.focal_px / np.maximum(np.linalg.norm(world - camera.position(), axis=-1), near)
+    shape = (len(patches), r + 1, r + 1)
+    x, y, depth, per_unit = (a.reshape(shape) for a in (x, y, depth, per_unit))
+    world = world.reshape(shape + (3,))
+    front = depth > near
+
+    def side(sl_a, sl_b):
+        """Screen length of the sides between the grid points sl_a and sl_b (behind the camera:
+        the world length at the distance's pixels per unit)."""
+        on_screen = np.hypot(x[sl_a] - x[sl_b], y[sl_a] - y[sl_b])
+        far = np.linalg.norm(world[sl_a] - world[sl_b], axis=-1) * np.maximum(per_unit[sl_a], per_unit[sl_b])
+        return np.where(front[sl_a] & front[sl_b], on_screen, far)
+
+    su = side((slice(None), slice(None), slice(1, None)), (slice(None), slice(None), slice(None, -1)))  # along u
+    sv = side((slice(None), slice(1, None), slice(None)), (slice(None), slice(None, -1), slice(None)))  # along v
+    len_u = np.maximum(su[:, :-1, :], su[:, 1:, :])  # (K, r, r): the quad's two u sides
+    len_v = np.maximum(sv[:, :, :-1], sv[:, :, 1:])
+    inside = front & (x >= 0) & (x <= camera.width) & (y >= 0) & (y <= camera.height)
+    quad_in = inside[:, :-1, :-1] | inside[:, 1:, :-1] | inside[:, :-1, 1:] | inside[:, 1:, 1:]
+    rate = np.where(quad_in, float(dicing_rate), float(dicing_rate) * float(offscreen_scale))
+    n_u = np.maximum(1, np.ceil(len_u / rate - 1e-9))
+    n_v = np.maximum(1, np.ceil(len_v / rate - 1e-9))
+    return int(2 * (n_u * n_v).sum())
 
 
 __all__ = ["Camera", "Plan", "PlanTooLarge", "plan", "union", "uniform", "from_cell_rates", "diagonals", "pattern_bounds", "OFFSCREEN_SCALE",

@@ -148,14 +148,22 @@ def sampled_errors(settings, camera, topo, patch_ids, object_matrix=None, size: 
     local = local.reshape(tri.shape)
     vpatch = patch_ids[topo.vertex_patch[used]]
     vuv = topo.vertex_uv[used]
-    vert_p = _surface(settings, vpatch, vuv, size)[0]
     k = len(VERIFY_BARYCENTRIC)
     uv = np.einsum("wk,tkx->wtx", VERIFY_BARYCENTRIC, vuv[local]).reshape(-1, 2)
-    mesh_p = np.einsum("wk,tkx->wtx", VERIFY_BARYCENTRIC, vert_p[local]).reshape(-1, 3)
     patch = np.tile(vpatch[local[:, 0]], k)
-    order = np.argsort(patch, kind="stable")  # runs of one patch: the fast evaluation path
-    uv, mesh_p, patch = uv[order], mesh_p[order], patch[order]
-    exact, d, h, hu, hv = _surface(settings, patch, uv, size)
+    # The vertices and the points between them in one evaluation, in runs of one patch (the
+    # fast path of teapot.evaluate_patch_points).
+    all_patch = np.concatenate([vpatch, patch])
+    order = np.argsort(all_patch, kind="stable")
+    surface, d, h, hu, hv = _surface(settings, all_patch[order], np.concatenate([vuv, uv])[order], size)
+    back = np.empty_like(order)
+    back[order] = np.arange(len(order))
+    nv = len(vpatch)
+    vert_p, exact = surface[back[:nv]], surface[back[nv:]]
+    at = back[nv:]
+    d = {key: a[at] for key, a in d.items()}
+    h, hu, hv = h[at], hu[at], hv[at]
+    mesh_p = np.einsum("wk,tkx->wtx", VERIFY_BARYCENTRIC, vert_p[local]).reshape(-1, 3)
     normal = bump.transform_normal(M, bump.displaced_normal(d, h, hu, hv))
     world_e = exact @ M[:3, :3].T + M[:3, 3]
     world_m = mesh_p @ M[:3, :3].T + M[:3, 3]

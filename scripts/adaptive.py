@@ -30,6 +30,13 @@ a unit teapot.  It prints
   as fast as the uniform's: the cost of its triangles in Blender alone;
 and with --picture writes a false-colour render of the twin's per-cell rates.
 
+With --table it prints docs/adaptive.md's table instead (TABLE: scenes, patterns, pixel sizes):
+the product's plan to the tolerance (planned, verified), its measured p99 / max, the smallest
+uniform twin whose p99 is within the tolerance, their ratio, the triangles Cycles' adaptive
+subdivision would dice at that dicing rate (``core.planner.cycles_dice_count``, from its rule,
+on the 16-segment base mesh the trade dices), the a-priori plan's triangles, and plan + build +
+verification against the uniform twin's build (warm, interleaved, median of --repeat).
+
 With --measured-cells it also asks what per-cell rates could do on this scene if every cell's
 error were known instead of bounded: from the measured per-cell maxima of the uniform twins
 above, a plan at 4 x 4 and at 8 x 8 cells per patch takes, per cell, the coarsest measured rate
@@ -72,6 +79,10 @@ def parser():
     p.add_argument("--repeat", type=_bootstrap.int_in(1, 50), default=3, help="timed builds of each mesh")
     p.add_argument("--picture", default=None, help="write a false-colour PNG of the per-cell rates here")
     p.add_argument("--picture-only", action="store_true", help="only the plan and the picture (no measurements)")
+    p.add_argument("--table", action="store_true",
+                   help="docs/adaptive.md's tables: per scene and pixel size the plan to the tolerance against the "
+                        "smallest uniform twin within it, Cycles' diced count and the build times (about 10 min)")
+    p.add_argument("--rows", type=int, nargs="+", default=None, help="with --table, only these rows of TABLE (from 0)")
     p.add_argument("--measured-cells", action="store_true",
                    help="also build and measure per-cell plans from measured per-cell errors (about 3 min more)")
     return p
@@ -79,7 +90,16 @@ def parser():
 
 # Cameras relative to the twin's origin (its base centre): (location, target, lens mm); None:
 # the comparison's own camera.
-SCENES = {"comparison": None, "closeup": ((4.2, -3.6, 3.4), (1.6, 0.0, 1.4), 35.0)}
+SCENES = {"comparison": None, "closeup": ((4.2, -3.6, 3.4), (1.6, 0.0, 1.4), 35.0),
+          "distant": ((0.0, -17.0, 6.5), (0.0, 0.0, 1.2), 50.0)}
+# docs/adaptive.md's rows: (scene, pattern, amplitude, L's diagonal, pixel sizes).  Waves is the
+# issue's (one wave across x and y, L = 6 I); Scales and Rough with their defaults at L = 2 I
+# (at 6 I both plans exceed the 8 M cap: Scales 8.1 M measured, 16.8 M a-priori), at an
+# amplitude where their displacement shows (2 px at the comparison's 40 px per unit).
+TABLE = (("comparison", "WAVES", 0.02, 6.0, (0.5, 1.0, 2.0)), ("closeup", "WAVES", 0.02, 6.0, (1.0,)),
+         ("distant", "WAVES", 0.02, 6.0, (1.0,)), ("comparison", "SCALES", 0.05, 2.0, (1.0,)),
+         ("comparison", "ROUGH", 0.05, 2.0, (1.0,)))
+TABLE_SAMPLES = 30_000  # triangles sampled per twin for the table's screen errors (seed 1)
 
 
 def use_camera(scene, twin, view):
@@ -172,6 +192,83 @@ def measured_cell_plans(addon, settings, cam, matrix, samples, uniform_cells, un
     return out
 
 
+def table(addon, args) -> int:
+    """docs/adaptive.md's table: see TABLE and the module's docstring."""
+    import bpy
+    import numpy as np
+
+    import importlib
+
+    core, planner = addon.core, addon.core.planner
+    twin_error = importlib.import_module(addon.__name__ + ".core.twin_error")
+    build, adaptive_mesh = addon.mesh.build, addon.mesh.adaptive
+    base = core.height.HeightSettings(pattern="WAVES", amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0),
+                                      params={"waves_x": 1.0, "waves_y": 1.0})
+    scene, twin = comparison_scene(addon, base, args.width, args.height)
+    views = {}
+    for name, view in SCENES.items():
+        use_camera(scene, twin, view)
+        views[name] = addon.bump.twin_plan.planner_camera(scene)
+    matrix = np.array(twin.matrix_world)
+    print(f"Blender {bpy.app.version_string}, {args.width}x{args.height}, unit teapot; screen errors at "
+          f"{TABLE_SAMPLES:,} sampled triangles (seed 1); build times interleaved, median of {args.repeat}")
+    print("| scene | pattern, amplitude | tau px | adaptive triangles | p99 / max px (plan's own) | smallest uniform "
+          "within tau: n, triangles (p99) | ratio | Cycles dices at tau | a-priori plan | plan + build + verify "
+          "/ uniform build |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for row, (name, pattern, amplitude, scale, taus) in enumerate(TABLE):
+        if args.rows is not None and row not in args.rows:
+            continue
+        params = {"waves_x": 1.0, "waves_y": 1.0} if pattern == "WAVES" else {}
+        settings = core.height.HeightSettings(pattern=pattern, amplitude=amplitude, matrix=(scale, 0.0, 0.0, scale),
+                                              params=params)
+        cam = views[name]
+        for tau in taus:
+            def product_plan():
+                return planner.plan(settings, cam, matrix, tolerance_px=tau, measure=True,
+                                    verify_triangles=planner.VERIFY_TRIANGLES)
+
+            plan = product_plan()
+            e = twin_error.screen_errors(settings, cam, plan.topology(), plan.patches, matrix,
+                                         max_triangles=TABLE_SAMPLES, seed=1)
+            p99, worst = float(np.percentile(e, 99)), float(e.max())
+            smallest = None
+            for n in UNIFORM:
+                u = planner.uniform(n)
+                eu = twin_error.screen_errors(settings, cam, u.topology(quads=True), u.patches, matrix,
+                                              max_triangles=TABLE_SAMPLES, seed=1)
+                if np.percentile(eu, 99) <= tau:
+                    smallest = (n, u.triangles, float(np.percentile(eu, 99)))
+                    break
+            apriori = planner.plan(settings, cam, matrix, tolerance_px=tau, max_triangles=10 ** 12).triangles  # counted
+            cycles = planner.cycles_dice_count(cam, matrix, dicing_rate=tau)
+            ratio, timing = "-", "-"
+            if smallest is not None:
+                ratio = f"{smallest[1] / plan.triangles:.2f}x"
+                runs = {"adaptive": [], "uniform": []}
+
+                def adaptive_build():
+                    p = product_plan()
+                    bpy.data.meshes.remove(adaptive_mesh.adaptive_mesh(p, build.part_names(), 1.0, name="AB bench",
+                                                                       control_points=False))
+
+                def uniform_build():
+                    bpy.data.meshes.remove(build.teapot_mesh(smallest[0], name="AB bench", control_points=False))
+
+                adaptive_build(), uniform_build()  # warm: the templates of both cached, as in a session
+                for _ in range(args.repeat):
+                    runs["adaptive"] += timed(adaptive_build, 1)
+                    runs["uniform"] += timed(uniform_build, 1)
+                ta, tu = (statistics.median(runs[k]) for k in ("adaptive", "uniform"))
+                timing = f"{ta / tu:.2f} ({ta * 1000:.0f} / {tu * 1000:.0f} ms)"
+            m = plan.measured or {}
+            own = f"{m.get('p99_px', 0.0):.2f} / {m.get('max_px', 0.0):.2f}"
+            uni = "none up to 256" if smallest is None else f"{smallest[0]}, {smallest[1]:,} ({smallest[2]:.2f})"
+            print(f"| {name} | {pattern.title()}, {amplitude:g}, L = {scale:g} I | {tau:g} | {plan.triangles:,} | {p99:.2f} / {worst:.2f} "
+                  f"({own}) | {uni} | {ratio} | {cycles:,} | {apriori:,} | {timing} |", flush=True)
+    return 0
+
+
 def timed(fn, repeat):
     out = []
     for _ in range(repeat):
@@ -191,6 +288,8 @@ def main(argv=None) -> int:
     import numpy as np
 
     core = addon.core
+    if args.table:
+        return table(addon, args)
     params = {"waves_x": 1.0, "waves_y": 1.0} if args.pattern == "WAVES" else {}
     settings = core.height.HeightSettings(pattern=args.pattern, amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0),
                                           params=params)

@@ -438,3 +438,28 @@ def test_the_measured_plan_is_calibrated_and_smaller_than_the_uniform_twin_withi
                                                              max_triangles=8000, seed=1), 99) <= tol)
     assert uniform.triangles >= 1.5 * plan.triangles, (uniform.triangles, plan.triangles)  # measured 1.78x
     assert planner.plan(SETTINGS, cam, tolerance_px=tol).triangles >= 4 * plan.triangles  # measured 5.25x
+
+
+def test_cycles_dice_count_follows_its_rule():
+    """Cycles' rule (each base quad's sides split into segments of the dicing rate on screen,
+    4x off screen, two triangles per diced quad), counted independently for one patch with a
+    loop over its 16 x 16 base quads; and a camera so far away that every side is under a pixel
+    dices each base quad once."""
+    from analytic_bump.core import teapot
+
+    cam = CAMERAS["front"]
+    r, k = 16, 5
+    t = np.linspace(0.0, 1.0, r + 1)
+    total = 0
+    for j in range(r):
+        for i in range(r):
+            corners = [(t[i], t[j]), (t[i + 1], t[j]), (t[i + 1], t[j + 1]), (t[i], t[j + 1])]
+            p = teapot.evaluate_points(np.full(4, k), np.array([c[0] for c in corners]),
+                                       np.array([c[1] for c in corners]))["position"]
+            x, y, z = cam.project(p)
+            seen = any(0 <= a <= cam.width and 0 <= b <= cam.height and d > cam.clip_start for a, b, d in zip(x, y, z))
+            rate = 1.0 if seen else 4.0
+            side = [math.hypot(x[(s + 1) % 4] - x[s], y[(s + 1) % 4] - y[s]) for s in range(4)]
+            total += 2 * max(1, math.ceil(max(side[0], side[2]) / rate)) * max(1, math.ceil(max(side[1], side[3]) / rate))
+    assert planner.cycles_dice_count(cam, patches=[k]) == total
+    assert planner.cycles_dice_count(CAMERAS["very_far"]) == 2 * 16 * 16 * 32
