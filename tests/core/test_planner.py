@@ -416,3 +416,50 @@ def test_projection_factors_bound_the_projection_within_the_reach(kind):
         h = 1e-3
         second = (screen(q + h * v) - 2 * screen(q) + screen(q - h * v)) / h ** 2
         assert (np.linalg.norm(second, axis=-1) <= c2 * (1 + 1e-3) + 1e-6).all()
+
+
+def test_the_measured_plan_is_calibrated_and_smaller_than_the_uniform_twin_within_the_tolerance():
+    """plan(measure=True, verify_triangles=...) plans to the tolerance instead of the a-priori
+    bound: its twin's measured p99 lies between 0.4 and 1 tolerance, its max near 2, and it has
+    fewer triangles than the smallest uniform twin whose p99 is within the tolerance, and far
+    fewer than the a-priori plan.  Measured (640 x 360, 12 units, 1 px, seed 1, 8,000
+    triangles): p99 0.80, max 2.01 px, 57,454 triangles against uniform 40's 102,080 (p99 0.93)
+    and the a-priori plan's 301,880 (p99 0.15 px: it fails the lower end)."""
+    cam = look_at(elevated(12.0), width=640, height=360)
+    tol = 1.0
+    plan = planner.plan(SETTINGS, cam, tolerance_px=tol, measure=True, verify_triangles=4096)
+    err = twin_error.screen_errors(SETTINGS, cam, plan.topology(), plan.patches, max_triangles=8000, seed=1)
+    p99 = np.percentile(err, 99)
+    assert 0.4 * tol <= p99 <= tol, p99
+    assert err.max() <= 2.5 * tol, err.max()  # measured 2.01
+    assert plan.measured["samples"] > 1000 and plan.measured["p99_px"] <= tol
+    uniform = next(u for u in (planner.uniform(n) for n in (24, 28, 32, 40, 48))
+                   if np.percentile(twin_error.screen_errors(SETTINGS, cam, u.topology(quads=True), u.patches,
+                                                             max_triangles=8000, seed=1), 99) <= tol)
+    assert uniform.triangles >= 1.5 * plan.triangles, (uniform.triangles, plan.triangles)  # measured 1.78x
+    assert planner.plan(SETTINGS, cam, tolerance_px=tol).triangles >= 4 * plan.triangles  # measured 5.25x
+
+
+def test_cycles_dice_count_follows_its_rule():
+    """Cycles' rule (each base quad's sides split into segments of the dicing rate on screen,
+    4x off screen, two triangles per diced quad), counted independently for one patch with a
+    loop over its 16 x 16 base quads; and a camera so far away that every side is under a pixel
+    dices each base quad once."""
+    from analytic_bump.core import teapot
+
+    cam = CAMERAS["front"]
+    r, k = 16, 5
+    t = np.linspace(0.0, 1.0, r + 1)
+    total = 0
+    for j in range(r):
+        for i in range(r):
+            corners = [(t[i], t[j]), (t[i + 1], t[j]), (t[i + 1], t[j + 1]), (t[i], t[j + 1])]
+            p = teapot.evaluate_points(np.full(4, k), np.array([c[0] for c in corners]),
+                                       np.array([c[1] for c in corners]))["position"]
+            x, y, z = cam.project(p)
+            seen = any(0 <= a <= cam.width and 0 <= b <= cam.height and d > cam.clip_start for a, b, d in zip(x, y, z))
+            rate = 1.0 if seen else 4.0
+            side = [math.hypot(x[(s + 1) % 4] - x[s], y[(s + 1) % 4] - y[s]) for s in range(4)]
+            total += 2 * max(1, math.ceil(max(side[0], side[2]) / rate)) * max(1, math.ceil(max(side[1], side[3]) / rate))
+    assert planner.cycles_dice_count(cam, patches=[k]) == total
+    assert planner.cycles_dice_count(CAMERAS["very_far"]) == 2 * 16 * 16 * 32
