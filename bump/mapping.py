@@ -14,13 +14,50 @@ import math
 
 import bpy
 
-from ..core import height, mapping
+from ..core import mapping, options
 
 _composing = False
+SHEAR_LIMIT = options.SHEAR_LIMIT  # |Shear|: beyond it an L is shown (and driven) as its raw matrix
 _F32 = 1e-6  # relative float32 rounding of a stored matrix entry (2^-23 ≈ 1.2e-7, with margin)
 
 
-def annotations(value_update, structure_update) -> dict:
+MAPPING_NAMES = ("scale", "rotation", "shear")
+
+
+def _mapping_properties(update=None, guard=None) -> dict:
+    """No hard limits (Blender would clamp silently): ``bump.guard`` refuses what is outside
+    ``core.options``, and an L outside its range."""
+    def kw(name):
+        if update is None:
+            return {}
+        return {"update": guard(name, update) if guard is not None else update}
+
+    return {
+        "scale": bpy.props.FloatVectorProperty(
+            name="Scale", size=2, default=(1.0, 1.0), soft_min=0.01, soft_max=64.0, precision=3,
+            description="Periods of the pattern along a patch's u and v (larger: finer)", **kw("scale")),
+        "rotation": bpy.props.FloatProperty(
+            name="Rotation", default=0.0, subtype="ANGLE",
+            description="Turn the pattern in the (u, v) plane", **kw("rotation")),
+        "shear": bpy.props.FloatProperty(
+            name="Shear", default=0.0, soft_min=-4.0, soft_max=4.0,
+            description=f"Slant the pattern's v direction along u; within ±{SHEAR_LIMIT:g}", **kw("shear")),
+    }
+
+
+def operator_annotations() -> dict:
+    """Scale, Rotation and Shear as operator arguments (``add_bump_material``)."""
+    return _mapping_properties()
+
+
+def set_mapping(s, scale, rotation, shear) -> None:
+    """Scale/Rotation/Shear of the settings ``s`` (L follows)."""
+    s.scale = tuple(scale)
+    s.rotation = rotation
+    s.shear = shear
+
+
+def annotations(value_update, structure_update, guard=None) -> dict:
     """The mapping properties of ``Object.analytic_bump``; ``value_update`` is the settings'
     value callback (it pushes socket values), ``structure_update`` the full one (the Advanced
     toggle changes what the drivers read)."""
@@ -30,16 +67,7 @@ def annotations(value_update, structure_update) -> dict:
         value_update(self, context)
 
     return {
-        "scale": bpy.props.FloatVectorProperty(
-            name="Scale", size=2, default=(1.0, 1.0), soft_min=0.01, soft_max=64.0,
-            min=-height.COORDINATE_LIMIT, max=height.COORDINATE_LIMIT, precision=3, update=on_mapping,
-            description="Periods of the pattern along a patch's u and v (larger: finer)"),
-        "rotation": bpy.props.FloatProperty(
-            name="Rotation", default=0.0, subtype="ANGLE", update=on_mapping,
-            description="Turn the pattern in the (u, v) plane"),
-        "shear": bpy.props.FloatProperty(
-            name="Shear", default=0.0, soft_min=-4.0, soft_max=4.0, min=-1e3, max=1e3, update=on_mapping,
-            description="Slant the pattern's v direction along u"),
+        **_mapping_properties(on_mapping, guard),
         "use_raw_matrix": bpy.props.BoolProperty(
             name="Advanced: Matrix L", default=False, update=structure_update,
             description="Edit (and animate) the four entries of L directly instead of Scale, Rotation "
@@ -47,42 +75,57 @@ def annotations(value_update, structure_update) -> dict:
     }
 
 
-def _clamped(matrix):
-    lim = height.COORDINATE_LIMIT
-    return tuple(max(-lim, min(lim, v)) for v in matrix)
+def is_composing() -> bool:
+    """Whether L and Scale/Rotation/Shear are being brought in step (their writes are derived)."""
+    return _composing
+
+
+def composed(s) -> tuple:
+    """L(Scale, Rotation, Shear) of the settings ``s`` (ValueError where it leaves the range of
+    ``core.options``: Scale and Shear within theirs can still make too large an L)."""
+    return options.check("matrix", mapping.compose(s.scale[0], s.scale[1], s.rotation, s.shear))
 
 
 def compose_into_matrix(s) -> None:
-    """matrix := L(Scale, Rotation, Shear)."""
+    """matrix := L(Scale, Rotation, Shear) (``bump.guard`` has checked it is in range)."""
     global _composing
     if _composing:
         return
     _composing = True
     try:
-        s.matrix = _clamped(mapping.compose(s.scale[0], s.scale[1], s.rotation, s.shear))
+        s.matrix = mapping.compose(s.scale[0], s.scale[1], s.rotation, s.shear)
     finally:
         _composing = False
 
 
+def _holds(s, m) -> bool:
+    """Whether the stored Scale/Rotation/Shear compose to ``m`` within float32 rounding."""
+    composed = mapping.compose(s.scale[0], s.scale[1], s.rotation, s.shear)
+    scale = max(1.0, *(abs(v) for v in m))
+    return all(abs(a - b) <= _F32 * scale for a, b in zip(m, composed))
+
+
 def follow_matrix(s) -> None:
     """Scale/Rotation/Shear := decompose(matrix), if the matrix no longer is what they compose
-    (within float32 rounding, so the two never drift by round trips)."""
+    (within float32 rounding, so the two never drift by round trips).  An L they cannot hold
+    (singular, as stripes are, or so near it that Shear leaves its range) turns Advanced on:
+    the drivers then read the four entries of L, so the nodes get L exactly as set."""
     global _composing
     if _composing:
         return
-    composed = mapping.compose(s.scale[0], s.scale[1], s.rotation, s.shear)
     m = tuple(s.matrix)
-    scale = max(1.0, *(abs(v) for v in m))
-    if all(abs(a - b) <= _F32 * scale for a, b in zip(m, composed)):
+    if _holds(s, m):
         return
     su, sv, r, k = mapping.decompose(m)
     _composing = True
     try:
         s.scale = (su, sv)
         s.rotation = r
-        s.shear = max(-1e3, min(1e3, k))
+        s.shear = max(-SHEAR_LIMIT, min(SHEAR_LIMIT, k))
     finally:
         _composing = False
+    if not s.use_raw_matrix and not _holds(s, m):
+        s.use_raw_matrix = True
 
 
 def wrap_offset(s) -> None:
@@ -114,4 +157,4 @@ def draw(layout, s) -> None:
     col.prop(s, "shear")
 
 
-__all__ = ["annotations", "compose_into_matrix", "follow_matrix", "wrap_offset", "draw"]
+__all__ = ["MAPPING_NAMES", "annotations", "operator_annotations", "set_mapping", "compose_into_matrix", "follow_matrix", "wrap_offset", "draw"]

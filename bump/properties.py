@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import bpy
 
-from ..core import height, patterns
+from ..core import height, options, patterns
 
 EXPRESSION = "EXPRESSION"
 _DEFAULTS = height.HeightSettings()
@@ -18,9 +18,7 @@ def pattern_items():
     return items
 
 
-def param_property_name(pattern_id: str, param_name: str) -> str:
-    """Operator/settings property of a pattern parameter, e.g. ``scales_rows``."""
-    return f"{pattern_id.lower()}_{param_name}"
+param_property_name = options.param_property_name  # e.g. ``scales_rows``
 
 
 def pattern_param_properties():
@@ -33,56 +31,73 @@ def pattern_param_properties():
 STRUCTURE_PROPERTY_NAMES = ("pattern", "expression", "expression_params")  # change the groups
 
 
-def annotations(update=None, value_update=None, offset_update=None) -> dict:
+def _limits(name: str) -> dict:
+    """The soft limits of a setting from ``core.options``: the sliders stop there, but there is
+    no hard limit (Blender would clamp a value beyond it silently); the settings and the
+    operators refuse what is outside ``core.options`` instead (``bump.guard``)."""
+    option = options.OPTIONS[name]
+    if option.integer:
+        return {"soft_min": int(option.min), "soft_max": int(option.max)}
+    return {"soft_min": option.min, "soft_max": option.max}
+
+
+def annotations(update=None, value_update=None, offset_update=None, guard=None) -> dict:
     """The height-setting properties as class annotations.  ``update`` is called when a
     property in ``STRUCTURE_PROPERTY_NAMES`` changes (the node groups may change),
     ``value_update`` (default ``update``) when a value changes (only socket values move),
-    ``offset_update`` (default ``value_update``) when t changes.
-    Hard limits are those of ``core.height`` validation, so a value is clamped, never refused."""
-    kw = {"update": update} if update else {}
-    vkw = {"update": value_update or update} if (value_update or update) else {}
-    okw = {"update": offset_update} if offset_update else vkw  # t alone: it is wrapped when edited
+    ``offset_update`` (default ``value_update``) when t changes.  ``guard(name, callback)``,
+    if given, wraps each numeric property's callback (``bump.guard``: a value outside
+    ``core.options`` is refused).  No hard limits: see ``_limits``."""
+    def kw(callback, name=None):
+        if guard is not None and name is not None:
+            callback = guard(name, callback)
+        return {"update": callback} if callback else {}
+
+    value_cb = value_update or update
+    offset_cb = offset_update or value_cb
     ann = {
         "pattern": bpy.props.EnumProperty(name="Pattern", items=pattern_items(), default=_DEFAULTS.pattern,
-                                          description="Height pattern d̃", **kw),
+                                          description="Height pattern d̃", **kw(update)),
         "expression": bpy.props.StringProperty(
             name="Expression", default=_DEFAULTS.expression or "0.5*sin(2*pi*x)*cos(2*pi*y)",
-            description="d̃(x, y) for the Expression pattern, e.g. 0.5*sin(2*pi*x)*cos(4*pi*y)", **kw),
+            description="d̃(x, y) for the Expression pattern, e.g. 0.5*sin(2*pi*x)*cos(4*pi*y)", **kw(update)),
         "expression_params": bpy.props.StringProperty(
-            name="Parameters", default="", description="Named parameters of the expression, e.g. 'k=3, a=0.5'", **kw),
+            name="Parameters", default="", description="Named parameters of the expression, e.g. 'k=3, a=0.5'",
+            **kw(update)),
         "amplitude": bpy.props.FloatProperty(
             name="Amplitude", default=_DEFAULTS.amplitude, soft_min=-1.0, soft_max=1.0, precision=4,
-            min=-height.AMPLITUDE_LIMIT, max=height.AMPLITUDE_LIMIT, step=0.1, subtype="DISTANCE",
-            description="d = amplitude · d̃(f(q(u, v))), in object units", **vkw),
+            step=0.1, subtype="DISTANCE",
+            description=f"d = amplitude · d̃(f(q(u, v))), in object units; within "
+                        f"{options.OPTIONS['amplitude'].range_text}", **kw(value_cb, "amplitude")),
         "matrix": bpy.props.FloatVectorProperty(
             name="Matrix L", size=4, default=_DEFAULTS.matrix, soft_min=-64, soft_max=64,
-            min=-height.COORDINATE_LIMIT, max=height.COORDINATE_LIMIT,
-            description="q(u, v) = L (u, v) + t; L row-major (m0 m1 / m2 m3). Larger entries: finer pattern", **vkw),
+            description="q(u, v) = L (u, v) + t; L row-major (m0 m1 / m2 m3). Larger entries: finer pattern",
+            **kw(value_cb, "matrix")),
         "offset": bpy.props.FloatVectorProperty(
             name="Offset t", size=2, default=_DEFAULTS.offset, precision=4,
             description="q(u, v) = L (u, v) + t. Stored in float32 (about 7 digits): the panel wraps it into "
-                        "one period when you edit it, so the fraction is kept", **okw),
+                        "one period when you edit it, so the fraction is kept", **kw(offset_cb, "offset")),
         "period_min": bpy.props.FloatVectorProperty(
-            name="Period Min", size=2, default=_DEFAULTS.period_min, min=-height.COORDINATE_LIMIT,
-            max=height.COORDINATE_LIMIT, description="Corner (a, c) of the period rectangle B", **vkw),
+            name="Period Min", size=2, default=_DEFAULTS.period_min, **_limits("period_min"),
+            description="Corner (a, c) of the period rectangle B", **kw(value_cb, "period_min")),
         "period_max": bpy.props.FloatVectorProperty(
-            name="Period Max", size=2, default=_DEFAULTS.period_max, min=-height.COORDINATE_LIMIT,
-            max=height.COORDINATE_LIMIT, description="Corner (b, d) of the period rectangle B", **vkw),
+            name="Period Max", size=2, default=_DEFAULTS.period_max, **_limits("period_max"),
+            description="Corner (b, d) of the period rectangle B", **kw(value_cb, "period_max")),
         "pole_fade": bpy.props.FloatProperty(
-            name="Pole Fade", default=_DEFAULTS.pole_fade, min=0.0, max=1.0, precision=3, subtype="FACTOR",
+            name="Pole Fade", default=_DEFAULTS.pole_fade, **_limits("pole_fade"), precision=3, subtype="FACTOR",
             description="Fade d to 0 within this parameter distance of a collapsed patch edge (knob top, bottom "
-                        "centre), identically for bump and displacement; 0 = off", **vkw),
+                        "centre), identically for bump and displacement; 0 = off", **kw(value_cb, "pole_fade")),
     }
     for prop_name, _pid, param in pattern_param_properties():
         if param.integer:
             ann[prop_name] = bpy.props.IntProperty(
-                name=param.label, default=int(round(param.default)), min=int(param.min), max=int(param.max),
-                description=param.description, **vkw)
+                name=param.label, default=int(round(param.default)), **_limits(prop_name),
+                description=param.description, **kw(value_cb, prop_name))
         else:
             unit = {"subtype": "FACTOR"} if (param.min, param.max) == (0.0, 1.0) else {}
             ann[prop_name] = bpy.props.FloatProperty(
-                name=param.label, default=param.default, min=param.min, max=param.max,
-                description=param.description, **unit, **vkw)
+                name=param.label, default=param.default, **_limits(prop_name),
+                description=param.description, **unit, **kw(value_cb, prop_name))
     return ann
 
 

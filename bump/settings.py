@@ -4,14 +4,15 @@ material and its displaced twins (see ``sync``)."""
 
 import bpy
 
+from . import guard
 from . import mapping as bump_mapping
 from . import properties, sync
 
 
 def _settings_annotations():
     ann = properties.annotations(update=sync.on_setting_changed, value_update=sync.on_value_changed,
-                                 offset_update=sync.on_offset_changed)
-    ann.update(bump_mapping.annotations(sync.on_value_changed, sync.on_setting_changed))
+                                 offset_update=sync.on_offset_changed, guard=guard.guarded)
+    ann.update(bump_mapping.annotations(sync.on_value_changed, sync.on_setting_changed, guard=guard.guarded))
     ann.update(properties.shading_annotations(update=sync.on_setting_changed))
     ann.update({
         "material": bpy.props.PointerProperty(
@@ -24,6 +25,9 @@ def _settings_annotations():
             name="Source", type=bpy.types.Object,
             description="For a displaced twin: the object whose settings it follows"),
         "error": bpy.props.StringProperty(name="Error", description="Why the last change was not applied"),
+        guard.ACCEPTED: bpy.props.StringProperty(
+            name="Accepted Values", options={"HIDDEN"},
+            description="The last value of each numeric setting that was accepted (what a refused one goes back to)"),
     })
     return ann
 

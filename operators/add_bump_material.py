@@ -9,10 +9,11 @@ the analytic twin's own material, which ``sync`` rebuilds from the teapot's sett
 import bpy
 
 from ..selection import active_mesh, teapot_of
+from ..bump import mapping as bump_mapping
 from ..bump import material as bump_material
 from ..bump import properties, sync
 from ..bump import twin as bump_twin
-from ..core import seams
+from ..core import mapping, options, seams
 
 MATERIAL_PREFIX = "AB Bump · "
 
@@ -32,9 +33,11 @@ def _material_for(ob, method: str):
     return mat
 
 
-def apply(ob, owner, method: str = bump_material.ANALYTIC):
+def apply(ob, owner, method: str = bump_material.ANALYTIC, mapping_values=None):
     """Copy the height properties of ``owner`` into ``ob``'s settings, make or reuse the
-    material, put it on the mesh and sync.  Returns (material, error message or '')."""
+    material, put it on the mesh and sync.  ``mapping_values``: (scale, rotation, shear) to
+    set after the matrix (``owner.matrix`` is then their composition).  Returns (material,
+    error message or '')."""
     if bump_twin.is_orphan(ob):
         return None, bump_twin.orphan_message(ob)
     missing = bump_material.missing_attributes(ob.data, getattr(owner, "frame", bump_material.FRAME_MESH),
@@ -49,6 +52,8 @@ def apply(ob, owner, method: str = bump_material.ANALYTIC):
     with sync.suspended():
         properties.copy_height_properties(owner, ob.analytic_bump)
         properties.copy_shading_properties(owner, ob.analytic_bump)
+        if mapping_values is not None:
+            bump_mapping.set_mapping(ob.analytic_bump, *mapping_values)
     mat = _material_for(ob, method)
     error = sync.sync(ob)
     if error:
@@ -62,6 +67,45 @@ def apply(ob, owner, method: str = bump_material.ANALYTIC):
     return mat, ""
 
 
+def _plain(value):
+    return tuple(value) if hasattr(value, "__len__") and not isinstance(value, str) else value
+
+
+class _Given:
+    """The operator's settings where the caller set them, the object's elsewhere: an operator
+    run with no arguments (a script's re-apply) keeps what the object has."""
+
+    def __init__(self, values):
+        self.__dict__.update(values)
+
+
+def _given_settings(op, s):
+    """(settings to apply, (scale, rotation, shear) or None) from operator ``op`` over the
+    object's settings ``s``: each property the caller set overrides the object's.  L is the
+    caller's ``matrix``, or Scale/Rotation/Shear composed (unset ones the object's), or the
+    object's own L, exactly as it is.  ValueError when both forms of L are given."""
+    is_set = op.properties.is_property_set
+    for name in options.OPTIONS:  # no hard limits on the arguments: refused here, not clamped
+        if hasattr(op, name) and is_set(name):
+            options.check(name, _plain(getattr(op, name)))
+    values = {name: _plain(getattr(op if is_set(name) else s, name))
+              for name in (*properties.HEIGHT_PROPERTY_NAMES, *properties.SHADING_PROPERTY_NAMES)}
+    # (the redo panel sets all three: unchanged, they leave the object's L as it is, not recomposed)
+    mapping_given = [n for n in bump_mapping.MAPPING_NAMES
+                     if is_set(n) and _plain(getattr(op, n)) != _plain(getattr(s, n))]
+    if mapping_given and is_set("matrix"):
+        raise ValueError(f"give the matrix or {', '.join(n.title() for n in mapping_given)}, not both: "
+                         "they are two forms of the same L")
+    if not mapping_given:
+        return _Given(values), None
+    scale, rotation, shear = (_plain(getattr(op if is_set(n) else s, n)) for n in bump_mapping.MAPPING_NAMES)
+    try:
+        values["matrix"] = options.check("matrix", mapping.compose(scale[0], scale[1], rotation, shear))
+    except ValueError as exc:
+        raise ValueError(f"Scale, Rotation and Shear would make L{str(exc).removeprefix('Matrix L')}") from None
+    return _Given(values), (scale, rotation, shear)
+
+
 class AB_OT_add_bump_material(bpy.types.Operator):
     """Shade the active teapot (or a displaced twin's teapot) with a material whose normal comes
     from the analytic gradient of a height pattern (reuses the teapot's material if it has one)"""
@@ -69,31 +113,52 @@ class AB_OT_add_bump_material(bpy.types.Operator):
     bl_idname = "analytic_bump.add_bump_material"
     bl_label = "Add Bump Material"
     bl_options = {"REGISTER", "UNDO"}
-    __annotations__ = {**properties.annotations(), **properties.shading_annotations()}
+    __annotations__ = {**properties.annotations(), **properties.shading_annotations(),
+                       **bump_mapping.operator_annotations()}
 
     @classmethod
     def poll(cls, context):
         return active_mesh(context) is not None
 
     def invoke(self, context, event):
-        # Start from the teapot's current settings, so the redo panel edits them.
+        # Start from the teapot's current settings, so the redo panel edits them: L as Scale/
+        # Rotation/Shear, or as the raw matrix where the teapot edits it so (Advanced, or an L
+        # they cannot hold).
         ob = teapot_of(active_mesh(context))
-        properties.copy_height_properties(ob.analytic_bump, self)
-        properties.copy_shading_properties(ob.analytic_bump, self)
+        if ob is not None:
+            s = ob.analytic_bump
+            for name in (*properties.HEIGHT_PROPERTY_NAMES, *properties.SHADING_PROPERTY_NAMES):
+                if name != "matrix" and not self.properties.is_property_set(name):
+                    setattr(self, name, _plain(getattr(s, name)))
+            if not any(self.properties.is_property_set(n) for n in ("matrix", *bump_mapping.MAPPING_NAMES)):
+                for name in (("matrix",) if s.use_raw_matrix else bump_mapping.MAPPING_NAMES):
+                    setattr(self, name, _plain(getattr(s, name)))
         return self.execute(context)
 
     def draw(self, context):
         row = self.layout.row(align=True)
         row.prop(self, "bump_model", expand=True)
         self.layout.row(align=True).prop(self, "frame", expand=True)
-        properties.draw_height_properties(self.layout, self)
+        properties.draw_pattern_properties(self.layout, self)
+        if self.properties.is_property_set("matrix"):
+            properties.draw_matrix(self.layout, self)
+        else:
+            col = self.layout.column(align=True)
+            for name in bump_mapping.MAPPING_NAMES:
+                col.prop(self, name)
+        properties.draw_period_properties(self.layout, self)
 
     def execute(self, context):
         ob = teapot_of(active_mesh(context))
         if ob is None:
             self.report({"ERROR"}, "Select a mesh (a Bézier Teapot) first")
             return {"CANCELLED"}
-        mat, error = apply(ob, self)
+        try:
+            given, mapping_values = _given_settings(self, ob.analytic_bump)
+        except ValueError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        mat, error = apply(ob, given, mapping_values=mapping_values)
         if error:
             self.report({"ERROR"}, error)
             return {"CANCELLED"}

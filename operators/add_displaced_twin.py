@@ -47,21 +47,26 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
         return active_mesh(context) is not None
 
     def invoke(self, context, event):
-        # Start from the twin's own settings where there is one (the redo panel then edits them):
-        # a click on an adaptive twin's teapot would otherwise rebuild it uniform at 64 segments.
+        self._keep_twin_settings(context)  # the redo panel then edits the twin's own settings
+        return self.execute(context)
+
+    def _keep_twin_settings(self, context):
+        """Each setting the caller did not give is the twin's own, where there is a twin: run
+        again (a click, or a script's re-apply with no arguments) it rebuilds the twin as it
+        is, not uniform at 64 segments with mesh shading."""
         source = teapot_of(active_mesh(context))
         twin = bump_twin.find_twin(source) if source is not None else None  # an orphan twin has none
         if twin is not None:
             for prop, value in bump_twin.build_settings(twin).items():
                 if not self.properties.is_property_set(prop):
                     setattr(self, prop, value)
-        return self.execute(context)
 
     def execute(self, context):
         source = teapot_of(active_mesh(context))  # asked on a twin: rebuild that twin
         if source is None:
             self.report({"ERROR"}, "Select a mesh (a Bézier Teapot) first")
             return {"CANCELLED"}
+        self._keep_twin_settings(context)
         try:
             with cursor_progress.shown(context) as progress:  # a twin at 256 segments takes seconds
                 twin = bump_twin.make_twin(source, self.resolution, spacing=self.spacing, shading=self.shading,

@@ -145,13 +145,14 @@ def test_scale_rotation_shear_and_matrix_stay_in_step(clean_scene, ab):
     np.testing.assert_allclose((*s.scale, s.rotation, s.shear), (1.0, 2.0, 0.0, 0.25), atol=1e-6)
 
 
-def test_hard_limits_clamp_and_offset_wraps(clean_scene, ab):
+def test_out_of_range_values_are_refused_and_offset_wraps(clean_scene, ab):
     ob = _teapot("WAVES")
     s = ob.analytic_bump
+    amplitude = s.amplitude
     s.amplitude = 1e6
-    assert s.amplitude == 10.0 and not s.error  # clamped to core.height.AMPLITUDE_LIMIT
+    assert s.amplitude == amplitude and "refused" in s.error  # outside core.height.AMPLITUDE_LIMIT
     s.pole_fade = 7.0
-    assert s.pole_fade == 1.0
+    assert s.pole_fade == 0.0 and "Pole Fade = 7 is outside" in s.error
     s.period_max = (2.0, 1.0)
     s.offset = (12.25, -0.25)
     np.testing.assert_allclose(s.offset, (0.25, 0.75), atol=1e-6)
