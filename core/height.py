@@ -249,6 +249,42 @@ def _floats(name, value, n):
     return vals
 
 
+FINITE_SAMPLES = 33  # per side of B, both edges included, where an expression must be finite
+_finite_checked: dict = {}  # {(expression, parameter values, B): the refusal message or ''}
+
+
+def _check_finite(pattern: Pattern, params: dict, lo, hi) -> None:
+    """ExpressionError where d̃ or its gradient is NaN or ±inf at a point of a grid over B
+    (pow(x, -1) at x = 0, ...), saying where; computed with numpy's warnings off (they would
+    fill the console), once per expression, parameters and B."""
+    key = (pattern.expression, tuple(sorted(params.items())), tuple(lo), tuple(hi))
+    message = _finite_checked.get(key)
+    if message is None:
+        message = _finite_checked[key] = _non_finite(pattern, params, lo, hi)
+        if len(_finite_checked) > 256:
+            _finite_checked.pop(next(iter(_finite_checked)))
+    if message:
+        from .expr.parse import ExpressionError
+
+        raise ExpressionError(message)
+
+
+def _non_finite(pattern, params, lo, hi) -> str:
+    t = np.linspace(0.0, 1.0, FINITE_SAMPLES)
+    x, y = np.meshgrid(lo[0] + (hi[0] - lo[0]) * t, lo[1] + (hi[1] - lo[1]) * t)
+    x[:, -1], y[-1, :] = hi[0], hi[1]  # the far edges exactly
+    env = dict(a0=lo[0], a1=lo[1], b0=hi[0], b1=hi[1], **params, x=x, y=y)
+    with np.errstate(all="ignore"):
+        values = _evaluate([pattern_node(pattern), *_pattern_gradient(pattern)], env)
+    for what, v in zip(("d̃", "its slope d/dx", "its slope d/dy"), values):
+        bad = ~np.isfinite(v)
+        if bad.any():
+            i = np.flatnonzero(bad)[0]
+            return (f"the expression is not finite on B: {what} is {v.flat[i]:g} at (x, y) = "
+                    f"({x.flat[i]:g}, {y.flat[i]:g})")
+    return ""
+
+
 @dataclass
 class HeightSettings:
     """What the user sets; one object drives the material, the displaced twin and numpy.
@@ -304,6 +340,8 @@ class HeightSettings:
         fade = float(self.pole_fade)
         if not (math.isfinite(fade) and 0.0 <= fade <= 1.0):
             raise ValueError(f"pole fade must be between 0 and 1, got {self.pole_fade!r}")
+        if pattern.id == "EXPRESSION":
+            _check_finite(pattern, self.param_values(pattern), lo, hi)
         known = {p.name: p for p in pattern.params}
         by_label = {p.label: p for p in pattern.params} if pattern.id == "EXPRESSION" else {}
         for name, value in dict(self.params).items():

@@ -296,7 +296,31 @@ class _Converter:
             g.is_const(a) and a.value > 0
         ):
             _fail("the exponent of '**' must be a constant number", node.right)
+        if isinstance(node.op, (ast.Div, ast.FloorDiv, ast.Mod)):
+            self._check_divisor(b, node.right)
+        if isinstance(node.op, ast.Pow):
+            self._check_power(a, b, node)
         return self._fold(node, fn, a, b)
+
+    # Blender's Math node makes x/0 = 0, sqrt(x < 0) = 0 and pow(x < 0, non-integer) = 0, so such
+    # a graph renders; but written with constants it is a mistake, not a height: refused here,
+    # where the text can be pointed at.  (Where the variables make it so, validation samples
+    # d̃ over B: ``core.height``.)
+    def _check_divisor(self, b: g.Node, where) -> None:
+        if g.is_const(b, 0.0):
+            written = self._written(where)
+            _fail("division by zero" + ("" if written == "0" else f": '{written}' is 0"), where)
+
+    def _check_power(self, a: g.Node, b: g.Node, node) -> None:
+        if not g.is_const(b):
+            return
+        if g.is_const(a, 0.0) and b.value < 0:
+            _fail(f"0 to the power {b.value:g} is not finite", node)
+        if g.is_const(a) and a.value < 0 and b.value != math.floor(b.value):
+            _fail(f"a negative number ({a.value:g}) to the non-integer power {b.value:g} is not a real number", node)
+
+    def _written(self, node) -> str:
+        return ast.get_source_segment(self.text, node) or "?"
 
     def _call(self, node: ast.Call) -> g.Node:
         if not isinstance(node.func, ast.Name):
@@ -323,6 +347,15 @@ class _Converter:
             g.is_const(args[0]) and args[0].value > 0
         ):
             _fail("the exponent of pow() must be a constant number", node.args[1])
+        if name == "pow":
+            self._check_power(args[0], args[1], node)
+        if name == "mod":
+            self._check_divisor(args[1], node.args[1])
+        if name == "sqrt" and g.is_const(args[0]) and args[0].value < 0:
+            written = self._written(node.args[0])
+            value = f"{args[0].value:g}"
+            _fail("sqrt of a negative number" + (f" ({value})" if written == value else f": '{written}' is {value}"),
+                  node)
         return self._fold(node, fn, *args)
 
 

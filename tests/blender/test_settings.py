@@ -177,3 +177,18 @@ def test_the_operator_refuses_a_bad_argument(clean_scene, ab, kw, match):
     with pytest.raises(RuntimeError, match=match):
         bpy.ops.analytic_bump.add_bump_material(**kw)
     assert (tuple(s.matrix), s.amplitude, s.pole_fade, s.pattern) == before
+
+
+@pytest.mark.parametrize("expression, match", [("x/0", "division by zero"), ("sqrt(-1)", "sqrt of a negative"),
+                                               ("pow(x, -1)", "not finite on B")])
+def test_a_non_finite_expression_is_refused_by_the_operator_and_the_settings(clean_scene, ab, expression, match):
+    ob = add_teapot()
+    s = ob.analytic_bump
+    assert bpy.ops.analytic_bump.add_bump_material() == {"FINISHED"}
+    with pytest.raises(RuntimeError, match=match):
+        bpy.ops.analytic_bump.add_bump_material(pattern="EXPRESSION", expression=expression)
+    assert s.pattern == "WAVES"
+    s.expression = expression
+    s.pattern = "EXPRESSION"  # from Python: the panel shows why, the material keeps Waves
+    assert match in s.error
+    assert ab.material.height_node(s.material).node_tree.name.endswith("Waves")

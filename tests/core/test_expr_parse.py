@@ -46,7 +46,7 @@ ACCEPTED = [
     ("k*x + a*y", lambda x, y: K * x + A * y),
     ("2 ** x", lambda x, y: 2.0 ** x),
     ("e ** (k*y)", lambda x, y: np.exp(K * y)),
-    ("x / 0", lambda x, y: 0 * x),  # Blender's safe divide
+    ("x / (y - y + 1)", lambda x, y: x),  # a divisor the parser cannot fold is not refused
     ("(x\n + y)", lambda x, y: x + y),  # a newline inside the text
     ("1_000 * 0x10 * x", lambda x, y: 16000 * x),
     ("0.5", lambda x, y: 0.5 + 0 * x),
@@ -70,6 +70,7 @@ def test_result_is_a_graph_in_x_y_and_parameters():
 
 
 REJECTED = [
+    ("x / 0", "division by zero (at column 5)"),  # Blender's divide would make it 0: a mistake, refused
     ("x.real", "attribute access"),
     ("__import__('os').system('ls')", "attribute access"),
     ("__import__('os')", "unknown function '__import__'"),
