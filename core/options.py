@@ -89,6 +89,14 @@ MAPPING_OPTIONS = (
 )
 
 
+# The teapot (mesh.primitive_bezier_teapot_add, the scripts' --size): any positive size up to
+# one at which float32 vertex positions are still far from overflowing.
+SIZE_LIMIT = 1e6
+TEAPOT_OPTIONS = (
+    Option("size", "Size", 0.0, SIZE_LIMIT, flag="--size"),
+)
+
+
 def param_property_name(pattern_id: str, param_name: str) -> str:
     """Settings/operator property of a pattern parameter, e.g. ``scales_rows``."""
     return f"{pattern_id.lower()}_{param_name}"
@@ -101,7 +109,15 @@ def param_options() -> tuple:
                  for p in patterns.LIBRARY.values() for param in p.params)
 
 
-OPTIONS = {o.name: o for o in (*HEIGHT_OPTIONS, *MAPPING_OPTIONS, *param_options())}
+OPTIONS = {o.name: o for o in (*HEIGHT_OPTIONS, *MAPPING_OPTIONS, *param_options())}  # the settings'
+
+
+def check_size(size) -> float:
+    """The teapot's Size: positive (0 refused), at most ``SIZE_LIMIT``."""
+    size = TEAPOT_OPTIONS[0].check(size)
+    if size <= 0.0:
+        raise ValueError(f"Size must be positive, got {size:g}")
+    return size
 
 
 def check(name: str, value):
@@ -124,4 +140,4 @@ CHOICE_FLAGS = {
 }
 
 __all__ = ["Option", "OPTIONS", "HEIGHT_OPTIONS", "MAPPING_OPTIONS", "SHEAR_LIMIT", "ROTATION_LIMIT",
-           "check", "check_all", "param_options", "param_property_name", "BUMP_MODELS", "FRAMES", "CHOICE_FLAGS"]
+           "check", "check_all", "check_size", "SIZE_LIMIT", "TEAPOT_OPTIONS", "param_options", "param_property_name", "BUMP_MODELS", "FRAMES", "CHOICE_FLAGS"]

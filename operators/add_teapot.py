@@ -5,7 +5,7 @@ from bpy.props import EnumProperty, FloatProperty, IntProperty
 from bpy_extras.object_utils import AddObjectHelper, object_data_add
 
 from .. import icons
-from ..core import teapot
+from ..core import options, teapot
 from ..mesh import build
 from . import cursor_progress
 
@@ -36,15 +36,20 @@ class MESH_OT_primitive_bezier_teapot_add(bpy.types.Operator, AddObjectHelper):
     )
     size: FloatProperty(
         name="Size",
-        description="Overall scale; 1 keeps the data's units",
+        description="Overall scale; 1 keeps the data's units. Any positive size (0 or less is refused "
+                    "with a message, not clamped)",
         default=1.0,
-        min=0.0,
         soft_min=0.01,
         soft_max=100.0,
         subtype="DISTANCE",
     )
 
     def execute(self, context):
+        try:
+            options.check_size(self.size)
+        except ValueError as exc:
+            self.report({"ERROR"}, f"Bézier Teapot not added: {exc}")
+            return {"CANCELLED"}
         try:
             with cursor_progress.shown(context) as progress:  # a second at 256 segments, more above
                 mesh = build.teapot_mesh(self.resolution, self.parts, self.size, name="Teapot", progress=progress)

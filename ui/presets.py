@@ -27,15 +27,46 @@ def user_dir(create: bool = True) -> str:
     return bpy.utils.user_resource("SCRIPTS", path=os.path.join("presets", PRESET_SUBDIR), create=create)
 
 
+def _presets_in(folder: str) -> dict:
+    """{menu label: file} of the presets in ``folder`` (labels as Blender shows a preset's name)."""
+    if not folder or not os.path.isdir(folder):
+        return {}
+    return {bpy.path.display_name(f, title_case=False): os.path.join(folder, f)
+            for f in sorted(os.listdir(folder)) if f.lower().endswith(".py")}
+
+
+def shipped_presets() -> dict:
+    return _presets_in(SHIPPED_DIR)
+
+
+def user_presets() -> dict:
+    out = {}
+    for folder in bpy.utils.preset_paths(PRESET_SUBDIR):
+        out.update({k: v for k, v in _presets_in(folder).items() if k not in out})
+    return out
+
+
+def preset_entries() -> list:
+    """(label, file) of each menu entry, sorted by label: a preset of the user's named like a
+    shipped one replaces it (one entry, the user's: what they saved last is what they get)."""
+    entries = {**shipped_presets(), **user_presets()}
+    return sorted(entries.items(), key=lambda item: item[0].lower())
+
+
+MENU_LABEL = "Height Presets"
+
+
 class AB_MT_height_presets(bpy.types.Menu):
-    bl_label = "Height Presets"
+    bl_label = MENU_LABEL  # the chosen preset's name once one is applied (script.execute_preset)
     bl_idname = "AB_MT_height_presets"
     preset_subdir = PRESET_SUBDIR
     preset_operator = "script.execute_preset"
 
     def draw(self, context):
-        self.path_menu(search_paths(), self.preset_operator, props_default={"menu_idname": self.bl_idname},
-                       filter_ext=lambda ext: ext.lower() == ".py")
+        for label, path in preset_entries():
+            props = self.layout.operator(self.preset_operator, text=label, translate=False)
+            props.filepath = path
+            props.menu_idname = self.bl_idname
 
 
 class AB_OT_height_preset_add(AddPresetBase, bpy.types.Operator):
@@ -64,6 +95,26 @@ class AB_OT_height_preset_add(AddPresetBase, bpy.types.Operator):
     def poll(cls, context):
         ob = context.active_object
         return ob is not None and ob.type == "MESH"
+
+    def execute(self, context):
+        if self.remove_active:
+            message = removal_refusal(getattr(bpy.types, self.preset_menu).bl_label)
+            if message:
+                self.report({"ERROR"}, message)
+                return {"CANCELLED"}
+        return super().execute(context)
+
+
+def removal_refusal(name: str) -> str:
+    """Why "−" cannot remove the preset ``name`` ('' when it can: one of the user's)."""
+    if name in user_presets():
+        return ""
+    if name in shipped_presets():
+        return (f"'{name}' ships with Analytic Bump and cannot be removed; a preset of yours saved as "
+                f"'{name}' replaces it in the menu")
+    if name == MENU_LABEL:
+        return "Choose a preset of yours in the menu first, then remove it with −"
+    return f"No preset of yours is named '{name}'"
 
 
 def draw_header_preset(layout):

@@ -4,6 +4,7 @@ settings, every L reaches the node groups as set, bad values are refused (docs/s
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -192,3 +193,46 @@ def test_a_non_finite_expression_is_refused_by_the_operator_and_the_settings(cle
     s.pattern = "EXPRESSION"  # from Python: the panel shows why, the material keeps Waves
     assert match in s.error
     assert ab.material.height_node(s.material).node_tree.name.endswith("Waves")
+
+
+# -- presets and the teapot's Size --------------------------------------------------------------
+
+@pytest.fixture
+def presets(addon):
+    return addon_modules(addon, presets="ui.presets").presets
+
+
+def test_removing_a_shipped_preset_says_why(clean_scene, ab, presets):
+    ob = add_teapot()
+    assert bpy.ops.analytic_bump.add_bump_material() == {"FINISHED"}
+    menu = presets.AB_MT_height_presets.bl_idname
+    assert bpy.ops.script.execute_preset(filepath=presets.shipped_presets()["Scales"], menu_idname=menu) == {"FINISHED"}
+    with pytest.raises(RuntimeError, match="'Scales' ships with Analytic Bump and cannot be removed"):
+        bpy.ops.analytic_bump.height_preset_add(remove_active=True)
+    assert os.path.exists(presets.shipped_presets()["Scales"])
+
+
+def test_a_user_preset_named_like_a_shipped_one_is_one_menu_entry(clean_scene, ab, presets):
+    ob = add_teapot()
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="SCALES", amplitude=0.0123) == {"FINISHED"}
+    assert bpy.ops.analytic_bump.height_preset_add(name="Scales") == {"FINISHED"}
+    try:
+        labels = [label for label, _path in presets.preset_entries()]
+        assert labels.count("Scales") == 1 and len(labels) == len(set(labels)), labels
+        assert dict(presets.preset_entries())["Scales"].startswith(presets.user_dir())
+        # "−" now removes the user's, and the shipped one is back in the menu
+        assert bpy.ops.analytic_bump.height_preset_add(remove_active=True) == {"FINISHED"}
+        assert dict(presets.preset_entries())["Scales"] == presets.shipped_presets()["Scales"]
+    finally:
+        path = os.path.join(presets.user_dir(), "Scales.py")
+        if os.path.exists(path):
+            os.remove(path)
+
+
+@pytest.mark.parametrize("size", [0.0, -1.0, NAN, INF])
+def test_the_teapot_refuses_a_size_it_cannot_build(clean_scene, size):
+    rna = bpy.ops.mesh.primitive_bezier_teapot_add.get_rna_type().properties["size"]
+    assert rna.soft_min > 0.0  # what the panel offers is what it builds
+    with pytest.raises(RuntimeError, match="Bézier Teapot not added: Size"):
+        bpy.ops.mesh.primitive_bezier_teapot_add(resolution=2, size=size)
+    assert not bpy.data.objects
