@@ -67,10 +67,7 @@ def refusal(s, name, value) -> str:
     try:
         options.check(name, value)
         if name in bump_mapping.MAPPING_NAMES:
-            try:
-                bump_mapping.composed(s)
-            except ValueError as exc:
-                return f"Scale, Rotation and Shear would make L{str(exc).removeprefix('Matrix L')}"
+            bump_mapping.composed(s)
     except ValueError as exc:
         return str(exc)
     return ""

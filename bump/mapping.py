@@ -82,8 +82,8 @@ def is_composing() -> bool:
 
 def composed(s) -> tuple:
     """L(Scale, Rotation, Shear) of the settings ``s`` (ValueError where it leaves the range of
-    ``core.options``: Scale and Shear within theirs can still make too large an L)."""
-    return options.check("matrix", mapping.compose(s.scale[0], s.scale[1], s.rotation, s.shear))
+    ``core.options``)."""
+    return options.check_mapping(tuple(s.scale), s.rotation, s.shear)
 
 
 def compose_into_matrix(s) -> None:

@@ -112,6 +112,19 @@ def param_options() -> tuple:
 OPTIONS = {o.name: o for o in (*HEIGHT_OPTIONS, *MAPPING_OPTIONS, *param_options())}  # the settings'
 
 
+def check_mapping(scale=(1.0, 1.0), rotation=0.0, shear=0.0) -> tuple:
+    """L composed of Scale, Rotation and Shear (each checked), or ValueError when that L leaves
+    the range of the matrix (Scale and Shear each within theirs can still make too large an L)."""
+    from . import mapping
+
+    scale, rotation, shear = (OPTIONS[n].check(v) for n, v in zip(("scale", "rotation", "shear"),
+                                                                 (scale, rotation, shear)))
+    try:
+        return OPTIONS["matrix"].check(mapping.compose(scale[0], scale[1], rotation, shear))
+    except ValueError as exc:
+        raise ValueError(f"Scale, Rotation and Shear would make L{str(exc).removeprefix('Matrix L')}") from None
+
+
 def check_size(size) -> float:
     """The teapot's Size: positive (0 refused), at most ``SIZE_LIMIT``."""
     size = TEAPOT_OPTIONS[0].check(size)
@@ -140,4 +153,4 @@ CHOICE_FLAGS = {
 }
 
 __all__ = ["Option", "OPTIONS", "HEIGHT_OPTIONS", "MAPPING_OPTIONS", "SHEAR_LIMIT", "ROTATION_LIMIT",
-           "check", "check_all", "check_size", "SIZE_LIMIT", "TEAPOT_OPTIONS", "param_options", "param_property_name", "BUMP_MODELS", "FRAMES", "CHOICE_FLAGS"]
+           "check", "check_all", "check_mapping", "check_size", "SIZE_LIMIT", "TEAPOT_OPTIONS", "param_options", "param_property_name", "BUMP_MODELS", "FRAMES", "CHOICE_FLAGS"]

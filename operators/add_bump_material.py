@@ -13,7 +13,7 @@ from ..bump import mapping as bump_mapping
 from ..bump import material as bump_material
 from ..bump import properties, sync
 from ..bump import twin as bump_twin
-from ..core import mapping, options, seams
+from ..core import options, seams
 
 MATERIAL_PREFIX = "AB Bump · "
 
@@ -99,10 +99,7 @@ def _given_settings(op, s):
     if not mapping_given:
         return _Given(values), None
     scale, rotation, shear = (_plain(getattr(op if is_set(n) else s, n)) for n in bump_mapping.MAPPING_NAMES)
-    try:
-        values["matrix"] = options.check("matrix", mapping.compose(scale[0], scale[1], rotation, shear))
-    except ValueError as exc:
-        raise ValueError(f"Scale, Rotation and Shear would make L{str(exc).removeprefix('Matrix L')}") from None
+    values["matrix"] = options.check_mapping(scale, rotation, shear)
     return _Given(values), (scale, rotation, shear)
 
 

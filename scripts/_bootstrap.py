@@ -196,3 +196,51 @@ def run(main) -> None:
         _exit(1)
         return
     _exit(int(status or 0))
+
+
+def given_flags(parser, argv) -> set:
+    """The destinations of the flags written in ``argv`` (``--name value`` or ``--name=value``),
+    so a script can tell a flag given from its default."""
+    by_option = {opt: a.dest for a in parser._actions for opt in a.option_strings}
+    return {by_option[t.split("=", 1)[0]] for t in argv if t.startswith("--") and t.split("=", 1)[0] in by_option}
+
+
+def check_settings(parser, args, options, pattern=None, rotation_degrees=False) -> None:
+    """Every numeric setting flag against the add-on's ``core.options``, the ranges the
+    operators and the settings keep: a value outside is one line and exit status 2.
+    ``--param NAME=VALUE`` is checked against ``pattern``'s parameter of that name."""
+    import math
+
+    for option in (*options.OPTIONS.values(), *options.TEAPOT_OPTIONS):
+        dest = option.flag[2:].replace("-", "_") if option.flag else None
+        value = getattr(args, dest, None) if dest else None
+        if value is None:
+            continue
+        if dest == "rotation" and rotation_degrees:
+            value = math.radians(value)
+        try:
+            options.check_size(value) if dest == "size" else option.check(value)
+        except ValueError as exc:
+            parser.error(f"{option.flag}: {exc}")
+    mapping = {n: getattr(args, n, None) for n in ("scale", "rotation", "shear")}
+    if any(v is not None for v in mapping.values()):
+        if mapping["rotation"] is not None and rotation_degrees:
+            mapping["rotation"] = math.radians(mapping["rotation"])
+        try:
+            options.check_mapping(**{n: v for n, v in mapping.items() if v is not None})
+        except ValueError as exc:
+            parser.error(f"--scale/--rotation/--shear: {exc}")
+    for item in getattr(args, "param", None) or ():
+        name, sep, value = item.partition("=")
+        option = options.OPTIONS.get(options.param_property_name(pattern or "", name.strip()))
+        if sep and option is not None:
+            try:
+                option.check(value.strip())
+            except ValueError as exc:
+                parser.error(f"--param {name.strip()}: {exc}")
+
+
+def warn_ignored(prog, given, ignored, why) -> None:
+    """One warning line on stderr for each flag in ``given`` that ``ignored`` lists."""
+    for dest in sorted(given & set(ignored)):
+        sys.stderr.write(f"{prog}: warning: --{dest.replace('_', '-')} is ignored {why}\n")

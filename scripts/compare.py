@@ -81,6 +81,7 @@ def main(argv=None) -> int:
     args = parser().parse_args(_bootstrap.script_args() if argv is None else argv)
     out = _bootstrap.output_dir(args.out)
     addon = _bootstrap.enable_addon()
+    _bootstrap.check_settings(parser(), args, addon.core.options, pattern=args.pattern)
     import bpy
 
     core_height = addon.core.height

@@ -8,7 +8,7 @@ comparison -- the pipeline tool (a farm can split the work by frame).
 
 Every panel setting is a flag (``--pattern --param NAME=VALUE --amplitude --scale --rotation
 --shear --matrix --offset --period-min --period-max --pole-fade --expression
---expression-params --tangent-frame``); ``--config FILE`` gives the same as a JSON object whose
+--expression-params --frame --bump-model``; ``--tangent-frame`` is the old name of ``--frame``); ``--config FILE`` gives the same as a JSON object whose
 keys are the flag names (``{"pattern": "SCALES", "param": {"rows": 6}, "key": {"amplitude":
 {"1": 0, "24": 0.02}}}``).  ``--mode`` bump | bump_exact | displacement |
 displacement_analytic | compare, ``--engine`` cycles | eevee, ``--frames`` N or A-B (one
@@ -112,9 +112,27 @@ def parser():
     p.add_argument("--replan", choices=("each", "union"), default=None,
                    help="ADAPTIVE twin with --frames: plan it for every frame (the default), or once for the "
                         "union of all of them")
-    p.add_argument("--tangent-frame", type=str.upper, choices=("MESH", "PATCH"), default=None,
-                   help="the bump's frame: MESH (interpolated attributes) or PATCH (exact)")
+    p.add_argument("--frame", "--tangent-frame", dest="frame", type=str.upper, choices=("MESH", "PATCH"),
+                   default=None, help="the bump's frame: MESH (interpolated attributes) or PATCH (exact); "
+                                      "--tangent-frame is the old name")
+    p.add_argument("--bump-model", type=str.upper, choices=("FIRST_ORDER", "EXACT"), default=None,
+                   help="the bump model (default FIRST_ORDER; --mode bump_exact is EXACT)")
     return p
+
+
+# Flags that set the height pattern: given without --pattern, they apply to DEFAULT_PATTERN.
+PATTERN_FLAGS = ("amplitude", "scale", "rotation", "shear", "matrix", "offset", "period_min", "period_max",
+                 "pole_fade", "param", "expression", "expression_params", "frame", "bump_model", "key")
+DEFAULT_PATTERN = "SCALES"
+# What each mode does not read (a warning each when given).
+_TWIN_FLAGS = ("twin_resolution", "twin_mode", "pixel_size", "replan")
+IGNORED = {
+    "bump": _TWIN_FLAGS,
+    "bump_exact": _TWIN_FLAGS,
+    "displacement": ("frame", "bump_model"),  # the twin shades with its own normals
+    "displacement_analytic": ("frame", "bump_model"),  # the exact model on the patch's frame, always
+    "compare": ("engine", "frames", "key", "frame", "bump_model", "twin_mode", "pixel_size", "replan"),
+}
 
 
 def config_args(path) -> list[str]:
@@ -128,7 +146,8 @@ def config_args(path) -> list[str]:
         _config_error(f"{path} is not JSON: {exc.msg} (line {exc.lineno})")
     if not isinstance(data, dict):
         _config_error(f"{path} must hold a JSON object of flag names")
-    known = {a.dest: a for a in parser()._actions if a.option_strings and a.dest not in ("help", "config")}
+    known = {opt[2:].replace("-", "_"): a for a in parser()._actions if a.dest not in ("help", "config")
+             for opt in a.option_strings}  # by each of its names: old ones (tangent-frame) too
     argv = []
     for key, value in data.items():
         dest = str(key).replace("-", "_")
@@ -163,8 +182,10 @@ def _config_error(message):
 def parse(argv):
     p = parser()
     args = p.parse_args(argv)
-    if args.config:
-        args = p.parse_args(config_args(args.config) + list(argv))  # flags after the file's: they win
+    from_file = config_args(args.config) if args.config else []
+    if from_file:
+        args = p.parse_args(from_file + list(argv))  # flags after the file's: they win
+    args.given = _bootstrap.given_flags(p, [*from_file, *argv])  # written, not defaulted: see IGNORED
     return args
 
 
@@ -200,8 +221,10 @@ def apply_settings(args, ob, addon):
         kw[prop] = number
     if args.mode == "bump_exact":
         kw["bump_model"] = "EXACT"
-    if args.tangent_frame is not None:
-        kw["frame"] = args.tangent_frame
+    if args.bump_model is not None:
+        kw["bump_model"] = args.bump_model
+    if args.frame is not None:
+        kw["frame"] = args.frame
     return kw
 
 
@@ -212,9 +235,18 @@ def main(argv=None) -> int:
     out = _bootstrap.output_dir(args.out) if compare else _bootstrap.output_file(args.out, ".png")
     if args.key and args.frames is None:
         parser().error("--key needs --frames (an animation)")
-    if args.pattern is None and (args.mode != "bump" or args.key):
-        args.pattern = "SCALES"
+    if args.mode == "bump_exact" and args.bump_model == "FIRST_ORDER":
+        parser().error("--bump-model FIRST_ORDER contradicts --mode bump_exact")
+    _bootstrap.warn_ignored("render.py", args.given, IGNORED[args.mode], f"by --mode {args.mode}")
+    if args.twin_mode != "ADAPTIVE" and args.mode.startswith("displacement"):
+        _bootstrap.warn_ignored("render.py", args.given, ("pixel_size",), "without --twin-mode ADAPTIVE")
+    if args.pattern is None and args.mode == "bump" and args.given & set(PATTERN_FLAGS):
+        sys.stderr.write(f"render.py: warning: no --pattern: {', '.join(sorted(args.given & set(PATTERN_FLAGS)))} "
+                         f"set on the default pattern, {DEFAULT_PATTERN}\n")
+    if args.pattern is None and (args.mode != "bump" or args.given & set(PATTERN_FLAGS)):
+        args.pattern = DEFAULT_PATTERN
     addon = _bootstrap.enable_addon()
+    _bootstrap.check_settings(parser(), args, addon.core.options, pattern=args.pattern, rotation_degrees=True)
     import bpy
 
     studio = addon.studio
