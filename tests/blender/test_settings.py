@@ -43,6 +43,10 @@ def test_add_bump_material_without_arguments_keeps_the_settings(clean_scene, ab)
     assert bpy.ops.analytic_bump.add_bump_material(amplitude=0.03) == {"FINISHED"}
     assert (s.pattern, s.bump_model, s.frame, s.scales_rows) == ("SCALES", "EXACT", "PATCH", 5)
     assert s.amplitude == pytest.approx(0.03) and tuple(s.matrix) == before
+    # invoked (the button, whose redo panel starts from the object's settings): the same
+    assert bpy.ops.analytic_bump.add_bump_material("INVOKE_DEFAULT") == {"FINISHED"}
+    assert (s.pattern, s.bump_model, s.frame, s.scales_rows) == ("SCALES", "EXACT", "PATCH", 5)
+    assert tuple(s.matrix) == before and tuple(s.scale) == (2.0, 3.0)
 
 
 def test_add_bump_material_takes_scale_rotation_shear(clean_scene, ab):
