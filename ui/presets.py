@@ -15,7 +15,8 @@ from ..selection import teapot_of
 
 PRESET_SUBDIR = os.path.join("analytic_bump", "height")
 SHIPPED_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "presets", "height")
-_MAPPING = ("use_raw_matrix", "matrix", "scale", "rotation", "shear")
+# L last, exactly as saved: Scale/Rotation/Shear before it cannot hold every L (a singular one)
+_MAPPING = ("scale", "rotation", "shear", "use_raw_matrix", "matrix")
 
 
 def search_paths() -> list[str]:

@@ -240,3 +240,19 @@ def test_the_teapot_refuses_a_size_it_cannot_build(clean_scene, size):
     with pytest.raises(RuntimeError, match="Bézier Teapot not added: Size"):
         bpy.ops.mesh.primitive_bezier_teapot_add(resolution=2, size=size)
     assert not bpy.data.objects
+
+
+def test_a_preset_keeps_a_singular_matrix(clean_scene, ab, presets):
+    ob = add_teapot()
+    s = ob.analytic_bump
+    assert bpy.ops.analytic_bump.add_bump_material(matrix=(1.0, 2.0, 2.0, 4.0)) == {"FINISHED"}
+    assert bpy.ops.analytic_bump.height_preset_add(name="AB Test Stripes") == {"FINISHED"}
+    path = os.path.join(presets.user_dir(), "AB_Test_Stripes.py")
+    try:
+        s.use_raw_matrix = False
+        s.scale = (3.0, 3.0)
+        menu = presets.AB_MT_height_presets.bl_idname
+        assert bpy.ops.script.execute_preset(filepath=path, menu_idname=menu) == {"FINISHED"}
+        assert tuple(s.matrix) == (1.0, 2.0, 2.0, 4.0)
+    finally:
+        os.remove(path)
