@@ -109,6 +109,8 @@ def _driven_matrices(ab, ob, twin):
     (8.0, 3.0, 0.0, 1e-3),       # Shear 3000
     (5000.0, 0.0, 0.0, 2.0),     # entries beyond the sockets' old ±1000
     (-1e4, 1e4, 1e4, -1e4),      # the corners of the range, singular
+    (0.3, 0.7, -1.1, 2.9),       # an ordinary L: through Scale/Rotation/Shear
+    (1.0, 2.0, 2.0, 4.1),        # Shear 100: still through Scale/Rotation/Shear
 ])
 def test_every_matrix_reaches_the_nodes_as_set(clean_scene, ab, matrix):
     ob = add_teapot()
@@ -124,7 +126,9 @@ def test_every_matrix_reaches_the_nodes_as_set(clean_scene, ab, matrix):
             assert bpy.ops.analytic_bump.add_bump_material(matrix=matrix) == {"FINISHED"}
         want = np.array(matrix, dtype=np.float32).astype(np.float64)
         got = _driven_matrices(ab, ob, twin)
-        # float32 sockets: measured worst 4.8e-7 of max|L| (4.0 + 1e-6, through Scale/Rotation/Shear)
+        print(f"[measured] {matrix} by {set_by}: {np.abs(got - want).max() / max(1.0, np.abs(want).max()):.3g} of max|L|")
+        # measured: 0 where the drivers read L, worst 8.2e-8 of max|L| through Scale/Rotation/Shear
+        # ((0.3, 0.7, -1.1, 2.9)); an L they hold within 1e-6 (bump.mapping._F32) stays with them
         np.testing.assert_allclose(got, [want, want], rtol=0, atol=2e-6 * max(1.0, np.abs(want).max()),
                                    err_msg=set_by)
 
