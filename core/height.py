@@ -340,8 +340,6 @@ class HeightSettings:
         fade = float(self.pole_fade)
         if not (math.isfinite(fade) and 0.0 <= fade <= 1.0):
             raise ValueError(f"pole fade must be between 0 and 1, got {self.pole_fade!r}")
-        if pattern.id == "EXPRESSION":
-            _check_finite(pattern, self.param_values(pattern), lo, hi)
         known = {p.name: p for p in pattern.params}
         by_label = {p.label: p for p in pattern.params} if pattern.id == "EXPRESSION" else {}
         for name, value in dict(self.params).items():
@@ -356,6 +354,8 @@ class HeightSettings:
             if not p.min <= value <= p.max:
                 raise ValueError(f"parameter {p.label} = {value:g} is outside "
                                  f"[{p.min:g}, {p.max:g}]")
+        if pattern.id == "EXPRESSION":  # after the parameters: their own messages first
+            _check_finite(pattern, self.param_values(pattern), lo, hi)
 
     def param_values(self, pattern: Pattern | None = None) -> dict[str, float]:
         """Value of every pattern parameter by Param.name (defaults filled in)."""
