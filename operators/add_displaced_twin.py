@@ -56,10 +56,15 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
         is, not uniform at 64 segments with mesh shading."""
         source = teapot_of(active_mesh(context))
         twin = bump_twin.find_twin(source) if source is not None else None  # an orphan twin has none
-        if twin is not None:
-            for prop, value in bump_twin.build_settings(twin).items():
-                if not self.properties.is_property_set(prop):
-                    setattr(self, prop, value)
+        if twin is None:
+            return
+        is_set = self.properties.is_property_set
+        if not is_set("resolution_mode") and is_set("resolution") != is_set("pixel_size"):
+            # a resolution alone asks for a uniform twin, a pixel size alone for an adaptive one
+            self.resolution_mode = "UNIFORM" if is_set("resolution") else "ADAPTIVE"
+        for prop, value in bump_twin.build_settings(twin).items():
+            if not is_set(prop):
+                setattr(self, prop, value)
 
     def execute(self, context):
         source = teapot_of(active_mesh(context))  # asked on a twin: rebuild that twin

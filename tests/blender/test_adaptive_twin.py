@@ -412,15 +412,20 @@ def test_the_panel_says_what_changed_since_the_plan(clean_scene, ab):
 
 
 def test_the_operator_starts_from_the_twins_own_settings(clean_scene, ab):
-    """What Add Displaced Twin's invoke starts from (and its redo panel shows) for a teapot with a
-    twin: the twin's shading, mode and pixel size or resolution, so that a click does not turn an
-    adaptive twin into a uniform one at the default resolution."""
+    """What Add Displaced Twin starts from (a click, its redo panel, a script) for a teapot with a
+    twin: the twin's shading, mode and pixel size or resolution, so that it does not turn an
+    adaptive twin into a uniform one at the default resolution.  A resolution alone asks for a
+    uniform twin; the shading stays the twin's."""
     add_camera(clean_scene)
     ob, twin = adaptive_twin(pixel_size=3.5, shading="ANALYTIC", pattern="WAVES")
     assert ab.twin.build_settings(twin) == {"shading": "ANALYTIC", "resolution_mode": "ADAPTIVE", "pixel_size": 3.5}
     bpy.context.view_layer.objects.active = ob
+    assert bpy.ops.analytic_bump.add_displaced_twin() == {"FINISHED"}
+    assert ab.twin.build_settings(twin) == {"shading": "ANALYTIC", "resolution_mode": "ADAPTIVE", "pixel_size": 3.5}
     assert bpy.ops.analytic_bump.add_displaced_twin(resolution=5) == {"FINISHED"}
-    assert ab.twin.build_settings(twin) == {"shading": "MESH", "resolution_mode": "UNIFORM", "resolution": 5}
+    assert ab.twin.build_settings(twin) == {"shading": "ANALYTIC", "resolution_mode": "UNIFORM", "resolution": 5}
+    assert bpy.ops.analytic_bump.add_displaced_twin(pixel_size=2.0) == {"FINISHED"}
+    assert ab.twin.build_settings(twin) == {"shading": "ANALYTIC", "resolution_mode": "ADAPTIVE", "pixel_size": 2.0}
 
 
 def test_frame_range_plans_the_union(clean_scene, ab):
