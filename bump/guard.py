@@ -17,14 +17,11 @@ import json
 
 from ..core import mapping, options
 from . import mapping as bump_mapping
+from .properties import plain_value
 
 ACCEPTED = "accepted_values"  # hidden StringProperty of the settings: {name: last accepted value}
 _restoring = 0
 _REFUSED = ": refused, "
-
-
-def _plain(value):
-    return tuple(value) if hasattr(value, "__len__") and not isinstance(value, str) else value
 
 
 def _accepted(s) -> dict:
@@ -55,7 +52,8 @@ def _previous(s, name):
         return known[name]
     if name in bump_mapping.MAPPING_NAMES:
         su, sv, r, k = mapping.decompose(tuple(s.matrix))
-        return {"scale": (su, sv), "rotation": r, "shear": k}[name]
+        shear = max(-options.SHEAR_LIMIT, min(options.SHEAR_LIMIT, k))
+        return {"scale": (su, sv), "rotation": r, "shear": shear}[name]
     if name == "matrix":
         return mapping.compose(s.scale[0], s.scale[1], s.rotation, s.shear)
     prop = s.bl_rna.properties[name]
@@ -99,7 +97,7 @@ def guarded(name, callback):
     def update(self, context):
         if _restoring:
             return
-        value = _plain(getattr(self, name))
+        value = plain_value(getattr(self, name))
         if not bump_mapping.is_composing():  # Scale/Rotation/Shear following L: derived, not set
             message = refusal(self, name, value)
             if message:

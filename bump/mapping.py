@@ -157,4 +157,5 @@ def draw(layout, s) -> None:
     col.prop(s, "shear")
 
 
-__all__ = ["MAPPING_NAMES", "annotations", "operator_annotations", "set_mapping", "compose_into_matrix", "follow_matrix", "wrap_offset", "draw"]
+__all__ = ["MAPPING_NAMES", "annotations", "operator_annotations", "set_mapping", "is_composing", "composed",
+           "compose_into_matrix", "follow_matrix", "wrap_offset", "draw"]

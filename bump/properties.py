@@ -154,6 +154,11 @@ def to_height_settings(owner) -> height.HeightSettings:
         pole_fade=float(owner.pole_fade), params=params)
 
 
+def plain_value(value):
+    """A property's value as plain Python: a tuple for a vector, else the value itself."""
+    return tuple(value) if hasattr(value, "__len__") and not isinstance(value, str) else value
+
+
 def copy_height_properties(source, target) -> None:
     for name in HEIGHT_PROPERTY_NAMES:
         value = getattr(source, name)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from . import height, patterns
+from . import height, mapping, patterns
 
 SHEAR_LIMIT = 1e3  # |Shear| (beyond it, an L is held as its raw matrix: bump.mapping)
 FLOAT32_MAX = 3.4028234663852886e38
@@ -115,14 +115,13 @@ OPTIONS = {o.name: o for o in (*HEIGHT_OPTIONS, *MAPPING_OPTIONS, *param_options
 def check_mapping(scale=(1.0, 1.0), rotation=0.0, shear=0.0) -> tuple:
     """L composed of Scale, Rotation and Shear (each checked), or ValueError when that L leaves
     the range of the matrix (Scale and Shear each within theirs can still make too large an L)."""
-    from . import mapping
-
     scale, rotation, shear = (OPTIONS[n].check(v) for n, v in zip(("scale", "rotation", "shear"),
                                                                  (scale, rotation, shear)))
     try:
         return OPTIONS["matrix"].check(mapping.compose(scale[0], scale[1], rotation, shear))
     except ValueError as exc:
-        raise ValueError(f"Scale, Rotation and Shear would make L{str(exc).removeprefix('Matrix L')}") from None
+        where = str(exc).removeprefix("Matrix L").replace(" is outside", ", outside")
+        raise ValueError(f"Scale, Rotation and Shear would make L{where}") from None
 
 
 def check_size(size) -> float:
@@ -139,18 +138,6 @@ def check(name: str, value):
     return value if option is None else option.check(value)
 
 
-def check_all(values: dict) -> dict:
-    """Every value of ``values`` checked (the first refusal raises its ValueError)."""
-    return {name: check(name, value) for name, value in values.items()}
-
-
-# Choices a script or the operators take, with the property they set.
-BUMP_MODELS = ("FIRST_ORDER", "EXACT")
-FRAMES = ("MESH", "PATCH")
-CHOICE_FLAGS = {
-    "bump_model": ("--bump-model", ()),
-    "frame": ("--frame", ("--tangent-frame",)),
-}
-
-__all__ = ["Option", "OPTIONS", "HEIGHT_OPTIONS", "MAPPING_OPTIONS", "SHEAR_LIMIT", "ROTATION_LIMIT",
-           "check", "check_all", "check_mapping", "check_size", "SIZE_LIMIT", "TEAPOT_OPTIONS", "param_options", "param_property_name", "BUMP_MODELS", "FRAMES", "CHOICE_FLAGS"]
+__all__ = ["Option", "OPTIONS", "HEIGHT_OPTIONS", "MAPPING_OPTIONS", "TEAPOT_OPTIONS", "SHEAR_LIMIT",
+           "ROTATION_LIMIT", "SIZE_LIMIT", "check", "check_mapping", "check_size", "param_options",
+           "param_property_name"]

@@ -12,6 +12,7 @@ from ..selection import active_mesh, teapot_of
 from ..bump import mapping as bump_mapping
 from ..bump import material as bump_material
 from ..bump import properties, sync
+from ..bump.properties import plain_value
 from ..bump import twin as bump_twin
 from ..core import options, seams
 
@@ -67,10 +68,6 @@ def apply(ob, owner, method: str = bump_material.ANALYTIC, mapping_values=None):
     return mat, ""
 
 
-def _plain(value):
-    return tuple(value) if hasattr(value, "__len__") and not isinstance(value, str) else value
-
-
 class _Given:
     """The operator's settings where the caller set them, the object's elsewhere: an operator
     run with no arguments (a script's re-apply) keeps what the object has."""
@@ -87,18 +84,18 @@ def _given_settings(op, s):
     is_set = op.properties.is_property_set
     for name in options.OPTIONS:  # no hard limits on the arguments: refused here, not clamped
         if hasattr(op, name) and is_set(name):
-            options.check(name, _plain(getattr(op, name)))
-    values = {name: _plain(getattr(op if is_set(name) else s, name))
+            options.check(name, plain_value(getattr(op, name)))
+    values = {name: plain_value(getattr(op if is_set(name) else s, name))
               for name in (*properties.HEIGHT_PROPERTY_NAMES, *properties.SHADING_PROPERTY_NAMES)}
     # (the redo panel sets all three: unchanged, they leave the object's L as it is, not recomposed)
     mapping_given = [n for n in bump_mapping.MAPPING_NAMES
-                     if is_set(n) and _plain(getattr(op, n)) != _plain(getattr(s, n))]
+                     if is_set(n) and plain_value(getattr(op, n)) != plain_value(getattr(s, n))]
     if mapping_given and is_set("matrix"):
         raise ValueError(f"give the matrix or {', '.join(n.title() for n in mapping_given)}, not both: "
                          "they are two forms of the same L")
     if not mapping_given:
         return _Given(values), None
-    scale, rotation, shear = (_plain(getattr(op if is_set(n) else s, n)) for n in bump_mapping.MAPPING_NAMES)
+    scale, rotation, shear = (plain_value(getattr(op if is_set(n) else s, n)) for n in bump_mapping.MAPPING_NAMES)
     values["matrix"] = options.check_mapping(scale, rotation, shear)
     return _Given(values), (scale, rotation, shear)
 
@@ -126,10 +123,10 @@ class AB_OT_add_bump_material(bpy.types.Operator):
             s = ob.analytic_bump
             for name in (*properties.HEIGHT_PROPERTY_NAMES, *properties.SHADING_PROPERTY_NAMES):
                 if name != "matrix" and not self.properties.is_property_set(name):
-                    setattr(self, name, _plain(getattr(s, name)))
+                    setattr(self, name, plain_value(getattr(s, name)))
             if not any(self.properties.is_property_set(n) for n in ("matrix", *bump_mapping.MAPPING_NAMES)):
                 for name in (("matrix",) if s.use_raw_matrix else bump_mapping.MAPPING_NAMES):
-                    setattr(self, name, _plain(getattr(s, name)))
+                    setattr(self, name, plain_value(getattr(s, name)))
         return self.execute(context)
 
     def draw(self, context):

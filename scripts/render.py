@@ -8,7 +8,8 @@ comparison -- the pipeline tool (a farm can split the work by frame).
 
 Every panel setting is a flag (``--pattern --param NAME=VALUE --amplitude --scale --rotation
 --shear --matrix --offset --period-min --period-max --pole-fade --expression
---expression-params --frame --bump-model``; ``--tangent-frame`` is the old name of ``--frame``); ``--config FILE`` gives the same as a JSON object whose
+--expression-params --frame --bump-model``; ``--tangent-frame`` is the old name of
+``--frame``); ``--config FILE`` gives the same as a JSON object whose
 keys are the flag names (``{"pattern": "SCALES", "param": {"rows": 6}, "key": {"amplitude":
 {"1": 0, "24": 0.02}}}``).  ``--mode`` bump | bump_exact | displacement |
 displacement_analytic | compare, ``--engine`` cycles | eevee, ``--frames`` N or A-B (one
