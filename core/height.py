@@ -249,6 +249,42 @@ def _floats(name, value, n):
     return vals
 
 
+FINITE_SAMPLES = 33  # per side of B, both edges included, where an expression must be finite
+_finite_checked: dict = {}  # {(expression, parameter values, B): the refusal message or ''}
+
+
+def _check_finite(pattern: Pattern, params: dict, lo, hi) -> None:
+    """ExpressionError where d̃ or its gradient is NaN or ±inf at a point of a grid over B
+    (pow(x, -1) at x = 0, ...), saying where; computed with numpy's warnings off (they would
+    fill the console), once per expression, parameters and B."""
+    key = (pattern.expression, tuple(sorted(params.items())), tuple(lo), tuple(hi))
+    message = _finite_checked.get(key)
+    if message is None:
+        message = _finite_checked[key] = _non_finite(pattern, params, lo, hi)
+        if len(_finite_checked) > 256:
+            _finite_checked.pop(next(iter(_finite_checked)))
+    if message:
+        from .expr.parse import ExpressionError
+
+        raise ExpressionError(message)
+
+
+def _non_finite(pattern, params, lo, hi) -> str:
+    t = np.linspace(0.0, 1.0, FINITE_SAMPLES)
+    x, y = np.meshgrid(lo[0] + (hi[0] - lo[0]) * t, lo[1] + (hi[1] - lo[1]) * t)
+    x[:, -1], y[-1, :] = hi[0], hi[1]  # the far edges exactly
+    env = dict(a0=lo[0], a1=lo[1], b0=hi[0], b1=hi[1], **params, x=x, y=y)
+    with np.errstate(all="ignore"):
+        values = _evaluate([pattern_node(pattern), *_pattern_gradient(pattern)], env)
+    for what, v in zip(("d̃", "its slope d/dx", "its slope d/dy"), values):
+        bad = ~np.isfinite(v)
+        if bad.any():
+            i = np.flatnonzero(bad)[0]
+            return (f"the expression is not finite on B: {what} is {v.flat[i]:g} at (x, y) = "
+                    f"({x.flat[i]:g}, {y.flat[i]:g})")
+    return ""
+
+
 @dataclass
 class HeightSettings:
     """What the user sets; one object drives the material, the displaced twin and numpy.
@@ -318,6 +354,8 @@ class HeightSettings:
             if not p.min <= value <= p.max:
                 raise ValueError(f"parameter {p.label} = {value:g} is outside "
                                  f"[{p.min:g}, {p.max:g}]")
+        if pattern.id == "EXPRESSION":  # after the parameters: their own messages first
+            _check_finite(pattern, self.param_values(pattern), lo, hi)
 
     def param_values(self, pattern: Pattern | None = None) -> dict[str, float]:
         """Value of every pattern parameter by Param.name (defaults filled in)."""

@@ -58,21 +58,31 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
         return active_mesh(context) is not None
 
     def invoke(self, context, event):
-        # Start from the twin's own settings where there is one (the redo panel then edits them):
-        # a click on an adaptive twin's teapot would otherwise rebuild it uniform at 64 segments.
-        source = teapot_of(active_mesh(context))
-        twin = _twin_to_rebuild(context, source)
-        if twin is not None:
-            for prop, value in bump_twin.build_settings(twin).items():
-                if not self.properties.is_property_set(prop):
-                    setattr(self, prop, value)
+        self._keep_twin_settings(context)  # the redo panel then edits the twin's own settings
         return self.execute(context)
+
+    def _keep_twin_settings(self, context):
+        """Each setting the caller did not give is the twin's own, where there is a twin: run
+        again (a click, or a script's re-apply with no arguments) it rebuilds the twin as it
+        is, not uniform at 64 segments with mesh shading."""
+        source = teapot_of(active_mesh(context))
+        twin = _twin_to_rebuild(context, source)  # None for an orphan twin
+        if twin is None:
+            return
+        is_set = self.properties.is_property_set
+        if not is_set("resolution_mode") and is_set("resolution") != is_set("pixel_size"):
+            # a resolution alone asks for a uniform twin, a pixel size alone for an adaptive one
+            self.resolution_mode = "UNIFORM" if is_set("resolution") else "ADAPTIVE"
+        for prop, value in bump_twin.build_settings(twin).items():
+            if not is_set(prop):
+                setattr(self, prop, value)
 
     def execute(self, context):
         source = teapot_of(active_mesh(context))  # asked on a twin: rebuild that twin
         if source is None:
             self.report({"ERROR"}, "Select a mesh (a Bézier Teapot) first")
             return {"CANCELLED"}
+        self._keep_twin_settings(context)
         try:
             with cursor_progress.shown(context) as progress:  # a twin at 256 segments takes seconds
                 twin = bump_twin.make_twin(source, self.resolution, spacing=self.spacing, shading=self.shading,
