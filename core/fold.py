@@ -18,8 +18,14 @@ from . import bump, height, shape, teapot
 # Tilt of the exact normal from n above which it counts as grazing: issue 7's accuracy targets
 # are stated "where the exact surface is not grazing (tilt < 60 degrees)".
 GRAZING_TILT_DEG = 60.0
-# Smallest fraction worth a warning: the grid's pole points carry area weights of ~1e-19.
-WARN_FRACTION = 1e-6
+# Smallest fractions of the teapot's area worth a warning: what a user would see.  A teapot
+# filling a 1920 x 1080 frame shows about 4e5 pixels of its surface, so 0.1% folded is some 400
+# pixels where no normal is right; grazing (steep but not folded: a scratch's wall) is where bump
+# and displacement look different, shown from 1%.  The defaults stay below both (Waves at
+# amplitude 0.01: folded 0.003%, grazing 0.02%; Scratches: grazing 0.5-0.7%), Waves at 0.05
+# folds on 0.7% (tests/core/test_exact_normal.py, tests/blender/test_panel_guidance.py).
+FOLD_WARN_FRACTION = 1e-3
+GRAZING_WARN_FRACTION = 1e-2
 # Segments per patch edge of the sampling grid: 32 x 33^2 = 34,848 points, ~0.1 s for most patterns.
 RESOLUTION = 32
 
@@ -35,11 +41,16 @@ class FoldReport:
         return self.folded + self.grazing
 
     def warning(self) -> str:
-        """'' when nothing folds or grazes, else one line for the user."""
-        if self.total < WARN_FRACTION:
+        """'' unless a visible fraction folds or grazes (``FOLD_WARN_FRACTION``,
+        ``GRAZING_WARN_FRACTION``), else one line for the user."""
+        if not self.worth_a_warning:
             return ""
         return (f"The displaced surface folds on {100 * self.folded:.2g}% and turns grazing on "
                 f"{100 * self.grazing:.2g}% of the teapot: no normal is right there (lower the amplitude)")
+
+    @property
+    def worth_a_warning(self) -> bool:
+        return self.folded >= FOLD_WARN_FRACTION or self.grazing >= GRAZING_WARN_FRACTION
 
     def as_dict(self) -> dict:
         return {"folded": self.folded, "grazing": self.grazing, "total": self.total,

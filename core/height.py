@@ -61,7 +61,7 @@ COMMON_SOCKETS: tuple[Socket, ...] = (
     Socket("Period Max", "VECTOR", (1.0, 1.0, 0.0), -1e4, 1e4,
            "Upper corner (b, d) of the period rectangle B", ("b0", "b1", "")),
     Socket("Amplitude", "FLOAT", 0.01, -10.0, 10.0,
-           "Height scale: h = amplitude · d̃ (object units)", ("amplitude",)),
+           "Height scale: d = amplitude · d̃ (object units)", ("amplitude",)),
     Socket("Pole Fade", "FLOAT", 0.0, 0.0, 1.0,
            "Fade the height to 0 within this parameter distance of a collapsed patch edge "
            "(0 = off)", ("pole_fade",)),
@@ -259,7 +259,9 @@ class HeightSettings:
     override them by Param.name ("p_k") or by the name written in the expression ("k").
     The defaults suit the teapot: each patch is (u, v) in [0, 1]², L = I puts one period of B
     on a patch (the patterns carry their own counts per period: 8 scales a row, 8 dimples ...),
-    amplitude 0.01 in object units (the teapot is about 6 units across).
+    amplitude 0.01 in object units (the teapot is about 6 units across), and a pole fade of
+    0.05: d fades to 0 next to the knob top and the bottom centre, where a patch edge collapses
+    to a point and the points of the edge would otherwise move apart (an open twin there).
     """
 
     pattern: str = "WAVES"
@@ -270,7 +272,7 @@ class HeightSettings:
     offset: tuple = (0.0, 0.0)
     period_min: tuple = (0.0, 0.0)
     period_max: tuple = (1.0, 1.0)
-    pole_fade: float = 0.0
+    pole_fade: float = 0.05
     params: dict = field(default_factory=dict)
 
     def pattern_obj(self) -> Pattern:

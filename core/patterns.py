@@ -128,9 +128,12 @@ def _waves(X, Y, p):
     c = 1.0 + 9.0 * g.clamp(p["sharpness"])  # crest narrowing factor (1 = plain sine)
 
     def train(phase):
+        # cos, not sin: even in x and in y, so d̃(1 − x, y) = d̃(x, y) for whole wave counts and
+        # the waves join where a patch meets another whose u runs the other way (the teapot's
+        # bottom meets its body so: core.seams).
         # w in [0, 1]; w / (w + c (1 - w)) keeps 0 and 1 and narrows the crests for c > 1
         # (rational shaping; the denominator is >= min(1, c) >= 1, never 0)
-        w = 0.5 + 0.5 * g.sin(TAU * g.fract(phase))
+        w = 0.5 + 0.5 * g.cos(TAU * g.fract(phase))
         return 2.0 * (w / (w + c * (1.0 - w))) - 1.0
 
     cross = g.clamp(p["cross"])
@@ -142,8 +145,8 @@ def _waves(X, Y, p):
 WAVES = Pattern(
     id="WAVES",
     label="Waves",
-    description="Parallel sine waves with wave vector (Waves X, Waves Y) per period: whole "
-    "numbers, so the waves wrap at B's edges; Sharpness narrows the crests and flattens the "
+    description="Parallel cosine waves with wave vector (Waves X, Waves Y) per period: whole "
+    "numbers, so the waves wrap at B's edges and join at every seam of the teapot; Sharpness narrows the crests and flattens the "
     "troughs; Cross adds the perpendicular wave train.",
     params=(
         Param("waves_x", "Waves X", 4.0, -32.0, 32.0,

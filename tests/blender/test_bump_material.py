@@ -220,7 +220,7 @@ def test_material_is_reused_not_duplicated(clean_scene, ab):
 
 def test_user_edits_to_the_material_survive_a_settings_change(clean_scene, ab):
     ob = add_teapot(8)
-    assert bpy.ops.analytic_bump.add_bump_material() == {"FINISHED"}
+    assert bpy.ops.analytic_bump.add_bump_material(pole_fade=0.0) == {"FINISHED"}  # groups named by the pattern
     mat = ob.data.materials[0]
     bsdf = mat.node_tree.nodes[ab.material.BSDF_NODE]
     bsdf.inputs["Base Color"].default_value = (0.1, 0.5, 0.9, 1.0)

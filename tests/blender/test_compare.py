@@ -138,9 +138,10 @@ def test_panel_seam_report_for_the_active_teapot(clean_scene, addon):
     report_cache = importlib.import_module(f"{addon.__name__}.ui.report_cache")
     assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=4) == {"FINISHED"}
     ob = bpy.context.active_object
-    assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES") == {"FINISHED"}
+    # sin(2 pi 4 x), odd in x: the bottom meets the body reversed (core test)
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="EXPRESSION", expression="sin(2*pi*4*x)") == {"FINISHED"}
     report = report_cache.seam_report_for(ob)
-    assert report.open_seams(1e-6) == 4  # the bottom meets the body reversed (core test)
+    assert report.open_seams(1e-6) == 4
     assert report_cache.seam_report_for(ob) is report  # cached
     ob.analytic_bump.pattern = "DIMPLES"
     assert report_cache.seam_report_for(ob).open_seams(1e-6) == 0

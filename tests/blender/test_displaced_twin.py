@@ -65,7 +65,7 @@ def test_displaced_mesh_equals_numpy_p_plus_h_n(clean_scene, ab, pattern):
 
 
 def test_twin_follows_the_settings(clean_scene, ab):
-    ob, twin = teapot_with_twin(pattern="WAVES", amplitude=0.02)
+    ob, twin = teapot_with_twin(pattern="WAVES", amplitude=0.02, pole_fade=0.0)  # groups named by the pattern
     before, _, _, _ = evaluated(twin)
     ob.analytic_bump.amplitude = 0.06  # one source of truth: the object's settings
     after, _, _, _ = evaluated(twin)
@@ -137,10 +137,10 @@ def test_bump_material_with_a_twin_active_shades_its_teapot(clean_scene, ab):
     also after the teapot's settings change.  (Put on the twin, the bump material became the
     twin's analytic material, which sync rebuilt as the Patch frame's exact bump: on a twin
     shaded Mesh, without the control points it reads.)"""
-    ob, twin = teapot_with_twin(twin_resolution=8, pattern="SCALES")
+    ob, twin = teapot_with_twin(twin_resolution=8, pattern="SCALES", pole_fade=0.0)  # groups named by the pattern
     plain = list(twin.data.materials)
     bpy.context.view_layer.objects.active = twin
-    for kw in ({"pattern": "DIMPLES"}, {"pattern": "DIMPLES", "frame": "PATCH"}):
+    for kw in ({"pattern": "DIMPLES", "pole_fade": 0.0}, {"pattern": "DIMPLES", "pole_fade": 0.0, "frame": "PATCH"}):
         assert bpy.ops.analytic_bump.add_bump_material(**kw) == {"FINISHED"}
         assert (ob.analytic_bump.pattern, ob.analytic_bump.frame) == ("DIMPLES", kw.get("frame", "MESH"))
         assert ab.material.height_node(ob.data.materials[0]).node_tree.name.endswith("Dimples")
@@ -203,7 +203,7 @@ def test_undo_of_material_and_twin(clean_scene, ab):
 
 # The twin's own (vertex) normals against the exact normal of p + d n at the vertex's (u, v):
 # a mesh's normal is an average over its neighbouring faces, so the error is O(1/N) (a margin
-# over what was measured).  Measured (bpy 5.2.4; Waves 2 x 0, sharpness 0, amplitude 0.01,
+# over what was measured).  Measured (bpy 5.2.4; sin(2 pi 2 x), amplitude 0.01,
 # L = I, pole fade 0.1): N = 32: median 0.138, p95 1.42, max 11.1 deg; N = 64: median 0.032,
 # p95 0.349, max 5.79 deg -- p95 x N = 45 and 22, max x N = 355 and 370 (the max falls as 1/N,
 # the p95 as 1/N^2).
@@ -249,8 +249,9 @@ def test_twin_vertex_normals_converge_to_the_displaced_surfaces_normal(clean_sce
     ob = None
     for N in (32, 64):
         if ob is None:
-            ob, twin = teapot_with_twin(twin_resolution=N, pattern="WAVES", amplitude=0.01, pole_fade=0.1,
-                                        waves_sharpness=0.0, waves_waves_x=2, waves_waves_y=0)
+            # sin(2 pi 2 x): what Waves 2 x 0 at sharpness 0 was when it was measured (it is cos now)
+            ob, twin = teapot_with_twin(twin_resolution=N, pattern="EXPRESSION", expression="sin(4*pi*x)",
+                                        amplitude=0.01, pole_fade=0.1)
         else:
             bpy.context.view_layer.objects.active = ob
             assert bpy.ops.analytic_bump.add_displaced_twin(resolution=N) == {"FINISHED"}
@@ -264,13 +265,14 @@ def test_twin_vertex_normals_converge_to_the_displaced_surfaces_normal(clean_sce
 
 
 def test_an_open_seam_shows_as_a_crack_of_the_predicted_width(clean_scene, ab):
-    """README: where d∘q is not continuous across a patch seam the twin cracks.  Waves at L = I
-    (sin(2 pi 4 x), odd in x) opens exactly the 4 seams where the bottom meets the body
-    reversed; the twin's gap there is (p + d_a n_a) - (p + d_b n_b) vertex by vertex, and
-    every other seam stays closed."""
+    """README: where d∘q is not continuous across a patch seam the twin cracks.  sin(2 pi 4 x)
+    at L = I, odd in x, opens exactly the 4 seams where the bottom meets the body reversed;
+    the twin's gap there is (p + d_a n_a) - (p + d_b n_b) vertex by vertex, and every other
+    seam stays closed."""
     N = 16
     amplitude = 0.05
-    ob, twin = teapot_with_twin(twin_resolution=N, pattern="WAVES", amplitude=amplitude)
+    ob, twin = teapot_with_twin(twin_resolution=N, pattern="EXPRESSION", expression="sin(2*pi*4*x)",
+                                amplitude=amplitude)
     pos, uv, _, _ = evaluated(twin)
     grid = pos.reshape(32, N + 1, N + 1, 3)
     uvg = uv.reshape(32, N + 1, N + 1, 2)

@@ -804,7 +804,7 @@ def test_the_pole_fade_picks_the_group_variant(ab, clean_scene):
     variant with them (same sockets, values kept), and back."""
     assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=2) == {"FINISHED"}
     ob = bpy.context.active_object
-    assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES", amplitude=0.02) == {"FINISHED"}
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES", amplitude=0.02, pole_fade=0.0) == {"FINISHED"}
     mat = ob.data.materials[0]
 
     def group():

@@ -273,6 +273,24 @@ def test_limits_on_a_patch_whose_limit_normal_turns(edge):
     assert np.abs(got_along - along).max() <= 1e-5 * size
 
 
+def test_the_defaults_do_not_warn_and_a_visible_fold_does():
+    """Every library pattern at its defaults (the panel's grid, core.fold's own) stays quiet:
+    measured, the largest is Scratches' grazing 0.55-0.74% (under 1%) and Waves' folded 0.003%
+    (under 0.1%).  Waves at 0.05 folds on 0.6-0.7% of the teapot: that warns."""
+    from analytic_bump.core import patterns
+
+    for pid in patterns.LIBRARY:
+        for resolution in (16, fold.RESOLUTION):
+            r = fold.fold_report(height.HeightSettings(pattern=pid), resolution)
+            assert r.total > 0 or pid in ("SCALES", "TILES"), (pid, r)  # the defaults do tilt somewhere
+            assert r.warning() == "", (pid, resolution, r)
+    loud = fold.fold_report(height.HeightSettings(pattern="WAVES", amplitude=0.05), 16)
+    assert loud.folded > 3 * fold.FOLD_WARN_FRACTION and "folds" in loud.warning()
+    # only grazing, 2.6-5.7%, no fold to speak of (Tiles at 0.05): warns too
+    steep = fold.fold_report(height.HeightSettings(pattern="TILES", amplitude=0.05), 16)
+    assert steep.folded < fold.FOLD_WARN_FRACTION and steep.warning() != ""
+
+
 def test_fold_report_grazing_fraction_against_finite_differences():
     """The grazing fraction, recomputed from finite differences of p^ on the same grid."""
     hs = height.HeightSettings(pattern="WAVES", amplitude=0.04)  # smooth: no kinks for the differences

@@ -150,7 +150,7 @@ def test_no_fade_variant_is_the_composite_height(pid):
     """The variant without the fade stage computes amplitude · d̃(f(q(u, v))): checked against
     d̃ at the point wrapped into B by numpy's own floored modulo, and against the graph with
     the fade stage at fade 0; it has fewer nodes."""
-    s = _settings(pid)
+    s = _settings(pid, pole_fade=0.0)
     rng = np.random.default_rng(7)
     uv = rng.uniform(0.0, 1.0, (3000, 2))
     full, lean = height.height_graph(pid, fade=True), height.height_graph(pid, fade=False)

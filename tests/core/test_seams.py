@@ -26,10 +26,14 @@ def test_a_pattern_that_joins_reports_closed_seams():
     assert r.period_jump_x < 1e-12 and r.period_jump_y < 1e-12
 
 
+# Odd in x: opens where the bottom meets the body (u reversed); what Waves was before it used cos.
+ODD_WAVES = dict(pattern="EXPRESSION", expression="sin(2*pi*4*x)")
+
+
 def test_the_bottom_runs_against_the_body_so_odd_waves_open_there():
     """The bottom patches meet the body with reversed u, so sin(2 pi 4 x) jumps by 2 A there."""
     amp = 0.01
-    r = seams.seam_report(height.HeightSettings(pattern="WAVES", amplitude=amp))
+    r = seams.seam_report(height.HeightSettings(amplitude=amp, **ODD_WAVES))
     assert r.open_seams(1e-6) == 4
     w = r.worst
     assert {w.patch_a, w.patch_b} & {28, 29, 30, 31}
@@ -56,6 +60,18 @@ def test_the_largest_jump_is_the_worst_seams():
 
 
 def test_jumps_scale_with_the_amplitude():
-    a = seams.seam_report(height.HeightSettings(pattern="WAVES", amplitude=0.01)).max_seam_jump
-    b = seams.seam_report(height.HeightSettings(pattern="WAVES", amplitude=0.03)).max_seam_jump
-    assert np.isclose(b, 3 * a)
+    a = seams.seam_report(height.HeightSettings(amplitude=0.01, **ODD_WAVES)).max_seam_jump
+    b = seams.seam_report(height.HeightSettings(amplitude=0.03, **ODD_WAVES)).max_seam_jump
+    assert a > 0.01 and np.isclose(b, 3 * a)
+
+
+def test_the_default_settings_join_at_every_seam():
+    """A fresh material (HeightSettings(), the add-on's defaults) joins across all 52 shared
+    edges, and so does Waves for any whole wave counts, Cross, Sharpness and diagonal integer L:
+    cos is even, and the bottom meets the body mirrored (measured: largest jump 1e-17)."""
+    assert seams.seam_report(height.HeightSettings()).open_seams(1e-12) == 0
+    for params in ({"waves_x": 3, "waves_y": 2, "cross": 0.5},
+                   {"waves_x": -5, "waves_y": 7, "cross": 0.3, "sharpness": 0.9}):
+        for matrix in ((1, 0, 0, 1), (3, 0, 0, 2)):
+            r = seams.seam_report(height.HeightSettings(pattern="WAVES", amplitude=0.05, params=params, matrix=matrix))
+            assert r.max_seam_jump < 1e-12, (params, matrix, r.lines())
