@@ -49,7 +49,7 @@ def annotations(update=None, value_update=None, offset_update=None) -> dict:
             name="Expression", default=_DEFAULTS.expression or "0.5*sin(2*pi*x)*cos(2*pi*y)",
             description="d̃(x, y) for the Expression pattern, e.g. 0.5*sin(2*pi*x)*cos(4*pi*y)", **kw),
         "expression_params": bpy.props.StringProperty(
-            name="Parameters", default="", description="Named parameters of the expression, e.g. 'k=3, a=0.5'", **kw),
+            name="Parameters", default="", description="Named parameters of the expression, e.g. 'k=3, a=0.5' (a name the expression uses goes here)", **kw),
         "amplitude": bpy.props.FloatProperty(
             name="Amplitude", default=_DEFAULTS.amplitude, soft_min=-1.0, soft_max=1.0, precision=4,
             min=-height.AMPLITUDE_LIMIT, max=height.AMPLITUDE_LIMIT, step=0.1, subtype="DISTANCE",
@@ -92,8 +92,8 @@ HEIGHT_PROPERTY_NAMES = tuple(annotations().keys())
 # add_bump_material.
 SHADING_PROPERTY_NAMES = ("bump_model", "frame")
 BUMP_MODEL_ITEMS = (
-    ("FIRST_ORDER", "First Order", "The seed's bump formula: drops the term h·Dn (fastest)"),
-    ("EXACT", "Exact", "The exact normal of p + h·n: keeps h·Dn, from the mesh's dn_du, dn_dv"),
+    ("FIRST_ORDER", "First Order", "The classic bump formula: drops the term d·Dn (fastest)"),
+    ("EXACT", "Exact", "The exact normal of p + d·n: keeps d·Dn, from the mesh's dn_du, dn_dv"),
 )
 FRAME_ITEMS = (
     ("MESH", "Mesh (fast)", "The mesh's interpolated tangents and normal"),

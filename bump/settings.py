@@ -4,6 +4,7 @@ material and its displaced twins (see ``sync``)."""
 
 import bpy
 
+from . import bump_inputs
 from . import mapping as bump_mapping
 from . import properties, sync
 
@@ -13,6 +14,7 @@ def _settings_annotations():
                                  offset_update=sync.on_offset_changed)
     ann.update(bump_mapping.annotations(sync.on_value_changed, sync.on_setting_changed))
     ann.update(properties.shading_annotations(update=sync.on_setting_changed))
+    ann.update(bump_inputs.annotations(update=bump_inputs.on_changed))
     ann.update({
         "material": bpy.props.PointerProperty(
             name="Bump Material", type=bpy.types.Material,

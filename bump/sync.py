@@ -18,6 +18,7 @@ from ..nodes import groups as node_groups
 from ..nodes.displace_group import displace_group
 from ..nodes.height_group import set_inputs
 from . import animation
+from . import bump_inputs
 from . import mapping as bump_mapping
 from . import material as bump_material
 from . import properties
@@ -161,6 +162,7 @@ def _sync_groups(ob, s, hg, values, twins) -> None:
                             bump_model=s.bump_model if mat == s.material else None)
         node = bump_material.height_node(mat)
         set_inputs(node, values)
+    bump_inputs.push(s)  # Strength, Distance, Invert: a new bump model swapped the AB Bump group
     for twin in twins:
         mod = twin.modifiers.get(MODIFIER_NAME)
         if mod is None or mod.type != "NODES":

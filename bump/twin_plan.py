@@ -248,6 +248,18 @@ def replace_mesh(ob, mesh) -> None:
         mesh.name = name
 
 
+def adaptive_twin_of(ob):
+    """The adaptive twin the panel and Re-plan act on for the active ``ob``: ``ob`` itself if it
+    is one, else the first adaptive twin of ``ob``'s teapot (so that the teapot reaches it);
+    None if there is none."""
+    if ob is None or ob.type != "MESH":
+        return None
+    if summary(ob) is not None:
+        return ob
+    source = ob.analytic_bump.source or ob
+    return next((t for t in sync.twins_of(source) if summary(t) is not None), None)
+
+
 def summary(twin) -> dict | None:
     """{'min', 'median', 'max' (segments per patch edge), 'triangles', ...} of an adaptive
     twin's plan, or None for a uniform one."""

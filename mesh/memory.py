@@ -97,10 +97,14 @@ def check(vertices: int, edges: int, corners: int, faces: int, what: str = "mesh
     need = estimate_bytes(vertices, edges, corners, faces, control_points)
     have = available_bytes()
     if have is not None and need > have:
-        raise MeshTooLarge(
-            f"{what} needs about {_gib(need)} of memory ({vertices:,} vertices) but only "
-            f"{_gib(have)} is available; lower the resolution"
-        )
+        if os.environ.get(LIMIT_ENV, "").strip():
+            limit = f"{LIMIT_ENV} allows only {_gib(have)}; lower the resolution"
+        elif _budget_bytes is not None:  # the user's own setting, not the machine's memory
+            limit = (f"your memory budget (Preferences › Add-ons › Analytic Bump) is {_gib(have)}; "
+                     "lower the resolution or raise the budget")
+        else:
+            limit = f"only {_gib(have)} is available; lower the resolution"
+        raise MeshTooLarge(f"{what} needs about {_gib(need)} of memory ({vertices:,} vertices) but {limit}")
     return need
 
 

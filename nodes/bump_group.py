@@ -50,7 +50,7 @@ INPUTS = (
 EXACT_INPUTS = (
     ("Normal U", "NodeSocketVector", (0.0, 0.0, 0.0), None, None, "dn/du in object space (attribute dn_du)"),
     ("Normal V", "NodeSocketVector", (0.0, 0.0, 0.0), None, None, "dn/dv in object space (attribute dn_dv)"),
-    ("Height", "NodeSocketFloat", 0.0, None, None, "h from the AB Height group (the exact model moves p by h n)"),
+    ("Height", "NodeSocketFloat", 0.0, None, None, "d from the AB Height group (the exact model moves p by d·n)"),
 )
 # Bump this when the group's content changes (its hash makes old files keep their own copy).
 VERSION = 3

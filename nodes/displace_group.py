@@ -59,11 +59,11 @@ def build(tree, hg) -> None:
     unit = at(nodes.new("ShaderNodeVectorMath"), -200, 300, "n")
     unit.operation = "NORMALIZE"
     links.new(normal.outputs["Attribute"], unit.inputs["Vector"])
-    offset = at(nodes.new("ShaderNodeVectorMath"), 100, 200, "h n")
+    offset = at(nodes.new("ShaderNodeVectorMath"), 100, 200, "d·n")
     offset.operation = "SCALE"
     links.new(unit.outputs["Vector"], offset.inputs["Vector"])
     links.new(height.outputs[HEIGHT], offset.inputs["Scale"])
-    move = at(nodes.new("GeometryNodeSetPosition"), 300, 0, "p + h n")
+    move = at(nodes.new("GeometryNodeSetPosition"), 300, 0, "p + d·n")
     links.new(gi.outputs["Geometry"], move.inputs["Geometry"])
     links.new(offset.outputs["Vector"], move.inputs["Offset"])
     # The exact normals of p no longer fit p + h n: drop them, shade with the surface's own.

@@ -27,7 +27,7 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
     shading: bpy.props.EnumProperty(
         name="Shading", default="MESH",
         items=(("MESH", "Mesh", "The displaced mesh's own normals (depend on its resolution)"),
-               ("ANALYTIC", "Analytic", "The exact normal of p + h·n at every shading point, from the twin's own "
+               ("ANALYTIC", "Analytic", "The exact normal of p + d·n at every shading point, from the twin's own "
                                         "attributes: independent of the resolution")),
         description="How the displaced twin is shaded")
 
@@ -35,11 +35,11 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
         name="Resolution Mode", default="UNIFORM",
         items=(("UNIFORM", "Uniform", "Every patch at Resolution segments per edge"),
                ("ADAPTIVE", "Adaptive", "Per patch (and per part of a patch) as fine as the scene camera needs, "
-                                        "within Pixel Size of the exact p + h·n at the render size; crack-free")),
+                                        "within Pixel Size of the exact p + d·n at the render size; crack-free")),
         description="How the twin's resolution is chosen")
     pixel_size: bpy.props.FloatProperty(
         name="Pixel Size", default=1.0, min=0.05, soft_max=8.0, precision=2,
-        description="Adaptive: the most the twin's triangles may stray from p + h·n on screen, in pixels "
+        description="Adaptive: the most the twin's triangles may stray from p + d·n on screen, in pixels "
                     "(off-screen and back-facing parts: 4 times that)")
 
     @classmethod
@@ -81,9 +81,9 @@ class AB_OT_add_displaced_twin(bpy.types.Operator):
 
 
 class AB_OT_replan_twin(bpy.types.Operator):
-    """Re-plan the active adaptive displaced twin for the scene camera as it is now (after the
-    camera or the twin moved, the render size or the height settings changed), over the frames
-    it was planned for if it was planned for several"""
+    """Re-plan the active adaptive displaced twin (or the active teapot's) for the scene camera
+    as it is now (after the camera or the twin moved, the render size or the height settings
+    changed), over the frames it was planned for if it was planned for several"""
 
     bl_idname = "analytic_bump.replan_twin"
     bl_label = "Re-plan"
@@ -91,13 +91,12 @@ class AB_OT_replan_twin(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        ob = context.active_object
-        return ob is not None and twin_plan.summary(ob) is not None
+        return twin_plan.adaptive_twin_of(context.active_object) is not None
 
     def execute(self, context):
-        twin = context.active_object
-        if twin is None or twin_plan.summary(twin) is None:
-            self.report({"ERROR"}, "Select an adaptive displaced twin first")
+        twin = twin_plan.adaptive_twin_of(context.active_object)
+        if twin is None:
+            self.report({"ERROR"}, "Select an adaptive displaced twin (or its teapot) first")
             return {"CANCELLED"}
         frames = twin_plan.recorded_frames(twin)
         before = twin.data

@@ -20,7 +20,7 @@ from ..selection import active_mesh, teapot_of
 from ..ui import jobs, preferences
 
 _METHOD_DESCRIPTIONS = {
-    "bump": "The analytic bump, first order (the seed's formula)",
+    "bump": "The analytic bump, first order (the classic bump formula)",
     "bump_exact": "The analytic bump with the exact normal of p + d·n",
     "displacement": "True displacement (Geometry Nodes), shaded by its own mesh",
     "displacement_analytic": "True displacement shaded with the exact normal per shading point",

@@ -4,7 +4,9 @@
 import bpy
 
 from .. import icons
+from ..bump import bump_inputs
 from ..bump import mapping as bump_mapping
+from ..bump import material as bump_material
 from ..bump import properties
 from ..bump import twin as bump_twin
 from ..mesh import checksum
@@ -36,10 +38,21 @@ class _SidebarPanel:
     bl_category = "Analytic Bump"
 
 
+def unusable_line(ob) -> str:
+    """One line saying what to do when the add-on cannot shade ``ob`` (a mesh, or a twin's
+    teapot, without the patch attributes the bump reads: a cube, a mesh of the user's); '' when
+    it can.  The panel then shows this instead of settings that could only end in an error."""
+    source = teapot_of(ob)
+    if source is None or source.type != "MESH" or not bump_material.missing_attributes(source.data):
+        return ""
+    return f"{source.name} is not a Bézier teapot: add one (Add › Mesh › Bézier Teapot)"
+
+
 def _shows_settings(context) -> bool:
-    """Whether the sub-panels have settings to show: a mesh, and not a twin whose teapot is gone."""
+    """Whether the sub-panels have settings to show: a mesh the add-on can shade, and not a
+    twin whose teapot is gone."""
     ob = active_mesh(context)
-    return ob is not None and not bump_twin.is_orphan(ob)
+    return ob is not None and not bump_twin.is_orphan(ob) and not unusable_line(ob)
 
 
 class _MeshSubPanel(_SidebarPanel):
@@ -70,6 +83,10 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
             box.label(text="Displaced twin of a deleted teapot:", icon="UNLINKED")
             box.label(text="kept as it was, with no settings to follow")
             return
+        unusable = unusable_line(ob)
+        if unusable:
+            layout.label(text=unusable, icon="INFO")
+            return
         source = teapot_of(ob)
         if source != ob:
             layout.label(text=f"Twin of {source.name}: its settings", icon="LINKED")
@@ -79,6 +96,7 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
             box.alert = True
             box.label(text=s.error, icon="ERROR")
         layout.row(align=True).prop(s, "bump_model", expand=True)
+        bump_inputs.draw(layout, s)
         report = report_cache.fold_report_for(source)
         if report is not None and report.warning():
             box = layout.box()
@@ -123,6 +141,8 @@ class AB_PT_height(_MeshSubPanel, bpy.types.Panel):
         layout.use_property_split = True
         properties.draw_pattern_properties(layout, source.analytic_bump)
         bump_mapping.draw(layout, source.analytic_bump)
+        # here, not in the closed Mapping sub-panel: it changes what this panel shows
+        layout.prop(source.analytic_bump, "use_raw_matrix")
 
 
 class AB_PT_mapping(_SidebarPanel, bpy.types.Panel):
@@ -144,7 +164,6 @@ class AB_PT_mapping(_SidebarPanel, bpy.types.Panel):
         layout.use_property_split = True
         properties.draw_period_properties(layout, s)
         layout.label(text="t is wrapped into one period when edited", icon="INFO")
-        layout.prop(s, "use_raw_matrix")
 
 
 class AB_PT_seams(_MeshSubPanel, bpy.types.Panel):

@@ -16,11 +16,13 @@ class AB_PT_adaptive_twin(bpy.types.Panel):
 
     @classmethod
     def poll(cls, context):
-        return twin_plan.summary(context.active_object) is not None
+        return twin_plan.adaptive_twin_of(context.active_object) is not None
 
     def draw(self, context):
         layout = self.layout
-        twin = context.active_object
+        twin = twin_plan.adaptive_twin_of(context.active_object)  # the active twin, or the teapot's
+        if twin != context.active_object:
+            layout.label(text=f"Of {twin.name}", icon="LINKED")
         changes = twin_plan.out_of_date(twin, context.scene, update=False)  # evaluated before the redraw
         for line in summary_lines(twin_plan.summary(twin), changes):
             row = layout.row()

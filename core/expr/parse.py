@@ -286,6 +286,9 @@ class _Converter:
             _fail(f"'{n}' is a function: call it, e.g. {FUNCTIONS[n][2]}", node)
         if n in VARIABLES and not self.allow_coordinates:
             _fail(f"'{n}' is not allowed here: a parameter value must be a constant", node)
+        if self.allow_coordinates:  # the expression: its own names are declared in Parameters
+            _fail(f"unknown name '{n}': give it a value in Parameters (e.g. {n}=1); allowed names: "
+                  f"{self.allowed_names()}", node)
         _fail(f"unknown name '{n}'; allowed names: {self.allowed_names()}", node)
 
     def _binop(self, node: ast.BinOp, a: g.Node, b: g.Node) -> g.Node:

@@ -23,6 +23,7 @@ def ab(addon):
 
 
 def _teapot(pattern="WAVES", twin=False, **kw):
+    kw.setdefault("pole_fade", 0.0)  # the groups without the fade stage, named by the pattern alone
     assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=2) == {"FINISHED"}
     ob = bpy.context.active_object
     assert bpy.ops.analytic_bump.add_bump_material(pattern=pattern, **kw) == {"FINISHED"}
@@ -231,7 +232,7 @@ def test_menus_preferences_and_modifier_groups(clean_scene, ab, addon):
     prefs = ab.prefs.get()
     prefs.memory_budget_gib = 0.001  # ~1 MiB: a 64-segment teapot no longer fits
     try:
-        with pytest.raises(RuntimeError, match="only 1 MiB is available"):
+        with pytest.raises(RuntimeError, match=r"your memory budget \(Preferences › Add-ons › Analytic Bump\) is 1 MiB; lower the resolution or raise the budget"):
             bpy.ops.mesh.primitive_bezier_teapot_add(resolution=64)
     finally:
         prefs.memory_budget_gib = 0.0
@@ -300,6 +301,13 @@ def test_every_panel_draws(clean_scene, ab, what):
     if what == "none":
         assert set(drawn) == {"AB_PT_main"}
         return
+    if what == "plain":  # a mesh the add-on cannot shade: one line saying what to do, no settings
+        assert set(drawn) == {"AB_PT_main"}
+        log = drawn["AB_PT_main"]
+        assert [kind for kind, _ in log] == ["operator", "label"], log
+        assert log[0][1] == "mesh.primitive_bezier_teapot_add"
+        assert log[1][1] == "Cube is not a Bézier teapot: add one (Add › Mesh › Bézier Teapot)"
+        return
     if what == "orphan":  # a twin whose teapot was deleted: nothing to edit, and why
         assert set(drawn) <= {"AB_PT_main", "AB_PT_adaptive_twin"}
         assert not [p for log in drawn.values() for kind, p in log if kind == "prop"]
@@ -307,8 +315,7 @@ def test_every_panel_draws(clean_scene, ab, what):
         return
     props = {p for log in drawn.values() for kind, p in log if kind == "prop"}
     assert {"pattern", "amplitude", "scale", "rotation", "shear", "offset", "use_raw_matrix"} <= props
-    if what != "plain":
-        assert "scales_rows" in props
+    assert "scales_rows" in props
     ob = bpy.context.active_object
     s = (ob.analytic_bump.source or ob).analytic_bump
     s.use_raw_matrix = True

@@ -96,7 +96,7 @@ REJECTED = [
     ("x" + "**x" * 100, "nested too deeply"),
     ("x" + "+x" * 1500, "too large"),
     ("x" * (MAX_LENGTH + 1), "too long"),
-    ("z + 1", "unknown name 'z'; allowed names: x, y, k, pi, tau, e"),
+    ("z + 1", "unknown name 'z': give it a value in Parameters (e.g. z=1); allowed names: x, y, k, pi, tau, e"),
     ("sin", "'sin' is a function"),
     ("x +* y", "syntax error"),
     ("sin(x", "syntax error"),
