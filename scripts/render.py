@@ -11,7 +11,8 @@ Every panel setting is a flag (``--pattern --param NAME=VALUE --amplitude --scal
 --expression-params --tangent-frame``); ``--config FILE`` gives the same as a JSON object whose
 keys are the flag names (``{"pattern": "SCALES", "param": {"rows": 6}, "key": {"amplitude":
 {"1": 0, "24": 0.02}}}``).  ``--mode`` bump | bump_exact | displacement |
-displacement_analytic | compare, ``--engine`` cycles | eevee, ``--frames`` N or A-B (one
+displacement_analytic | compare | bake (the normal and height maps, ``--width`` texels
+wide, into the folder --out: docs/bake.md), ``--engine`` cycles | eevee, ``--frames`` N or A-B (one
 progress line per frame; '#'s in --out become the zero-padded frame number, else _NNNN is
 added).  ``--key NAME=F:V,F:V`` keyframes a setting (NAME may be indexed: ``scale[0]``).
 Bad flags or config: one line and exit status 2; other user errors one line and status 1.
@@ -28,7 +29,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import _bootstrap  # noqa: E402  (sibling module; works under blender -P and python)
 
 PATTERNS = ("WAVES", "DIMPLES", "SCALES", "TILES", "SCRATCHES", "ROUGH", "EXPRESSION")
-MODES = ("bump", "bump_exact", "displacement", "displacement_analytic", "compare")
+MODES = ("bump", "bump_exact", "displacement", "displacement_analytic", "compare", "bake")
 ENGINES = ("cycles", "eevee")
 _VECTOR_FLAGS = {"scale": 2, "matrix": 4, "offset": 2, "period_min": 2, "period_max": 2}
 
@@ -209,7 +210,8 @@ def main(argv=None) -> int:
     argv = _bootstrap.script_args() if argv is None else argv
     args = parse(argv)
     compare = args.mode == "compare"
-    out = _bootstrap.output_dir(args.out) if compare else _bootstrap.output_file(args.out, ".png")
+    folder = compare or args.mode == "bake"  # bake: <teapot>_normal.png, <teapot>_height.exr there
+    out = _bootstrap.output_dir(args.out) if folder else _bootstrap.output_file(args.out, ".png")
     if args.key and args.frames is None:
         parser().error("--key needs --frames (an animation)")
     if args.pattern is None and (args.mode != "bump" or args.key):
@@ -259,6 +261,8 @@ def main(argv=None) -> int:
                 s.keyframe_insert(name, index=index, frame=frame)
     if compare:
         return _compare(args, addon, teapot, out)
+    if args.mode == "bake":
+        return _bake(args, addon, teapot, out)
     if not args.mode.startswith("displacement"):
         _set_up_shot(args, scene, studio, shown)
     frames = range(args.frames[0], args.frames[1] + 1) if args.frames else None
@@ -354,6 +358,17 @@ def _compare(args, addon, teapot, out):
     except (ValueError, MemoryError, OSError) as exc:
         raise _bootstrap.ScriptError(str(exc)) from None
     print(addon.compare.report.table(metrics))
+    return 0
+
+
+def _bake(args, addon, teapot, out):
+    """--mode bake: the normal map (tangent space) and the height map, --width texels wide."""
+    try:
+        paths = addon.bump.bake.bake(teapot, args.width, out, samples=args.samples)
+    except (ValueError, RuntimeError, OSError) as exc:
+        raise _bootstrap.ScriptError(str(exc)) from None
+    for path in paths.values():
+        print(f"wrote {path}")
     return 0
 
 

@@ -114,6 +114,7 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
         col.operator("analytic_bump.add_bump_material", icon=icons.BUMP_MATERIAL)
         col.operator("analytic_bump.add_displaced_twin", icon=icons.TWIN)
         col.operator("analytic_bump.compare", icon=icons.COMPARE)
+        col.operator("analytic_bump.bake", icon="RENDER_STILL")
         summary = comparison_lines(context)
         if summary:
             box = layout.box()
