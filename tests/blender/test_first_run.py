@@ -137,3 +137,16 @@ def test_the_adaptive_twin_panel_and_replan_from_the_teapot(clean_scene, ab):
     cam.location.z += 1.0
     assert bpy.ops.analytic_bump.replan_twin() == {"FINISHED"}
     assert bpy.context.active_object == ob
+
+
+@pytest.mark.slow
+def test_the_quickstart_picture_script_renders(tmp_path):
+    """scripts/quickstart_shot.py (docs/images/quickstart.png) runs the quick start with every
+    default and renders the teapot and its twin."""
+    from .test_scripts import run_script
+
+    out = tmp_path / "quickstart.png"
+    r = run_script("quickstart_shot.py", "--out", str(out), "--size", "64x32", "--samples", "1")
+    assert r.returncode == 0, r.stderr
+    image = bpy.data.images.load(str(out))
+    assert tuple(image.size) == (64, 32)
