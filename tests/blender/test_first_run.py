@@ -70,6 +70,11 @@ def test_a_fresh_material_does_not_warn_and_a_visible_fold_does(clean_scene, ab)
     ob.analytic_bump.amplitude = 0.05
     labels = _labels(_draw_all(ab, bpy.context)["AB_PT_main"])
     assert [t for t in labels if t.startswith("Folds")], labels
+    # the same d on a teapot four times the size bends nothing that far (as 0.0125 on this one)
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=2, size=4.0) == {"FINISHED"}
+    assert bpy.ops.analytic_bump.add_bump_material(amplitude=0.05) == {"FINISHED"}
+    labels = _labels(_draw_all(ab, bpy.context)["AB_PT_main"])
+    assert not [t for t in labels if t.startswith("Folds")], labels
 
 
 @pytest.mark.parametrize("what", ["teapot", "twin"])
