@@ -41,7 +41,7 @@ INPUTS = (
     ("Tangent U", "NodeSocketVector", (1.0, 0.0, 0.0), None, None, "dp/du in object space (attribute dp_du)"),
     ("Tangent V", "NodeSocketVector", (0.0, 1.0, 0.0), None, None, "dp/dv in object space (attribute dp_dv)"),
     ("Normal", "NodeSocketVector", (0.0, 0.0, 1.0), None, None, "Exact unit normal in object space (attribute patch_normal)"),
-    ("Gradient", "NodeSocketVector", (0.0, 0.0, 0.0), None, None, "(dh/du, dh/dv) from an AB Height group"),
+    ("Gradient", "NodeSocketVector", (0.0, 0.0, 0.0), None, None, "(dd/du, dd/dv), the height's gradient, from an AB Height group"),
     ("Strength", "NodeSocketFloat", 1.0, 0.0, 1.0, "Mix between the surface normal (0) and the bumped normal (1), as the Bump node"),
     ("Distance", "NodeSocketFloat", 1.0, -1000.0, 1000.0, "Multiplier of the height, as the Bump node's Distance"),
     ("Invert", "NodeSocketFloat", 0.0, 0.0, 1.0, "1 inverts the bump (as the Bump node's Invert)"),

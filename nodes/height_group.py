@@ -167,10 +167,10 @@ def build(tree, hg, kind: str) -> None:
 
     new_socket = tree.interface.new_socket
     out_items = {HEIGHT: new_socket(HEIGHT, in_out="OUTPUT", socket_type="NodeSocketFloat")}
-    out_items[HEIGHT].description = "Height h(u, v) of the pattern"
+    out_items[HEIGHT].description = "Height d(u, v) of the pattern, in object units"
     if has_gradient(kind):
         item = new_socket(GRADIENT, in_out="OUTPUT", socket_type="NodeSocketVector")
-        item.description = "(dh/du, dh/dv, 0): the analytic gradient in patch parameters"
+        item.description = "(dd/du, dd/dv, 0): the analytic gradient of the height in patch parameters"
         out_items[GRADIENT] = item
     in_items = [(new_interface_socket(tree, s), s) for s in hg.sockets]
 
@@ -188,7 +188,7 @@ def build(tree, hg, kind: str) -> None:
     tree.links.new(emission.sockets[HEIGHT], output(HEIGHT))
     if has_gradient(kind):
         comb = tree.nodes.new("ShaderNodeCombineXYZ")
-        comb.label = "(dh/du, dh/dv, 0)"
+        comb.label = "(dd/du, dd/dv, 0)"
         tree.links.new(emission.sockets["dh/du"], comb.inputs["X"])
         tree.links.new(emission.sockets["dh/dv"], comb.inputs["Y"])
         comb.inputs["Z"].default_value = 0.0

@@ -114,7 +114,9 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
         col.operator("analytic_bump.add_bump_material", icon=icons.BUMP_MATERIAL)
         col.operator("analytic_bump.add_displaced_twin", icon=icons.TWIN)
         col.operator("analytic_bump.compare", icon=icons.COMPARE)
-        col.operator("analytic_bump.bake", icon="RENDER_STILL")
+        row = col.row()
+        row.enabled = s.material is not None  # what it bakes is the bump material
+        row.operator("analytic_bump.bake", icon="RENDER_STILL")
         summary = comparison_lines(context)
         if summary:
             box = layout.box()
@@ -168,7 +170,7 @@ class AB_PT_mapping(_SidebarPanel, bpy.types.Panel):
 
 
 class AB_PT_seams(_MeshSubPanel, bpy.types.Panel):
-    """The seed's experiment made visible: does the pattern join across patch edges?"""
+    """Does the pattern join across the patch edges? (Where it does not, the displaced twin cracks.)"""
 
     bl_label = "Seams"
     bl_idname = "AB_PT_seams"
