@@ -97,9 +97,8 @@ def check(vertices: int, edges: int, corners: int, faces: int, what: str = "mesh
     need = estimate_bytes(vertices, edges, corners, faces, control_points)
     have = available_bytes()
     if have is not None and need > have:
-        if os.environ.get(LIMIT_ENV, "").strip():
-            limit = f"{LIMIT_ENV} allows only {_gib(have)}; lower the resolution"
-        elif _budget_bytes is not None:  # the user's own setting, not the machine's memory
+        if _budget_bytes is not None and not os.environ.get(LIMIT_ENV, "").strip():
+            # the user's own setting, not the machine's memory (the variable stands for the latter)
             limit = (f"your memory budget (Preferences › Add-ons › Analytic Bump) is {_gib(have)}; "
                      "lower the resolution or raise the budget")
         else:
