@@ -36,8 +36,8 @@ def _open_edges_after_merge(ob, distance: float) -> int:
 def test_the_default_twin_is_as_closed_as_the_teapot(clean_scene, ab):
     """Teapot, Add Bump Material, Add Displaced Twin, every default, then Merge by Distance:
     the twin has no open edge the teapot has not (the teapot's own openings, at the twin's 64
-    segments: 1,024; measured 1,024 on the twin, where sin-waves and no pole fade gave 2,048
-    and the odd waves alone 1,024 more)."""
+    segments: 1,024).  Measured on the twin: 1,024; with sin-waves and no pole fade (the old
+    defaults) 2,048, with no pole fade alone 2,048, with sin-waves alone 1,536."""
     assert bpy.ops.mesh.primitive_bezier_teapot_add() == {"FINISHED"}
     teapot = bpy.context.active_object
     assert bpy.ops.analytic_bump.add_bump_material() == {"FINISHED"}
