@@ -5,6 +5,7 @@ material and its displaced twins (see ``sync``)."""
 import bpy
 
 from . import guard
+from . import bump_inputs
 from . import mapping as bump_mapping
 from . import properties, sync
 
@@ -14,6 +15,7 @@ def _settings_annotations():
                                  offset_update=sync.on_offset_changed, guard=guard.guarded)
     ann.update(bump_mapping.annotations(sync.on_value_changed, sync.on_setting_changed, guard=guard.guarded))
     ann.update(properties.shading_annotations(update=sync.on_setting_changed))
+    ann.update(bump_inputs.annotations(update=bump_inputs.on_changed))
     ann.update({
         "material": bpy.props.PointerProperty(
             name="Bump Material", type=bpy.types.Material,
