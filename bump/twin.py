@@ -41,11 +41,16 @@ def teapot_parameters(mesh) -> dict:
 
 
 def tag_untagged_twins() -> int:
-    """Tag (``TWIN_KEY``) every object that follows a teapot but has no tag (a file saved before
-    twins were tagged); returns how many."""
+    """Tag (``TWIN_KEY``) the twins of a file saved before twins were tagged: every object that
+    follows a teapot, and one whose teapot was deleted then (an AB Displace modifier on a mesh
+    that ``make_twin`` named); returns how many."""
     count = 0
     for ob in bpy.data.objects:
-        if ob.analytic_bump.source is not None and TWIN_KEY not in ob and ob.library is None:
+        if TWIN_KEY in ob or ob.library is not None or ob.type != "MESH":
+            continue
+        orphan = (ob.modifiers.get(sync.MODIFIER_NAME) is not None and TWIN_SUFFIX in ob.data.name
+                  and ob.data.get(mesh_build.PARAMETERS_KEY) is not None)
+        if ob.analytic_bump.source is not None or orphan:
             ob[TWIN_KEY] = True
             count += 1
     return count
@@ -75,7 +80,8 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
 
     A new twin is placed beside the source (``spacing`` times its width along world X) in the
     source's collections; an existing twin (``twin``, else the first of ``source``'s) keeps its
-    place and gets a new mesh (``new``: always add another twin, as the comparison does for its two).  ``shading``: see ``SHADINGS``.
+    place and gets a new mesh (``new``: always add another twin, as the comparison does for its
+    two).  ``shading``: see ``SHADINGS``.
     ``resolution_mode`` 'ADAPTIVE' plans the mesh for the camera of ``scene`` (default: the
     context's) at its render size, within ``pixel_size`` pixels of p + h n (``twin_plan``; with
     ``frames``, the union of one plan per frame), instead of using ``resolution``.  A twin shaded

@@ -343,3 +343,16 @@ def test_with_two_twins_add_displaced_twin_rebuilds_the_active_one(clean_scene, 
     res = ab.build.PARAMETERS_KEY
     assert (first.data[res]["resolution"], second.data[res]["resolution"]) == (4, 6)
     assert second.location.x == pytest.approx(first.location.x + 5.0)
+
+
+def test_twins_of_a_file_from_before_the_tag_are_tagged_on_load(clean_scene, ab, tmp_path):
+    ob = _teapot(pattern="SCALES")
+    twin = _twin(ob)
+    orphan = ab.twin.make_twin(ob, 2, new=True)
+    for o in (twin, orphan):
+        del o[ab.twin.TWIN_KEY]  # as saved before twins were tagged
+    names = twin.name, orphan.name, ob.name
+    orphan.analytic_bump.source = None  # its teapot deleted then
+    _reload(tmp_path)
+    twin, orphan, ob = (bpy.data.objects[n] for n in names)
+    assert ab.twin.is_twin(twin) and ab.twin.is_orphan(orphan) and not ab.twin.is_twin(ob)
