@@ -30,11 +30,13 @@ def needs_control_points(shading: str) -> bool:
 
 
 def teapot_parameters(mesh) -> dict:
-    """{'parts': [...], 'size': float} of a teapot mesh made by the add-on; ValueError if the
-    mesh is not one (the twin is rebuilt from the patches, not copied)."""
+    """{'parts': [...], 'size': float, 'patch_set': PatchSet} of a patch mesh made by the add-on
+    (a teapot, teacup, teaspoon or imported patches); ValueError if the mesh is not one (the
+    twin is rebuilt from the patches, not copied)."""
     stored = mesh.get(mesh_build.PARAMETERS_KEY)  # written by mesh_build.teapot_mesh
     if stored is not None:
-        return {"parts": list(stored["parts"]), "size": float(stored["size"])}
+        return {"parts": list(stored["parts"]), "size": float(stored["size"]),
+                "patch_set": mesh_build.patch_set_of(mesh)}
     raise ValueError(f"{mesh.name!r} is not a Bézier teapot made by Analytic Bump (Add › Mesh › Bézier Teapot)")
 
 
@@ -86,6 +88,9 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     # Planning over frames costs a frame change each (seconds over a range); the build and the
     # sync that follows then share the rest.
     planning, building = core_progress.stages(progress, (0.5 if frames else 0.0, 0.95))
+    if resolution_mode == "ADAPTIVE" and params["patch_set"].model != "TEAPOT":
+        raise ValueError("the adaptive twin is planned for the teapot's patches only: use resolution mode "
+                         "Uniform for a " + params["patch_set"].model.lower())
     if resolution_mode == "ADAPTIVE":  # planned where the twin is (or will be)
         plan = twin_plan.plan_for(source, placed if twin is None else (lambda: twin.matrix_world),
                                   scene or bpy.context.scene, pixel_size, frames,
@@ -94,7 +99,8 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
                                            control_points=control_points, progress=building)
     else:
         mesh = mesh_build.teapot_mesh(resolution, params["parts"], params["size"], name=source.data.name + TWIN_SUFFIX,
-                                      control_points=control_points, progress=building)
+                                      control_points=control_points, progress=building,
+                                      patch_set=params["patch_set"])
     # A rebuilt twin shaded MESH keeps the user's own materials (read before its mesh goes).
     kept = user_materials(twin.data) if twin is not None and shading == "MESH" else []
     if twin is None:

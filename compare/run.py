@@ -43,6 +43,7 @@ class Options:
     samples: int = 32
     error_max_deg: float = 10.0  # top of the heat map's scale
     methods: tuple = compare_scene.METHODS  # which teapots (compare.scene.METHODS ids)
+    patch_set: object = None  # the patches compared (a core.patch_set.PatchSet; None: the teapot)
 
 
 def _progress_print(fraction: float, message: str) -> None:
@@ -89,7 +90,7 @@ def _timed_render(scene, path) -> float:
 
 
 def measure(settings, objects: dict, id_view: np.ndarray, normal_view: np.ndarray, size: float,
-            methods=compare_scene.METHODS) -> dict:
+            methods=compare_scene.METHODS, patch_set=None) -> dict:
     """Per-method angle statistics and NaN counts from the two data views; ``methods``: the
     method ids in the id's order (as given to ``views.render_view``)."""
     valid, patch, backfacing, method_index = normal_error.decode_id(id_view[..., 2])
@@ -105,7 +106,7 @@ def measure(settings, objects: dict, id_view: np.ndarray, normal_view: np.ndarra
         ok = sel & finite
         a = normal_error.angle_errors(settings, np.array(ob.matrix_world), shading[ok], patch[ok],
                                       id_view[..., 0][ok].astype(np.float64), id_view[..., 1][ok].astype(np.float64),
-                                      backfacing[ok], size)
+                                      backfacing[ok], size, patch_set)
         angles[ok] = a
         result[method] = {"angle_deg": normal_error.summary(a), "nan_pixels": nan, "pixels": int(np.count_nonzero(sel))}
     return {"methods": result, "angles": angles, "mask": valid}
@@ -117,6 +118,9 @@ def stages(options: Options):
     and stop between stages (then ``cleanup``)."""
     hs = options.settings
     hs.validate()
+    if options.patch_set is not None and len(options.patch_set) > normal_error.ID_PATCH:
+        raise ValueError(f"the comparison tells at most {normal_error.ID_PATCH} patches apart; "
+                         f"these patches number {len(options.patch_set)}")
     os.makedirs(options.out_dir, exist_ok=True)
     yield (0.0, "building the scene")
     scene = new_scene()
@@ -124,7 +128,7 @@ def stages(options: Options):
     engines.use_cycles_cpu(scene, samples=options.samples)
     engines.use_standard_view(scene)
     objects = compare_scene.build(scene, hs, options.resolution, options.twin_resolution, options.size,
-                                  methods=options.methods)
+                                  methods=options.methods, patch_set=options.patch_set)
     methods = tuple(objects)
     camera, labels = compare_scene.frame(scene, objects)
     compare_scene.plan_adaptive(scene, objects)
@@ -149,7 +153,7 @@ def stages(options: Options):
     normal_view = views.render_view(scene, objects, "normal", hidden=labels, methods=methods)
 
     yield (0.8, "measuring angles against the exact normal of p + d·n")
-    measured = measure(hs, objects, id_view, normal_view, options.size, methods=methods)
+    measured = measure(hs, objects, id_view, normal_view, options.size, methods=methods, patch_set=options.patch_set)
     depsgraph = _depsgraph(scene)
     for method, ob in objects.items():
         entry = metrics["methods"][method]
@@ -161,13 +165,14 @@ def stages(options: Options):
     poster.write(os.path.join(options.out_dir, "error.png"), measured["angles"], measured["mask"], columns,
                  hi=options.error_max_deg, title=f"{hs.pattern.title()} · amplitude {hs.amplitude:g}")
 
-    report = seams.seam_report(hs)
+    report = seams.seam_report(hs, patch_set=options.patch_set)
     metrics.update({
         "settings": _settings_dict(hs),
-        "mesh": {"resolution": options.resolution, "twin_resolution": options.twin_resolution, "size": options.size},
+        "mesh": {"resolution": options.resolution, "twin_resolution": options.twin_resolution, "size": options.size,
+                 "model": "TEAPOT" if options.patch_set is None else options.patch_set.model},
         "image": {"width": options.width, "height": options.height, "samples": options.samples},
         # where the exact surface p + d n folds or turns grazing (core.fold): no normal is right there
-        "fold": fold.fold_report(hs, size=options.size).as_dict(),
+        "fold": fold.fold_report(hs, size=options.size, patch_set=options.patch_set).as_dict(),
         "seams": {"max_patch_jump": report.max_seam_jump, "open_seams": report.open_seams(1e-6 * max(abs(hs.amplitude), 1e-30)),
                   "period_jump_x": report.period_jump_x, "period_jump_y": report.period_jump_y,
                   "summary": report.lines()},

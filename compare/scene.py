@@ -35,8 +35,8 @@ def no_terminator_tricks(ob, mat=None) -> None:
     engines.disable_terminator_corrections(ob, mat)
 
 
-def _teapot(scene, name, resolution, size, method):
-    mesh = mesh_build.teapot_mesh(resolution, size=size, name=name)
+def _teapot(scene, name, resolution, size, method, patch_set=None):
+    mesh = mesh_build.teapot_mesh(resolution, size=size, name=name, patch_set=patch_set)
     ob = bpy.data.objects.new(name, mesh)
     scene.collection.objects.link(ob)
     ob[COMPARE_TAG] = method
@@ -79,9 +79,9 @@ def check_methods(methods) -> tuple:
     return tuple(m for m in ALL_METHODS if m in methods)
 
 
-def _bump_teapot(scene, hs, name, method, resolution, size, bump_model):
+def _bump_teapot(scene, hs, name, method, resolution, size, bump_model, patch_set=None):
     """A teapot with its own settings ``hs`` and an analytic material of ``bump_model``."""
-    ob = _teapot(scene, name, resolution, size, method)
+    ob = _teapot(scene, name, resolution, size, method, patch_set)
     with sync.suspended():
         properties.set_from_height_settings(ob.analytic_bump, hs)
         ob.analytic_bump.bump_model = bump_model
@@ -97,11 +97,11 @@ def _bump(scene, hs, source, opts):
 
 def _bump_exact(scene, hs, source, opts):
     return _bump_teapot(scene, hs, "AB Compare · Exact Bump", "bump_exact", opts["resolution"], opts["size"],
-                        bump_material.EXACT)
+                        bump_material.EXACT, opts["patch_set"])
 
 
 def _bump_node(scene, hs, source, opts):
-    ob = _teapot(scene, "AB Compare · Bump Node", opts["resolution"], opts["size"], "bump_node")
+    ob = _teapot(scene, "AB Compare · Bump Node", opts["resolution"], opts["size"], "bump_node", opts["patch_set"])
     mat = bump_material.new_material("AB Compare · Bump Node", bump_material.BUMP_NODE)
     source.analytic_bump.bump_node_material = mat
     ob.data.materials.append(mat)
@@ -144,14 +144,18 @@ BUILDERS = {"bump": _bump, "bump_exact": _bump_exact, "displacement": _twin("MES
 
 
 def build(scene, hs, resolution: int = 32, twin_resolution: int = 128, size: float = 1.0,
-          methods=METHODS) -> dict:
+          methods=METHODS, patch_set=None) -> dict:
     """Add a teapot per method (``METHODS`` order) for the height settings ``hs`` to ``scene``;
     {method: object}.  The first-order bump teapot carries the settings the twins and the
-    Bump-node material follow; without "bump" among ``methods`` it stays hidden."""
+    Bump-node material follow; without "bump" among ``methods`` it stays hidden.  ``patch_set``:
+    the patches of every object (the teapot's by default); for another set the adaptive twin,
+    planned for the teapot only, is left out."""
     methods = check_methods(methods)
+    if patch_set is not None and patch_set.model != "TEAPOT":
+        methods = tuple(m for m in methods if m != "twin_adaptive")
     source = _bump_teapot(scene, hs, "AB Compare · Analytic Bump", "bump", resolution, size,
-                          bump_material.FIRST_ORDER)
-    opts = {"resolution": resolution, "twin_resolution": twin_resolution, "size": size}
+                          bump_material.FIRST_ORDER, patch_set)
+    opts = {"resolution": resolution, "twin_resolution": twin_resolution, "size": size, "patch_set": patch_set}
     objects = {}
     for method in methods:
         if method in ("displacement", "displacement_analytic", "twin_adaptive"):

@@ -57,18 +57,21 @@ def classify(d: dict, n_u, n_v, h, h_u, h_v) -> tuple[np.ndarray, np.ndarray]:
     return folded, grazing
 
 
-def fold_report(settings: height.HeightSettings, resolution: int = RESOLUTION, size: float = 1.0) -> FoldReport:
+def fold_report(settings: height.HeightSettings, resolution: int = RESOLUTION, size: float = 1.0,
+                patch_set=None) -> FoldReport:
     """Area fractions of the whole teapot (all 32 patches, each weighted by |p_u x p_v| on its
-    (N+1)^2 grid) where p + h n folds or grazes, for a teapot of ``size`` (h in the same units)."""
-    ids = np.arange(32)
-    grid = teapot.evaluate_grid(resolution, ids, second=True)
-    P = teapot.patches()[ids]
+    (N+1)^2 grid) where p + h n folds or grazes, for a teapot of ``size`` (h in the same units);
+    ``patch_set``: another set's patches (all of them) instead of the teapot's."""
+    ps = teapot.patch_set() if patch_set is None else patch_set
+    ids = np.arange(len(ps))
+    grid = ps.evaluate_grid(resolution, ids, second=True)
+    P = ps.patches()[ids]
     n_u, n_v = shape.grid_derivatives(grid, P, resolution)
     if size != 1.0:  # n, and so n_u and n_v, do not change with the size
         for key in ("position", "dp_du", "dp_dv", "d2p_du2", "d2p_dudv", "d2p_dv2"):
             grid[key] = grid[key] * size
     uv = np.broadcast_to(grid["uv"], grid["dp_du"].shape[:-1] + (2,))
-    pole = np.broadcast_to(np.array([teapot.pole_axis(k) for k in ids])[:, None, None, :], uv.shape[:-1] + (3,))
+    pole = np.broadcast_to(ps.pole_axes()[:, None, None, :], uv.shape[:-1] + (3,))
     h, hu, hv = height.evaluate(settings, uv, pole)
     folded, grazing = classify(grid, n_u, n_v, h, hu, hv)
     area = np.linalg.norm(np.cross(grid["dp_du"], grid["dp_dv"]), axis=-1)

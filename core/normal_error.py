@@ -29,22 +29,24 @@ def decode_id(code: np.ndarray):
     return valid, c % ID_PATCH, (c // ID_PATCH) % 2 == 1, c // ID_METHOD
 
 
-def exact_normals(settings: height.HeightSettings, patch, u, v, size: float = 1.0) -> np.ndarray:
+def exact_normals(settings: height.HeightSettings, patch, u, v, size: float = 1.0, patch_set=None) -> np.ndarray:
     """Exact unit normals of p + h n in object space at (patch, u, v) for a teapot of ``size``
-    (the mesh scale: positions and h are in the same object units)."""
-    d = teapot.evaluate_patch_points(patch, u, v)  # pixels of any order: sorted by patch inside
-    n_u, n_v = shape.teapot_point_derivatives(patch, u, v, d)  # with their limits at the poles
+    (the mesh scale: positions and h are in the same object units); ``patch_set``: the patches
+    (a ``patch_set.PatchSet``, at most ID_PATCH of them; the teapot's by default)."""
+    ps = teapot.patch_set() if patch_set is None else patch_set
+    d = ps.evaluate_patch_points(patch, u, v)  # pixels of any order: sorted by patch inside
+    n_u, n_v = shape.teapot_point_derivatives(patch, u, v, d, patch_set=ps)  # with their limits at the poles
     if size != 1.0:  # (n, n_u, n_v do not change with the size)
         for key in ("position", "dp_du", "dp_dv", "d2p_du2", "d2p_dudv", "d2p_dv2"):
             d[key] = d[key] * size
-    pole = np.array([teapot.pole_axis(k) for k in range(32)])[patch]
+    pole = ps.pole_axes()[patch]
     h, hu, hv = height.evaluate(settings, np.stack([u, v], axis=-1), pole)
     return bump.displaced_normal(d, h, hu, hv, n_u, n_v)
 
 
-def angle_errors(settings, matrix_world, shading_normal, patch, u, v, backfacing, size: float = 1.0):
+def angle_errors(settings, matrix_world, shading_normal, patch, u, v, backfacing, size: float = 1.0, patch_set=None):
     """Angles (degrees) between world-space shading normals and the exact normals there."""
-    exact = bump.transform_normal(np.asarray(matrix_world), exact_normals(settings, patch, u, v, size))
+    exact = bump.transform_normal(np.asarray(matrix_world), exact_normals(settings, patch, u, v, size, patch_set))
     exact = np.where(np.asarray(backfacing)[..., None], -exact, exact)
     n = np.asarray(shading_normal, dtype=np.float64)
     n = n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-30)

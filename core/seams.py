@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import height, teapot
+from .patch_set import edge_uv
 
 
 @dataclass(frozen=True)
@@ -55,15 +56,21 @@ class SeamReport:
         return out
 
 
-def seam_report(settings: height.HeightSettings, samples: int = 65) -> SeamReport:
-    """Largest jump of h across every shared patch edge and across B's edges."""
+def seam_report(settings: height.HeightSettings, samples: int = 65, patch_set=None) -> SeamReport:
+    """Largest jump of h across every shared patch edge (of the teapot, or of ``patch_set``)
+    and across B's edges."""
+    ps = teapot.patch_set() if patch_set is None else patch_set
     t = np.linspace(0.0, 1.0, samples)
-    edges = teapot.shared_edges()
+    edges = ps.shared_edges()
+    if not edges:  # no two patches meet along an edge: only B's edges to report
+        period = height.periodicity_jump(settings)
+        amp = abs(float(settings.amplitude))
+        return SeamReport((), amp * float(period["x"]), amp * float(period["y"]), float(settings.amplitude))
     # Both sides of every shared edge in one evaluation each: (edges, samples, ...) arrays.
-    uva = np.stack([teapot.edge_uv(ea, t) for _, ea, _, _, _ in edges])
-    uvb = np.stack([teapot.edge_uv(eb, t[::-1] if rev else t) for _, _, _, eb, rev in edges])
-    pa = np.stack([np.broadcast_to(teapot.pole_axis(ka), (samples, 3)) for ka, *_ in edges])
-    pb = np.stack([np.broadcast_to(teapot.pole_axis(kb), (samples, 3)) for _, _, kb, _, _ in edges])
+    uva = np.stack([edge_uv(ea, t) for _, ea, _, _, _ in edges])
+    uvb = np.stack([edge_uv(eb, t[::-1] if rev else t) for _, _, _, eb, rev in edges])
+    pa = np.stack([np.broadcast_to(ps.pole_axis(ka), (samples, 3)) for ka, *_ in edges])
+    pb = np.stack([np.broadcast_to(ps.pole_axis(kb), (samples, 3)) for _, _, kb, _, _ in edges])
     ha = height.evaluate(settings, uva, pa)[0]
     hb = height.evaluate(settings, uvb, pb)[0]
     worst = np.abs(ha - hb).max(axis=1)

@@ -92,16 +92,17 @@ def point_derivatives(P, d: dict, u, v, scale, patch=None) -> tuple[np.ndarray, 
     return n_u, n_v
 
 
-def teapot_point_derivatives(patch, u, v, d: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """n_u, n_v of the teapot at (patch index, u, v) points (the same at any size: n does not
-    change when p is scaled)."""
+def teapot_point_derivatives(patch, u, v, d: dict | None = None, patch_set=None) -> tuple[np.ndarray, np.ndarray]:
+    """n_u, n_v of the teapot (or of ``patch_set``) at (patch index, u, v) points (the same at
+    any size: n does not change when p is scaled)."""
     from . import teapot
 
+    ps = teapot.patch_set() if patch_set is None else patch_set
     patch = np.asarray(patch)
     if d is None:
-        d = teapot.evaluate_points(patch, u, v)
-    P = teapot.patches()  # only the collapsed points' nets are gathered
-    return point_derivatives(P, d, u, v, teapot.patch_scales()[patch], patch=np.broadcast_to(patch, np.shape(u)))
+        d = ps.evaluate_points(patch, u, v)
+    P = ps.patches()  # only the collapsed points' nets are gathered
+    return point_derivatives(P, d, u, v, ps.patch_scales()[patch], patch=np.broadcast_to(patch, np.shape(u)))
 
 
 def grid_derivatives(grid: dict, P, resolution: int,

@@ -21,7 +21,7 @@ import time
 import bpy
 import numpy as np
 
-from ..core import mesh_topology, patch_frame, shape, teapot
+from ..core import mesh_topology, patch_frame, shape, tea_set, teapot
 from ..core import progress as core_progress
 from . import checksum, face_offsets, memory
 
@@ -66,20 +66,53 @@ GRID_CELL_POINTS = 400
 PARAMETERS_KEY = "analytic_bump_teapot"
 
 MeshTooLarge = memory.MeshTooLarge
+# Mesh custom properties naming the patch set a mesh was built from: its model (a tea-set model
+# or tea_set.IMPORTED) and, for an imported set, its oriented control nets (K * 48 floats).
+MODEL_KEY = "analytic_bump_model"
+NETS_KEY = "analytic_bump_nets"
 
 
-def part_names(parts=teapot.PARTS) -> list[str]:
-    """Sorted part names from a set (or one name); ValueError if empty or unknown."""
-    parts = {parts} if isinstance(parts, str) else set(parts)
+def record_patch_set(mesh, ps) -> None:
+    """Record on ``mesh`` which patch set it was built from (``patch_set_of`` reads it back)."""
+    mesh[MODEL_KEY] = ps.model
+    if ps.model in tea_set.MODELS:
+        if NETS_KEY in mesh:
+            del mesh[NETS_KEY]
+    else:
+        mesh[NETS_KEY] = ps.patches().reshape(-1).tolist()
+
+
+def patch_set_of(mesh):
+    """The patch set a mesh of the add-on was built from (``record_patch_set``); a mesh from
+    before the model was recorded is the teapot's.  ValueError for unreadable records."""
+    model = mesh.get(MODEL_KEY, "TEAPOT")
+    if model in tea_set.MODELS:
+        return tea_set.patch_set(model)
+    nets = mesh.get(NETS_KEY)
+    if model != tea_set.IMPORTED or nets is None or len(nets) % 48 or not len(nets):
+        raise ValueError(f"{mesh.name!r} records an unknown patch set ({model!r})")
+    return tea_set.imported(np.asarray(nets, dtype=np.float64).reshape(-1, 4, 4, 3), orient=False)
+
+
+def patch_set_or_teapot(patch_set=None):
+    """``patch_set``, or the teapot's (``core.teapot.patch_set``) for None."""
+    return teapot.patch_set() if patch_set is None else patch_set
+
+
+def part_names(parts=None, patch_set=None) -> list[str]:
+    """Sorted part names from a set (or one name; None: all the patch set's parts); ValueError
+    if empty or unknown.  ``patch_set``: the teapot's by default."""
+    ps = patch_set_or_teapot(patch_set)
+    parts = set(ps.parts) if parts is None else {parts} if isinstance(parts, str) else set(parts)
     if not parts:
-        raise ValueError("no teapot parts selected")
-    teapot.patch_ids(parts)  # raises ValueError for unknown names
+        raise ValueError(f"no {ps.model.lower()} parts selected")
+    ps.patch_ids(parts)  # raises ValueError for unknown names
     return sorted(parts)
 
 
-def patch_list(parts=teapot.PARTS) -> np.ndarray:
+def patch_list(parts=None, patch_set=None) -> np.ndarray:
     """Patch ids (the data's order) of a set of part names; ValueError if empty or unknown."""
-    return teapot.patch_ids(part_names(parts))
+    return patch_set_or_teapot(patch_set).patch_ids(part_names(parts, patch_set))
 
 
 def check_resolution(resolution) -> int:
@@ -96,15 +129,15 @@ def check_resolution(resolution) -> int:
     return resolution
 
 
-def mesh_counts(resolution: int, parts=teapot.PARTS) -> tuple[int, int, int, int]:
+def mesh_counts(resolution: int, parts=None, patch_set=None) -> tuple[int, int, int, int]:
     """(vertices, edges, corners, faces) of the teapot mesh, without building it."""
-    ids = patch_list(parts)
-    return mesh_topology.counts(check_resolution(resolution), _collapsed(ids))
+    ids = patch_list(parts, patch_set)
+    return mesh_topology.counts(check_resolution(resolution), _collapsed(ids, patch_set))
 
 
-def check_memory(resolution: int, parts=teapot.PARTS) -> int:
+def check_memory(resolution: int, parts=None, patch_set=None) -> int:
     """Estimated bytes for the mesh; MeshTooLarge if that exceeds the available memory."""
-    return _check_memory(check_resolution(resolution), _collapsed(patch_list(parts)))
+    return _check_memory(check_resolution(resolution), _collapsed(patch_list(parts, patch_set), patch_set))
 
 
 def _check_memory(resolution: int, collapsed, control_points: bool = True) -> int:
@@ -121,8 +154,9 @@ UNIFORM_STEP_ENDS = (0.45, 0.8, 0.99, 1.0)  # evaluation, topology, attributes, 
 ADAPTIVE_STEP_ENDS = (0.25, 0.7, 0.85, 0.99, 1.0)  # topology arrays, evaluation, then as above
 
 
-def teapot_mesh(resolution: int = 16, parts=teapot.PARTS, size: float = 1.0, name: str = "Teapot",
-                timings: dict | None = None, control_points: bool = True, progress=None) -> bpy.types.Mesh:
+def teapot_mesh(resolution: int = 16, parts=None, size: float = 1.0, name: str = "Teapot",
+                timings: dict | None = None, control_points: bool = True, progress=None,
+                patch_set=None) -> bpy.types.Mesh:
     """A new Mesh datablock of the teapot's patches in ``parts``, scaled by ``size``; its
     ``PARAMETERS_KEY`` custom property records the three.  ``control_points=False`` leaves out
     the ``CONTROL_POINTS`` face attributes (192 B a face; only the PATCH frame reads them).
@@ -131,36 +165,40 @@ def teapot_mesh(resolution: int = 16, parts=teapot.PARTS, size: float = 1.0, nam
     not fit in the available memory -- both before anything is allocated.  ``timings``, if
     given, receives the seconds spent per step (see the module docstring); ``progress``, if
     given, is called with the fraction done (0 to 1) as the build goes: a build at N = 256
-    takes about a second.
+    takes about a second.  ``patch_set``: the patches (a ``core.patch_set.PatchSet``; the
+    teapot's by default), recorded on the mesh (``record_patch_set``).
     """
+    ps = patch_set_or_teapot(patch_set)
     resolution = check_resolution(resolution)
-    parts = part_names(parts)
-    ids = teapot.patch_ids(parts)
+    parts = part_names(parts, ps)
+    ids = ps.patch_ids(parts)
     try:
         size = float(size)
     except (TypeError, ValueError):
         raise ValueError(f"size must be a number, got {size!r}") from None
     if not (math.isfinite(size) and size > 0.0):
         raise ValueError(f"size must be a positive number, got {size!r}")
-    collapsed = _collapsed(ids)
+    collapsed = _collapsed(ids, ps)
     _check_memory(resolution, collapsed, control_points)
     clock = _Clock(timings, progress, UNIFORM_STEP_ENDS)
 
-    arrays = vertex_arrays(resolution, ids, size, progress=clock.step_progress())
+    arrays = vertex_arrays(resolution, ids, size, progress=clock.step_progress(), patch_set=ps)
     clock.lap("evaluation")
 
     topo = mesh_topology.build(resolution, collapsed)
     mesh = bpy.data.meshes.new(name)
     try:
-        write_mesh(mesh, topo, arrays, ids, size, clock, control_points)
+        write_mesh(mesh, topo, arrays, ids, size, clock, control_points, patch_set=ps)
         mesh[PARAMETERS_KEY] = {"resolution": resolution, "parts": parts, "size": size}
+        record_patch_set(mesh, ps)
     except BaseException:
         bpy.data.meshes.remove(mesh)
         raise
     return mesh
 
 
-def write_mesh(mesh, topo, arrays, ids, size: float, clock=None, control_points: bool = True) -> None:
+def write_mesh(mesh, topo, arrays, ids, size: float, clock=None, control_points: bool = True,
+               patch_set=None) -> None:
     """Everything a teapot mesh holds, written into the empty ``mesh`` from a topology
     (``core.mesh_topology``'s or ``core.adaptive_topology``'s) and the vertex arrays of
     ``vertex_arrays`` or ``point_arrays`` (consumed): the one writer of both builders.  The
@@ -174,7 +212,7 @@ def write_mesh(mesh, topo, arrays, ids, size: float, clock=None, control_points:
     clock.lap("topology")
     _set_attributes(mesh, topo, arrays, ids)
     if control_points:
-        write_control_points(mesh, np.asarray(ids)[topo.face_patch], size)
+        write_control_points(mesh, np.asarray(ids)[topo.face_patch], size, patch_set=patch_set)
     clock.lap("attributes")
     _set_normals(mesh, arrays.pop("patch_normal"))
     clock.lap("normals")
@@ -187,16 +225,17 @@ POINT_FIELDS = (("position", "position", True), ("dp_du", "dp_du", True), ("dp_d
                 ("patch_normal", "normal", False), ("dn_du", "dn_du", False), ("dn_dv", "dn_dv", False))
 
 
-def vertex_arrays(resolution: int, ids, size: float = 1.0, progress=None) -> dict[str, np.ndarray]:
+def vertex_arrays(resolution: int, ids, size: float = 1.0, progress=None, patch_set=None) -> dict[str, np.ndarray]:
     """Per-vertex float32 arrays, contiguous and flat in Blender's order (patch, v row, u column):
     position, dp_du, dp_dv, patch_normal, dn_du, dn_dv, pole_axis (V*3 floats), patch_uv (V*2),
     and the per-grid-point (u, v) shared by all patches ('grid_uv', ((N+1)^2, 2)).  dn_du, dn_dv
     (the derivatives of the unit normal, limits at collapsed edges included) do not change with
-    ``size``.  ``progress(fraction)`` after each block."""
+    ``size``.  ``progress(fraction)`` after each block.  ``patch_set``: the teapot's by default."""
+    ps = patch_set_or_teapot(patch_set)
     ids = np.asarray(ids)
     k, n1 = len(ids), resolution + 1
     fields = tuple((key, src, size if scaled else 1.0) for key, src, scaled in POINT_FIELDS)
-    P = teapot.patches()[ids]
+    P = ps.patches()[ids]
     out = {key: np.empty((k, n1, n1, 3), dtype=np.float32) for key, _, _ in fields}
     # Evaluate a block of patches, or of one patch's grid rows, at a time straight into the
     # float32 arrays: the float64 temporaries stay small (reused by the allocator instead of
@@ -208,7 +247,7 @@ def vertex_arrays(resolution: int, ids, size: float = 1.0, progress=None) -> dic
         part = slice(start, start + step)
         for first in range(0, n1, rows_per_block):
             rows = slice(first, first + rows_per_block)
-            grid = teapot.evaluate_grid(resolution, ids[part], second=True, rows=rows)
+            grid = ps.evaluate_grid(resolution, ids[part], second=True, rows=rows)
             grid["dn_du"], grid["dn_dv"] = shape.grid_derivatives(grid, P[part], resolution, rows)
             for key, src, scale in fields:
                 for c in range(3):  # per component: long contiguous inner loops (3x faster)
@@ -228,13 +267,14 @@ def vertex_arrays(resolution: int, ids, size: float = 1.0, progress=None) -> dic
     grid_uv[..., 1] = t[:, None]
     out["grid_uv"] = grid_uv.reshape(-1, 2)
     out["patch_uv"] = _tile_rows([grid_uv.reshape(-1)] * k)
-    axes = [teapot.pole_axis(int(i)) for i in ids]
+    axes = [ps.pole_axis(int(i)) for i in ids]
     rows = {a: np.tile(np.array(a, dtype=np.float32), n1 * n1) for a in set(axes)}
     out["pole_axis"] = _tile_rows([rows[a] for a in axes])
     return out
 
 
-def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None, runs=None) -> dict[str, np.ndarray]:
+def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None, runs=None,
+                 patch_set=None) -> dict[str, np.ndarray]:
     """``vertex_arrays`` for vertices at any (patch id, u, v) (the adaptive twin): the same keys
     and float32 layouts, from ``teapot.evaluate_patch_points`` and ``shape.point_derivatives``;
     'grid_uv' is per vertex here (V, 2), as ``core.adaptive_topology``'s corner_values expects.
@@ -244,30 +284,32 @@ def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None, runs=Non
     evaluated as tensor products (``teapot.evaluate_cell_grids``), the other vertices point by
     point.  ``runs``: a function of the vertices ``rows`` (a slice or ascending indices) giving
     their runs of one patch and lattices (``AdaptiveTopology.point_runs``), for
-    ``teapot.evaluate_patch_points``; by default found by sorting each run's parameters."""
+    ``teapot.evaluate_patch_points``; by default found by sorting each run's parameters.
+    ``patch_set``: the teapot's by default."""
+    ps = patch_set_or_teapot(patch_set)
     ids = np.asarray(ids)
     uv = np.asarray(uv, dtype=np.float64)
     out = {key: np.empty((len(ids), 3), dtype=np.float32) for key, _, _ in POINT_FIELDS}
-    P = teapot.patches()
-    scale = teapot.patch_scales()
+    P = ps.patches()
+    scale = ps.patch_scales()
     blocks = []  # (rows: slices, or the vertices in the order the block evaluates them; evaluate)
     if grids is None:
         for start in range(0, len(ids), BLOCK_POINTS):
             rows = slice(start, min(start + BLOCK_POINTS, len(ids)))
-            blocks.append(([rows], functools.partial(_evaluate_points, ids, uv, rows, runs)))
+            blocks.append(([rows], functools.partial(_evaluate_points, ps, ids, uv, rows, runs)))
     else:
         on_grid = np.zeros(len(ids), dtype=bool)
         for rows, cells, nu, nv in _grid_blocks(grids):  # each cell's rows: one slice
             for r in rows:
                 on_grid[r] = True
-            blocks.append((rows, functools.partial(teapot.evaluate_cell_grids, grids.patch[cells], grids.origin[cells],
+            blocks.append((rows, functools.partial(ps.evaluate_cell_grids, grids.patch[cells], grids.origin[cells],
                                                    grids.scale[cells], nu, nv)))
         rest = np.flatnonzero(~on_grid)
         if len(rest) == len(ids):  # no grid: the points' slices, as without grids
-            return point_arrays(ids, uv, size, progress, runs=runs)
+            return point_arrays(ids, uv, size, progress, runs=runs, patch_set=ps)
         for start in range(0, len(rest), BLOCK_POINTS):
             rows = rest[start:start + BLOCK_POINTS]
-            blocks.append((rows, functools.partial(_evaluate_points, ids, uv, rows, runs)))
+            blocks.append((rows, functools.partial(_evaluate_points, ps, ids, uv, rows, runs)))
     done = 0
     for rows, evaluate in blocks:
         d = evaluate()
@@ -299,7 +341,7 @@ def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None, runs=Non
         out[key] = out[key].reshape(-1)
     out["grid_uv"] = uv.astype(np.float32)
     out["patch_uv"] = out["grid_uv"].reshape(-1).copy()
-    axes = np.array([teapot.pole_axis(k) for k in range(32)], dtype=np.float32)
+    axes = ps.pole_axes().astype(np.float32)
     run_patch, run_length = _runs(ids)  # repeated per run: a gather per vertex took 3.1 ms (86 k)
     out["pole_axis"] = np.repeat(axes[run_patch], run_length, axis=0).reshape(-1)
     return out
@@ -311,9 +353,9 @@ def _runs(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return values[starts], np.diff(np.append(starts, len(values)))
 
 
-def _evaluate_points(ids, uv, rows, runs):
-    """``teapot.evaluate_patch_points`` of the vertices ``rows``, with ``runs(rows)`` if given."""
-    return teapot.evaluate_patch_points(ids[rows], uv[rows, 0], uv[rows, 1], runs=None if runs is None else runs(rows))
+def _evaluate_points(ps, ids, uv, rows, runs):
+    """``ps.evaluate_patch_points`` of the vertices ``rows``, with ``runs(rows)`` if given."""
+    return ps.evaluate_patch_points(ids[rows], uv[rows, 0], uv[rows, 1], runs=None if runs is None else runs(rows))
 
 
 def _grid_blocks(grids):
@@ -346,8 +388,8 @@ def _tile_rows(rows) -> np.ndarray:
     return out.reshape(-1)
 
 
-def _collapsed(ids) -> tuple:
-    edges = teapot.collapsed_edges()
+def _collapsed(ids, patch_set=None) -> tuple:
+    edges = patch_set_or_teapot(patch_set).collapsed_edges()
     return tuple(mesh_topology.single_edge(edges[int(k)]) for k in ids)
 
 
@@ -381,7 +423,7 @@ def _set_attributes(mesh, topo, arrays, ids) -> None:
         del values
 
 
-def write_control_points(mesh, face_patches, size: float = 1.0) -> None:
+def write_control_points(mesh, face_patches, size: float = 1.0, patch_set=None) -> None:
     """Write (or overwrite) the ``CONTROL_POINTS`` face attributes: the control points of
     patch ``face_patches[f]`` (ids 0..31 in the data's order, oriented as ``teapot.patches``)
     scaled by ``size``, on every face f.  For any teapot mesh builder (faces in any order)."""
@@ -392,7 +434,7 @@ def write_control_points(mesh, face_patches, size: float = 1.0) -> None:
         return
     # Runs of equal patch ids (the teapot's faces come patch by patch): one repeat per point.
     run_patch, run_length = _runs(face_patches)
-    cps = (teapot.patches() * size).astype(np.float32)[run_patch]  # (runs, 4, 4, 3)
+    cps = (patch_set_or_teapot(patch_set).patches() * size).astype(np.float32)[run_patch]  # (runs, 4, 4, 3)
     for k, name in enumerate(CONTROL_POINTS):
         values = np.repeat(cps[:, k // 4, k % 4], run_length, axis=0).reshape(-1)
         attr = mesh.attributes.get(name)

@@ -16,6 +16,7 @@ from ..bump import sync
 from ..compare import report, run
 from ..compare import scene as compare_scene
 from ..core import height
+from ..mesh import build as mesh_build
 from ..selection import active_mesh, teapot_of
 from ..ui import jobs, preferences
 
@@ -63,6 +64,13 @@ def show_image(context, path: str) -> None:
         others[0].type = "IMAGE_EDITOR"
         editors = others[:1]
     editors[0].spaces.active.image = image
+
+
+def _patch_set(ob):
+    """The patches of the active object (teapot, teacup, teaspoon, imported), None for the teapot."""
+    if ob is None or ob.type != "MESH" or ob.data.get(mesh_build.PARAMETERS_KEY) is None:
+        return None
+    return mesh_build.patch_set_of(ob.data)
 
 
 class AB_OT_compare(bpy.types.Operator):
@@ -129,7 +137,8 @@ class AB_OT_compare(bpy.types.Operator):
             raise ValueError("choose at least one method")
         return run.Options(out_dir=self._out_dir(context), settings=hs, resolution=self.resolution,
                            twin_resolution=self.twin_resolution, width=self.width, height=self.height,
-                           samples=self.samples, methods=compare_scene.check_methods(sorted(self.methods)))
+                           samples=self.samples, methods=compare_scene.check_methods(sorted(self.methods)),
+                           patch_set=_patch_set(ob))
 
     def execute(self, context):
         try:
