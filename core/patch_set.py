@@ -89,6 +89,14 @@ class PatchSet:
         """``pole_axis`` of every patch, (K, 3)."""
         return np.array([self.pole_axis(k) for k in range(len(self))])
 
+    def open_edges(self) -> tuple[tuple[int, str], ...]:
+        """(patch, edge) of every edge no other patch shares and that is not collapsed: the
+        set's open boundary, or where a patch meets another without a shared edge (a handle's
+        end on a body)."""
+        shared = {(k, e) for ka, ea, kb, eb, _ in self.shared_edges() for k, e in ((ka, ea), (kb, eb))}
+        return tuple((k, e) for k in range(len(self)) for e in EDGES
+                     if (k, e) not in shared and e not in self._collapsed[k])
+
     def evaluate_grid(self, resolution: int, ids=None, second: bool = False,
                       rows: slice = slice(None)) -> dict[str, np.ndarray]:
         """p, p_u, p_v, unit normal n (limit value at collapsed edges) on each patch's grid.

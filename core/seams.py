@@ -81,6 +81,34 @@ def seam_report(settings: height.HeightSettings, samples: int = 65, patch_set=No
     return SeamReport(tuple(jumps), amp * float(period["x"]), amp * float(period["y"]), float(settings.amplitude))
 
 
+def edge_map(edge_a: str, edge_b: str, reversed_: bool) -> str:
+    """How a shared edge's two parametrisations relate (``patch_set.edge_uv``):
+
+    * 'identity': the same edge of both (u0 and u0, running the same way): the same (u, v) on
+      both sides, so h joins for every pattern and L;
+    * 'translation': u0 against u1 (or v0 against v1) running the same way: the second side's
+      (u, v) is the first's moved by one along u or v, so h joins where L maps that unit step
+      onto a period of B;
+    * 'reflection': running opposite ways (t against 1 - t): h joins only for patterns with
+      that mirror symmetry;
+    * 'swap': a u edge against a v edge (u and v exchanged across it)."""
+    if edge_a[0] != edge_b[0]:
+        return "swap"
+    if reversed_:
+        return "reflection"
+    return "identity" if edge_a == edge_b else "translation"
+
+
+def edge_maps(patch_set=None) -> dict[str, int]:
+    """How many of the set's shared edges are of each ``edge_map`` kind."""
+    ps = teapot.patch_set() if patch_set is None else patch_set
+    out: dict[str, int] = {}
+    for _, ea, _, eb, rev in ps.shared_edges():
+        kind = edge_map(ea, eb, rev)
+        out[kind] = out.get(kind, 0) + 1
+    return out
+
+
 def period_warning(settings: height.HeightSettings, rtol: float = 1e-6) -> str:
     """A warning when d̃ does not agree on opposite sides of B (so d∘q has a seam wherever f
     wraps), with the size of the jump; '' when it is periodic.  Library patterns are periodic by

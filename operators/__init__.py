@@ -4,9 +4,9 @@ Each operator module lists its classes in ``CLASSES`` and its menu entries in ``
 ((menu class, draw function) pairs); this package collects them for ``registration``.
 """
 
-from . import add_bump_material, add_displaced_twin, add_teapot, compare, menus
+from . import add_bump_material, add_displaced_twin, add_patches, add_teapot, compare, menus
 
-_MODULES = (add_teapot, add_bump_material, add_displaced_twin, compare, menus)
+_MODULES = (add_teapot, add_patches, add_bump_material, add_displaced_twin, compare, menus)
 
 CLASSES = tuple(cls for module in _MODULES for cls in module.CLASSES)
 

@@ -7,6 +7,7 @@ from .. import icons
 from ..bump import mapping as bump_mapping
 from ..bump import properties
 from ..bump import twin as bump_twin
+from ..mesh import build as mesh_build
 from ..mesh import checksum
 from ..selection import active_mesh, teapot_of
 from . import jobs, presets, report_cache
@@ -93,6 +94,10 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
         if note:
             layout.box().label(text=note, icon="INFO")
         col = layout.column()
+        built = source.data.get(mesh_build.PARAMETERS_KEY) if source.type == "MESH" else None
+        if built is not None:
+            col.operator("analytic_bump.rebuild_patches", icon="FILE_REFRESH",
+                         text=f"Rebuild ({int(built['resolution'])} segments)")
         col.operator("analytic_bump.add_bump_material", icon=icons.BUMP_MATERIAL)
         col.operator("analytic_bump.add_displaced_twin", icon=icons.TWIN)
         col.operator("analytic_bump.compare", icon=icons.COMPARE)
