@@ -10,42 +10,19 @@ import pytest
 from analytic_bump.core import orientation, seams, tea_set, teapot
 from analytic_bump.core.patch_set import EDGES, PatchSet
 
+from .. import patch_reference
+from ..patch_reference import file_nets
+
 MODELS = ("TEACUP", "TEASPOON")
 # sha256 of the files as given in ../shared/data beside the project's first checkout.
 SHA256 = {"TEACUP": "4af94568936aef203df405b0aa3d703f92cee4e73943cf86c0f7a7606055205c",
           "TEASPOON": "7d5f2833e5d0757a21354535046710056787338602a5a6a860905977328447ce"}
 
 
-def file_nets(model):
-    """The control nets from the data file, read here with a parser of our own (not the product's)."""
-    rows = [ln for ln in tea_set.DATA_FILES[model].read_text().splitlines() if ln.strip() and not ln.startswith("#")]
-    count = int(rows[0])
-    index = [[int(x) - 1 for x in r.split(",")] for r in rows[1:1 + count]]
-    points = [[float(x) for x in r.split(",")] for r in rows[2 + count:]]
-    assert len(points) == int(rows[1 + count])
-    return np.array([[points[i] for i in idx] for idx in index]).reshape(count, 4, 4, 3)
-
-
-def bernstein(t):
-    """The cubic Bernstein polynomials and their derivatives at t (n,), written out: (n, 4) each."""
-    s = 1.0 - t
-    b = np.stack([s ** 3, 3 * t * s ** 2, 3 * t ** 2 * s, t ** 3], axis=-1)
-    db = np.stack([-3 * s ** 2, 3 * s ** 2 - 6 * t * s, 6 * t * s - 3 * t ** 2, 3 * t ** 2], axis=-1)
-    return b, db
-
-
 def reference(net, u, v):
-    """p, p_u, p_v of one net (4, 4, 3) at points (u, v) by the double sums over i, j."""
-    bu, dbu = bernstein(np.asarray(u, dtype=np.float64))
-    bv, dbv = bernstein(np.asarray(v, dtype=np.float64))
-    p = np.zeros(bu.shape[:-1] + (3,))
-    pu, pv = np.zeros_like(p), np.zeros_like(p)
-    for i in range(4):
-        for j in range(4):
-            p += (bu[:, i] * bv[:, j])[:, None] * net[i, j]
-            pu += (dbu[:, i] * bv[:, j])[:, None] * net[i, j]
-            pv += (bu[:, i] * dbv[:, j])[:, None] * net[i, j]
-    return p, pu, pv
+    """p, p_u, p_v of one net by the Bernstein sums written out (tests/patch_reference.py)."""
+    d = patch_reference.reference(net, u, v)
+    return d["position"], d["dp_du"], d["dp_dv"]
 
 
 def oriented_reference(model):
