@@ -18,7 +18,6 @@ class AB_MT_object(bpy.types.Menu):
     def draw(self, context):
         layout = self.layout
         layout.operator("mesh.primitive_bezier_teapot_add", icon=icons.TEAPOT)
-        layout.operator("analytic_bump.rebuild_patches", icon="FILE_REFRESH")
         layout.separator()
         layout.operator("analytic_bump.add_bump_material", icon=icons.BUMP_MATERIAL)
         layout.operator("analytic_bump.add_displaced_twin", icon=icons.TWIN)

@@ -1,0 +1,66 @@
+"""Render Newell's tea set -- teapot, teacup, teaspoon -- side by side with the analytic bump
+(docs/tea_set.md's picture), each added with Add › Mesh › Bézier Patches.
+
+    python scripts/tea_set.py --out docs/images [--size 480x200] [--samples 16]
+    blender -b --python-exit-code 1 -P scripts/tea_set.py -- --out docs/images
+"""
+
+import math
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import _bootstrap  # noqa: E402
+from gallery import size  # noqa: E402
+
+# Per model: where it stands (object location, z turn in degrees, object scale) and its pattern.
+# The data's coordinates are kept in the meshes (a cup's rim is 0.45 across, the spoon 1.2 long);
+# the objects are placed with their transforms only.
+LAYOUT = (
+    ("TEAPOT", (0.0, 0.0, 0.0), 0.0, 1.0, {"pattern": "SCALES", "amplitude": 0.015}),
+    ("TEACUP", (3.3, 0.4, 0.0), -30.0, 1.2, {"pattern": "TILES", "amplitude": 0.012}),
+    ("TEASPOON", (5.0, -0.4, 0.0), 60.0, 1.3, {"pattern": "WAVES", "amplitude": 0.006}),
+)
+
+
+def main(argv=None) -> int:
+    p = _bootstrap.ArgumentParser(prog="tea_set.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", required=True, help="output folder (writes tea_set.png)")
+    p.add_argument("--size", type=size, default=(480, 200))
+    p.add_argument("--samples", type=_bootstrap.int_in(1, 4096), default=16)
+    p.add_argument("--resolution", type=_bootstrap.int_in(1, 256), default=24)
+    args = p.parse_args(_bootstrap.script_args() if argv is None else argv)
+    out = _bootstrap.output_dir(args.out)
+    addon = _bootstrap.enable_addon()
+    import bpy
+
+    studio = addon.studio
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    studio.stage.set_output(scene, *args.size)
+    studio.engines.use_cycles_cpu(scene, samples=args.samples)
+    studio.engines.use_standard_view(scene)
+    objects = []
+    for model, location, turn, scale, settings in LAYOUT:
+        bpy.ops.mesh.primitive_bezier_patches_add(model=model, resolution=args.resolution)
+        ob = bpy.context.active_object
+        ob.location = location
+        ob.rotation_euler = (0.0, 0.0, math.radians(turn))
+        ob.scale = (scale,) * 3
+        if model == "TEASPOON":  # it stands on its handle in the data: laid down, bowl up
+            ob.rotation_euler = (math.radians(90.0), 0.0, math.radians(turn))
+            ob.location.z = 0.1
+        bpy.ops.analytic_bump.add_bump_material(**settings)
+        objects.append(ob)
+    bpy.context.view_layer.update()
+    studio.stage.add_camera(scene, objects, azimuth_deg=-20.0, elevation_deg=25.0)
+    studio.stage.add_lights(scene)
+    path = os.path.join(out, "tea_set.png")
+    studio.stage.render_still(scene, path)
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    _bootstrap.run(main)
