@@ -88,9 +88,6 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     # Planning over frames costs a frame change each (seconds over a range); the build and the
     # sync that follows then share the rest.
     planning, building = core_progress.stages(progress, (0.5 if frames else 0.0, 0.95))
-    if resolution_mode == "ADAPTIVE" and params["patch_set"].model != "TEAPOT":
-        raise ValueError("the adaptive twin is planned for the teapot's patches only: use resolution mode "
-                         "Uniform for a " + params["patch_set"].model.lower())
     if resolution_mode == "ADAPTIVE":  # planned where the twin is (or will be)
         plan = twin_plan.plan_for(source, placed if twin is None else (lambda: twin.matrix_world),
                                   scene or bpy.context.scene, pixel_size, frames,

@@ -89,12 +89,13 @@ def plan_for(source, matrix_world, scene, pixel_size: float = 1.0, frames=None, 
     from . import twin as bump_twin
 
     params = bump_twin.teapot_parameters(source.data)
-    ids = tuple(int(k) for k in mesh_build.patch_list(params["parts"]))
+    ids = tuple(int(k) for k in mesh_build.patch_list(params["parts"], params["patch_set"]))
     now = planner_camera(scene), sync.height_settings(source)  # their messages before any frame changes
 
     def one(camera, settings):
         return planner.plan(settings, camera, np.array(matrix_world() if callable(matrix_world) else matrix_world),
-                            params["size"], tolerance_px=pixel_size, patches=ids)
+                            params["size"], tolerance_px=pixel_size, patches=ids,
+                            patch_set=_or_none(params["patch_set"]))
 
     if frames is None:
         return one(*now)
@@ -112,6 +113,11 @@ def plan_for(source, matrix_world, scene, pixel_size: float = 1.0, frames=None, 
     finally:
         scene.frame_set(current[0], subframe=current[1])
     return planner.union(plans)
+
+
+def _or_none(patch_set):
+    """None for the teapot's patches (the planner's default), else the set."""
+    return None if patch_set.model == "TEAPOT" else patch_set
 
 
 def record(twin, pixel_size, scene=None, frames=None) -> None:

@@ -148,11 +148,8 @@ def build(scene, hs, resolution: int = 32, twin_resolution: int = 128, size: flo
     """Add a teapot per method (``METHODS`` order) for the height settings ``hs`` to ``scene``;
     {method: object}.  The first-order bump teapot carries the settings the twins and the
     Bump-node material follow; without "bump" among ``methods`` it stays hidden.  ``patch_set``:
-    the patches of every object (the teapot's by default); for another set the adaptive twin,
-    planned for the teapot only, is left out."""
+    the patches of every object (the teapot's by default)."""
     methods = check_methods(methods)
-    if patch_set is not None and patch_set.model != "TEAPOT":
-        methods = tuple(m for m in methods if m != "twin_adaptive")
     source = _bump_teapot(scene, hs, "AB Compare · Analytic Bump", "bump", resolution, size,
                           bump_material.FIRST_ORDER, patch_set)
     opts = {"resolution": resolution, "twin_resolution": twin_resolution, "size": size, "patch_set": patch_set}

@@ -151,6 +151,7 @@ class Plan:
     faces: int
     collapsed: tuple = field(default=())
     diagonals: np.ndarray | None = None  # (C,) +1 / -1 per cell (adaptive_topology); None: all +1
+    patch_set: object = None  # the patches' ``patch_set.PatchSet`` (None: the teapot's)
 
     def patch_rates(self) -> np.ndarray:
         """(K, 2) segments per patch edge at each patch's densest cell (cell rate x split)."""
@@ -172,6 +173,7 @@ class Plan:
             return np.ones(len(plan.rates), dtype=np.int64) if plan.diagonals is None else np.asarray(plan.diagonals)
 
         return (tuple(self.patches) == tuple(other.patches) and self.split == other.split
+                and _set(self.patch_set) is _set(other.patch_set)
                 and np.array_equal(self.rates, other.rates) and np.array_equal(self.edge_rates, other.edge_rates)
                 and np.array_equal(cuts(self), cuts(other)))
 
@@ -196,32 +198,39 @@ class Plan:
                 "diagonals": None if self.diagonals is None else [int(x) for x in self.diagonals]}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Plan":
-        """The plan ``to_dict`` wrote.  Its counts are recounted from the rates, as the twin is
-        built now (a plan stored by an older version counted the twin's quads as faces)."""
+    def from_dict(cls, d: dict, patch_set=None) -> "Plan":
+        """The plan ``to_dict`` wrote, for the patches of ``patch_set`` (the teapot's by
+        default).  Its counts are recounted from the rates, as the twin is built now (a plan
+        stored by an older version counted the twin's quads as faces)."""
         patches = tuple(int(k) for k in d["patches"])
         split = int(d["split"])
         rates = np.array(d["rates"], dtype=np.int64).reshape(-1, 2)
         edge_rates = np.array(d["edge_rates"], dtype=np.int64).reshape(-1, 4)
-        collapsed = cell_collapsed(patches, split)
+        collapsed = cell_collapsed(patches, split, patch_set)
         vertices, faces, triangles = adaptive_topology.counts(rates, edge_rates, collapsed)
         return cls(patches=patches, split=split, rates=rates, edge_rates=edge_rates,
                    visible=np.array(d["visible"], dtype=bool), bound_px=np.array(d["bound_px"], dtype=np.float64),
                    saturated=np.array(d["saturated"], dtype=bool), tolerance_px=float(d["tolerance_px"]),
                    offscreen_scale=float(d["offscreen_scale"]), triangles=triangles, vertices=vertices, faces=faces,
-                   collapsed=collapsed,
+                   collapsed=collapsed, patch_set=patch_set,
                    diagonals=None if d.get("diagonals") is None else np.array(d["diagonals"], dtype=np.int64))
 
 
-def collapsed_of(patches) -> tuple:
-    edges = teapot.collapsed_edges()
+def _set(patch_set):
+    """``patch_set``, or the teapot's for None."""
+    return teapot.patch_set() if patch_set is None else patch_set
+
+
+def collapsed_of(patches, patch_set=None) -> tuple:
+    edges = _set(patch_set).collapsed_edges()
     return tuple(mesh_topology.single_edge(edges[int(k)]) for k in patches)
 
 
-def shared_edges_of(patches) -> list:
-    """teapot.shared_edges() among ``patches``, as positions in that list."""
+def shared_edges_of(patches, patch_set=None) -> list:
+    """The patch set's (the teapot's by default) shared edges among ``patches``, as positions in
+    that list."""
     where = {int(k): i for i, k in enumerate(patches)}
-    return [(where[ka], ea, where[kb], eb, rev) for ka, ea, kb, eb, rev in teapot.shared_edges()
+    return [(where[ka], ea, where[kb], eb, rev) for ka, ea, kb, eb, rev in _set(patch_set).shared_edges()
             if ka in where and kb in where]
 
 
@@ -355,15 +364,15 @@ def cell_points(patches, split: int, t):
     return k, u, v
 
 
-def cell_edges(patches, split: int) -> tuple:
+def cell_edges(patches, split: int, patch_set=None) -> tuple:
     """Shared cell edges (cell a, edge a, cell b, edge b): between the cells of a patch, and
     across the teapot's shared patch edges (``shared_edges_of``), cell by cell.  Remembered per
     patch set and split (3.7 ms a plan otherwise)."""
-    return _cell_edges(tuple(int(k) for k in patches), int(split))
+    return _cell_edges(tuple(int(k) for k in patches), int(split), _set(patch_set))
 
 
 @functools.lru_cache(maxsize=8)
-def _cell_edges(patches: tuple, split: int) -> tuple:
+def _cell_edges(patches: tuple, split: int, patch_set) -> tuple:
     S = split
     out = []
 
@@ -379,23 +388,23 @@ def _cell_edges(patches: tuple, split: int) -> tuple:
                     out.append((cell(k, i, j), "v1", cell(k, i, j + 1), "v0"))
     along = {"u0": lambda k, m: cell(k, 0, m), "u1": lambda k, m: cell(k, S - 1, m),
              "v0": lambda k, m: cell(k, m, 0), "v1": lambda k, m: cell(k, m, S - 1)}
-    for ka, ea, kb, eb, rev in shared_edges_of(patches):
+    for ka, ea, kb, eb, rev in shared_edges_of(patches, patch_set):
         for m in range(S):
             out.append((along[ea](ka, m), ea, along[eb](kb, S - 1 - m if rev else m), eb))
     return tuple(out)
 
 
-def cell_collapsed(patches, split: int) -> tuple:
+def cell_collapsed(patches, split: int, patch_set=None) -> tuple:
     """Per cell: the patch's collapsed edge where the cell lies on it, else None.  Remembered
     per patch set and split (1.2 ms a call otherwise; every plan, every stored plan read back)."""
-    return _cell_collapsed(tuple(int(k) for k in patches), int(split))
+    return _cell_collapsed(tuple(int(k) for k in patches), int(split), _set(patch_set))
 
 
 @functools.lru_cache(maxsize=8)
-def _cell_collapsed(patches: tuple, split: int) -> tuple:
+def _cell_collapsed(patches: tuple, split: int, patch_set) -> tuple:
     S = split
     out = []
-    for c in collapsed_of(patches):
+    for c in collapsed_of(patches, patch_set):
         for j in range(S):
             for i in range(S):
                 on = {"u0": i == 0, "u1": i == S - 1, "v0": j == 0, "v1": j == S - 1}
@@ -404,19 +413,20 @@ def _cell_collapsed(patches: tuple, split: int) -> tuple:
 
 
 @functools.lru_cache(maxsize=8)
-def _cell_samples(patches: tuple, split: int, samples: int):
+def _cell_samples(patches: tuple, split: int, samples: int, patch_set=None):
     """Per cell, samples x samples interior points: p, |p_a|, |p_ab|, n, |n_a|, |n_ab|, sin of
     the angle between p_u and p_v (object space, size 1, derivatives in patch parameters); and
     per cell its largest |principal curvature| ('kappa', on a finer grid with its edges)."""
+    patch_set = _set(patch_set)
     cell_patch = cells(patches, split)[0]
     # Cells come patch by patch: runs of one patch, as evaluate_patch_points wants (15x faster
     # than evaluate_points' sum per point here: 0.03 s against 0.48 for the 32 patches).
     k, u, v = cell_points(patches, split, (np.arange(samples) + 0.5) / samples)  # interior: none on a pole
-    d = teapot.evaluate_patch_points(k, u, v)
+    d = patch_set.evaluate_patch_points(k, u, v)
     h = NORMAL_STEP
 
     def n(du, dv):  # the unit normal a step (du, dv) away, in steps of NORMAL_STEP
-        return teapot.evaluate_patch_points(k, u + du * h, v + dv * h)["normal"]
+        return patch_set.evaluate_patch_points(k, u + du * h, v + dv * h)["normal"]
 
     n0, east, west, north, south = n(0, 0), n(1, 0), n(-1, 0), n(0, 1), n(0, -1)
     # Central differences; the second ones lose ~4 eps / h^2 ~ 1e-7 to rounding (|n| = 1).
@@ -434,7 +444,7 @@ def _cell_samples(patches: tuple, split: int, samples: int):
     # the nearest interior sample), so its maximum is taken over a finer grid that reaches them.
     sin_uv = _curvature(d)[1]
     edge = cell_points(patches, split, np.linspace(0.002, 0.998, CURVATURE_SAMPLES))  # just inside: none on a pole
-    kappa = _curvature(teapot.evaluate_patch_points(*edge))[0].reshape(len(cell_patch), -1).max(axis=1)
+    kappa = _curvature(patch_set.evaluate_patch_points(*edge))[0].reshape(len(cell_patch), -1).max(axis=1)
 
     out = {"position": d["position"].reshape(shape + (3,)), "normal": d["normal"].reshape(shape + (3,)),
            "pu": norm(d["dp_du"]), "pv": norm(d["dp_dv"]), "puu": norm(d["d2p_du2"]), "puv": norm(d["d2p_dudv"]),
@@ -553,16 +563,19 @@ def _rates(A, cap, tol, max_rate):
 
 def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, size: float = 1.0,
          tolerance_px: float = 1.0, patches=None, offscreen_scale: float = OFFSCREEN_SCALE,
-         max_rate: int = MAX_RATE, max_triangles: int = MAX_TRIANGLES, split: int = SPLIT) -> Plan:
-    """Rates for the twin of a teapot of ``size`` with ``object_matrix`` (object to world) seen
-    by ``camera``, so that its triangles stay within ``tolerance_px`` of p + h n on screen."""
+         max_rate: int = MAX_RATE, max_triangles: int = MAX_TRIANGLES, split: int = SPLIT,
+         patch_set=None) -> Plan:
+    """Rates for the twin of a teapot (or of ``patch_set``'s patches) of ``size`` with
+    ``object_matrix`` (object to world) seen by ``camera``, so that its triangles stay within
+    ``tolerance_px`` of p + h n on screen."""
     tol = float(tolerance_px)
     if not (math.isfinite(tol) and tol > 0):
         raise ValueError(f"the pixel size must be a positive number, got {tolerance_px!r}")
     if not (math.isfinite(offscreen_scale) and offscreen_scale >= 1):
         raise ValueError(f"the off-screen scale must be at least 1, got {offscreen_scale!r}")
     settings.validate()
-    patches = tuple(int(k) for k in (range(32) if patches is None else patches))
+    ps = _set(patch_set)
+    patches = tuple(int(k) for k in (range(len(ps)) if patches is None else patches))
     M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
     if M.shape != (4, 4) or not np.isfinite(M).all():
         raise ValueError("the object matrix must be a finite 4 x 4 matrix")
@@ -575,14 +588,14 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     split = int(split)
     if not 1 <= split <= 16:
         raise ValueError(f"split must be between 1 and 16, got {split!r}")
-    s = _cell_samples(patches, split, SAMPLES)
+    s = _cell_samples(patches, split, SAMPLES, patch_set)
     cell_patch, _, _ = cells(patches, split)
     max_rate = max(adaptive_topology.MIN_RATE, int(max_rate) // split)
     pb = pattern_bounds(settings)
     amp = abs(float(settings.amplitude)) / float(size)
     fade = float(settings.pole_fade)
     # h's bounds per cell (broadcast over samples).
-    faded = faded_height_bounds(settings, [teapot.pole_axis(k) for k in np.asarray(patches)[cell_patch]], size)
+    faded = faded_height_bounds(settings, [ps.pole_axis(k) for k in np.asarray(patches)[cell_patch]], size)
     hmax = faded["h"]
     hu, hv, huu, huv, hvv = (faded[key][:, None] for key in ("u", "v", "uu", "uv", "vv"))
     Pu, Pv, Ruu, Ruv, Rvv = displaced_derivative_bounds(s, hmax, hu, hv)
@@ -672,13 +685,13 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     vis_bound = np.minimum(_bound(fu, fuv, fv, ru, rv), _bound(gu, guv, gv, ru, rv) + vis_cap)
     bound = np.where(visible, vis_bound, bound)
     return _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles,
-                   diagonals(settings, rates))
+                   diagonals(settings, rates), patch_set)
 
 
 def _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles,
-            diagonals=None) -> Plan:
-    collapsed = cell_collapsed(patches, split)
-    edge_rates = adaptive_topology.edge_rates_for(rates, cell_edges(patches, split), collapsed)
+            diagonals=None, patch_set=None) -> Plan:
+    collapsed = cell_collapsed(patches, split, patch_set)
+    edge_rates = adaptive_topology.edge_rates_for(rates, cell_edges(patches, split, patch_set), collapsed)
     vertices, faces, triangles = adaptive_topology.counts(rates, edge_rates, collapsed)
     if triangles > max_triangles:
         raise PlanTooLarge(
@@ -687,7 +700,7 @@ def _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_sca
     return Plan(patches=patches, split=split, rates=rates, edge_rates=edge_rates, visible=np.asarray(visible, dtype=bool),
                 bound_px=np.asarray(bound, dtype=np.float64), saturated=np.asarray(saturated, dtype=bool),
                 tolerance_px=tol, offscreen_scale=float(offscreen_scale), triangles=triangles,
-                vertices=vertices, faces=faces, collapsed=collapsed,
+                vertices=vertices, faces=faces, collapsed=collapsed, patch_set=patch_set,
                 diagonals=None if diagonals is None else np.asarray(diagonals, dtype=np.int64))
 
 
@@ -698,23 +711,23 @@ def union(plans, max_triangles: int = MAX_TRIANGLES) -> Plan:
         raise ValueError("no plans to combine")
     first = plans[0]
     for p in plans[1:]:
-        if p.patches != first.patches or p.split != first.split:
+        if p.patches != first.patches or p.split != first.split or _set(p.patch_set) is not _set(first.patch_set):
             raise ValueError("plans of different patch sets cannot be combined")
     rates = np.max([p.rates for p in plans], axis=0)
     visible = np.any([p.visible for p in plans], axis=0)
     bound = np.max([p.bound_px for p in plans], axis=0)
     saturated = np.any([p.saturated for p in plans], axis=0)
     return _finish(first.patches, first.split, rates, visible, bound, saturated, first.tolerance_px,
-                   first.offscreen_scale, max_triangles, first.diagonals)  # one pattern: the first's choice
+                   first.offscreen_scale, max_triangles, first.diagonals, first.patch_set)  # one pattern: the first's choice
 
 
 def from_cell_rates(rates, split: int, patches=None, visible=None, max_triangles: int = MAX_TRIANGLES,
-                    settings: height.HeightSettings | None = None) -> Plan:
+                    settings: height.HeightSettings | None = None, patch_set=None) -> Plan:
     """A plan with given interior rates per cell ((C, 2), or (C,) for both axes; cells as in
     ``cells``), edges agreed as ``plan`` agrees them; no error bound (0).  For measurements
     (``scripts/adaptive.py --measured-cells``), ``uniform`` and tests.  With ``settings``, quads split along the
-    diagonals ``plan`` would choose for that pattern (else all +1)."""
-    patches = tuple(int(k) for k in (range(32) if patches is None else patches))
+    diagonals ``plan`` would choose for that pattern (else all +1).  ``patch_set``: as ``plan``'s."""
+    patches = tuple(int(k) for k in (range(len(_set(patch_set))) if patches is None else patches))
     split = int(split)
     C = len(patches) * split * split
     rates = np.asarray(rates, dtype=np.int64)
@@ -724,15 +737,16 @@ def from_cell_rates(rates, split: int, patches=None, visible=None, max_triangles
     rates = np.maximum(rates, adaptive_topology.MIN_RATE)
     visible = np.ones(C, bool) if visible is None else np.asarray(visible, dtype=bool)
     return _finish(patches, split, rates, visible, np.zeros(C), np.zeros(C, bool), 0.0, 1.0, max_triangles,
-                   None if settings is None else diagonals(settings, rates))
+                   None if settings is None else diagonals(settings, rates), patch_set)
 
 
-def uniform(resolution: int, patches=None, settings: height.HeightSettings | None = None) -> Plan:
+def uniform(resolution: int, patches=None, settings: height.HeightSettings | None = None, patch_set=None) -> Plan:
     """The plan of a uniform twin (every rate ``resolution``), for comparisons; with
     ``settings``, its quads split along the diagonals ``plan`` would choose (the uniform twin
     itself, ``mesh.build.teapot_mesh``, keeps Blender's default, +1)."""
-    patches = tuple(int(k) for k in (range(32) if patches is None else patches))
-    return from_cell_rates(np.full(len(patches), int(resolution)), 1, patches, max_triangles=10 ** 12, settings=settings)
+    patches = tuple(int(k) for k in (range(len(_set(patch_set))) if patches is None else patches))
+    return from_cell_rates(np.full(len(patches), int(resolution)), 1, patches, max_triangles=10 ** 12, settings=settings,
+                           patch_set=patch_set)
 
 
 __all__ = ["Camera", "Plan", "PlanTooLarge", "plan", "union", "uniform", "from_cell_rates", "diagonals", "pattern_bounds", "OFFSCREEN_SCALE",

@@ -109,6 +109,23 @@ def edge_maps(patch_set=None) -> dict[str, int]:
     return out
 
 
+def crease_angles(patch_set=None, samples: int = 33) -> list[tuple[int, str, int, str, float]]:
+    """Per shared edge of the set (the teapot's by default), the largest angle (degrees) between
+    the two patches' normals along it: 0 where the surface is smooth across.  Where it is not (a
+    crease), p + h n opens by about |h| |n_a - n_b| for any h that is not zero there, however
+    well h itself joins: the displaced twin cannot close along a crease."""
+    ps = teapot.patch_set() if patch_set is None else patch_set
+    t = np.linspace(0.0, 1.0, samples)
+    out = []
+    for ka, ea, kb, eb, rev in ps.shared_edges():
+        a, b = edge_uv(ea, t), edge_uv(eb, t[::-1] if rev else t)
+        na = ps.evaluate_points(np.full(samples, ka), a[:, 0], a[:, 1])["normal"]
+        nb = ps.evaluate_points(np.full(samples, kb), b[:, 0], b[:, 1])["normal"]
+        angle = np.degrees(np.arctan2(np.linalg.norm(np.cross(na, nb), axis=1), np.sum(na * nb, axis=1)))
+        out.append((ka, ea, kb, eb, float(angle.max())))
+    return out
+
+
 def period_warning(settings: height.HeightSettings, rtol: float = 1e-6) -> str:
     """A warning when d̃ does not agree on opposite sides of B (so d∘q has a seam wherever f
     wraps), with the size of the jump; '' when it is periodic.  Library patterns are periodic by

@@ -33,8 +33,10 @@ def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Tea
     """A new Mesh datablock of the plan's patches at its rates, scaled by ``size``; the plan is
     stored as ``PLAN_KEY`` and the teapot's parameters as ``build.PARAMETERS_KEY``.  Refused
     before anything is allocated when it would not fit in memory.  ``control_points``: as in
-    ``build.teapot_mesh``, and so are ``timings`` and ``progress``."""
-    parts = build.part_names(parts)
+    ``build.teapot_mesh``, and so are ``timings`` and ``progress``.  The patches are the plan's
+    (``Plan.patch_set``; the teapot's by default), recorded on the mesh as the uniform builder does."""
+    patch_set = build.patch_set_or_teapot(plan.patch_set)
+    parts = build.part_names(parts, patch_set)
     size = float(size)
     if not (math.isfinite(size) and size > 0.0):
         raise ValueError(f"size must be a positive number, got {size!r}")
@@ -46,12 +48,13 @@ def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Tea
     topo = plan.topology()
     clock.lap("topology")
     arrays = build.point_arrays(ids[topo.vertex_patch], topo.vertex_uv, size, progress=clock.step_progress(),
-                                grids=topo.inner_grids(ids), runs=topo.point_runs)
+                                grids=topo.inner_grids(ids), runs=topo.point_runs, patch_set=patch_set)
     clock.lap("evaluation")
     mesh = bpy.data.meshes.new(name)
     try:
-        build.write_mesh(mesh, topo, arrays, ids, size, clock, control_points)
+        build.write_mesh(mesh, topo, arrays, ids, size, clock, control_points, patch_set=patch_set)
         mesh[build.PARAMETERS_KEY] = {"resolution": int(plan.patch_rates().max()), "parts": parts, "size": size}
+        build.record_patch_set(mesh, patch_set)
         store_plan(mesh, plan)
     except BaseException:
         bpy.data.meshes.remove(mesh)
@@ -68,7 +71,7 @@ def builds_as(mesh, plan: planner.Plan, parts, size: float = 1.0, control_points
     params = mesh.get(build.PARAMETERS_KEY) if stored is not None else None
     if params is None or not stored.same_mesh(plan):
         return False
-    if list(params["parts"]) != build.part_names(parts) or float(params["size"]) != float(size):
+    if list(params["parts"]) != build.part_names(parts, plan.patch_set) or float(params["size"]) != float(size):
         return False
     if (mesh.attributes.get(build.CONTROL_POINTS[0]) is not None) != bool(control_points):
         return False
@@ -84,7 +87,7 @@ def store_plan(mesh, plan: planner.Plan) -> None:
 def stored_plan(mesh) -> planner.Plan | None:
     """The plan a twin's mesh was built from, or None (a uniform twin)."""
     text = mesh.get(PLAN_KEY) if mesh is not None else None
-    return _plan(text) if text else None
+    return _plan(text, _patch_set(mesh)) if text else None
 
 
 def stored_summary(mesh) -> dict | None:
@@ -92,18 +95,27 @@ def stored_summary(mesh) -> dict | None:
     redraw (its poll, its draw, Re-plan's poll), and reading a plan back takes 2-4 ms (mostly
     the JSON of its 512 cells; its counts are recounted from the rates), its summary then 0.02 ms."""
     text = mesh.get(PLAN_KEY) if mesh is not None else None
-    summary = _summary(text) if text else None
+    summary = _summary(text, _patch_set(mesh)) if text else None
     return None if summary is None else dict(summary)
 
 
 @functools.lru_cache(maxsize=16)
-def _summary(text: str) -> dict | None:
-    plan = _plan(text)
+def _summary(text: str, patch_set=None) -> dict | None:
+    plan = _plan(text, patch_set)
     return None if plan is None else plan.summary()
 
 
-def _plan(text) -> planner.Plan | None:
+def _patch_set(mesh):
+    """The mesh's patch set for its stored plan: None for the teapot's (the planner's default)."""
     try:
-        return planner.Plan.from_dict(json.loads(text))
+        ps = build.patch_set_of(mesh)
+    except ValueError:
+        return None
+    return None if ps.model == "TEAPOT" else ps
+
+
+def _plan(text, patch_set=None) -> planner.Plan | None:
+    try:
+        return planner.Plan.from_dict(json.loads(text), patch_set)
     except (ValueError, KeyError, TypeError):
         return None

@@ -30,7 +30,8 @@ def m(addon):
     from .conftest import addon_modules
 
     return addon_modules(addon, build="mesh.build", tea_set="core.tea_set", bpt="core.bpt", twin="bump.twin",
-                         run="compare.run", height="core.height", sync="bump.sync", bump="core.bump")
+                         run="compare.run", height="core.height", sync="bump.sync", bump="core.bump",
+                         adaptive="mesh.adaptive", topo="core.adaptive_topology", seams="core.seams")
 
 
 def read(mesh):
@@ -249,9 +250,51 @@ def test_material_and_twin_on_a_teacup(clean_scene, m):
     expect = m.bump.displaced_position(d, h)
     assert np.abs(pos - expect).max() <= 1e-5 * ps.size()
     assert np.abs(h).max() > 0.01  # it did move
-    bpy.context.view_layer.objects.active = cup
-    with pytest.raises(RuntimeError, match="teapot's patches only"):
-        bpy.ops.analytic_bump.add_displaced_twin(resolution_mode="ADAPTIVE")
+
+
+def test_adaptive_twin_of_a_teacup_is_closed_and_stored(clean_scene, m):
+    """The planner takes the cup's patches: the adaptive twin is the cup's (its record, its 26
+    patches), closed after displacement across the 42 shared edges where the cup is smooth,
+    although rates differ along them (Dimples at L = 2 I join there: core.seams), and its stored
+    plan reads back for the cup.  Along the 4 creased edges (outer wall / foot, 121 degrees:
+    core.seams.crease_angles) p + h n opens, as it must, by at most |h| |n_a - n_b| <= 2 |h|."""
+    from .test_adaptive_twin import add_camera, evaluated_mesh
+
+    add_camera(clean_scene, location=(0.0, -6.0, 3.0), target=(0.0, 0.0, 0.4))
+    assert bpy.ops.mesh.primitive_bezier_patches_add(model="TEACUP", resolution=4) == {"FINISHED"}
+    cup = bpy.context.active_object
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="DIMPLES", amplitude=0.02, matrix=(2.0, 0.0, 0.0, 2.0)) \
+        == {"FINISHED"}
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution_mode="ADAPTIVE", pixel_size=2.0, spacing=0.0) \
+        == {"FINISHED"}
+    twin = next(o for o in bpy.data.objects if o.analytic_bump.source == cup)
+    assert twin.data[m.build.MODEL_KEY] == "TEACUP"
+    plan = m.adaptive.stored_plan(twin.data)
+    assert plan is not None and plan.patch_set is m.tea_set.patch_set("TEACUP") and len(plan.patches) == 26
+    assert plan.collapsed == (None,) * len(plan.rates)  # the cup has no poles (the teapot's would be read)
+    topo = plan.topology()
+    pos, _ = evaluated_mesh(twin)
+    assert len(pos) == topo.vertex_count
+    ps = m.tea_set.patch_set("TEACUP")
+    creased = {(ka, ea, kb, eb) for ka, ea, kb, eb, angle in m.seams.crease_angles(ps) if angle > 1.0}
+    assert len(creased) == 4
+    worst, crease_gap, differing, smooth = 0.0, 0.0, 0, 0
+    for ka, ea, kb, eb, rev in ps.shared_edges():
+        a = m.topo.edge_vertices(topo, ka, ea)
+        b = m.topo.edge_vertices(topo, kb, eb)
+        assert len(a) == len(b), (ka, ea, kb, eb)
+        b = b[::-1] if rev else b
+        gap = float(np.abs(pos[a] - pos[b]).max())
+        if (ka, ea, kb, eb) in creased:
+            crease_gap = max(crease_gap, gap)
+            continue
+        smooth += 1
+        worst = max(worst, gap)
+        differing += len(np.unique(np.diff(topo.vertex_uv[a], axis=0).round(12), axis=0)) > 1
+    assert smooth == 42
+    assert worst <= 1e-5 * ps.size(), worst  # float32 positions of one surface point
+    assert 0.0 < crease_gap <= 2 * 0.02 + 1e-5, crease_gap
+    assert differing > 0 and len(np.unique(plan.rates)) > 2, plan.summary()
 
 
 def test_rebuild_keeps_settings_material_and_twin(clean_scene, m):
@@ -304,7 +347,7 @@ def test_comparison_on_a_teacup(clean_scene, m, tmp_path):
                                          width=128, height=48, samples=1) == {"FINISHED"}
     saved = json.loads((tmp_path / "metrics.json").read_text())
     assert saved["mesh"]["model"] == "TEACUP"
-    assert "twin_adaptive" not in saved["methods"] and "bump" in saved["methods"]
+    assert {"bump", "bump_node", "twin_adaptive"} <= set(saved["methods"])
     for method, entry in saved["methods"].items():
         assert entry["nan_pixels"] == 0 and entry["pixels"] > 50, method
     assert saved["seams"]["open_seams"] == 0

@@ -235,3 +235,25 @@ def test_imported_sets_are_kept_by_geometry():
     a = tea_set.imported(nets)
     b = tea_set.imported(np.array(a.patches()), orient=False)
     assert a is b and a.model == tea_set.IMPORTED
+
+
+@pytest.mark.parametrize("model", tea_set.MODELS)
+def test_creases_across_shared_edges(model):
+    """Where the surface is not smooth across a shared edge the displaced twin must open: the
+    cup's outer wall meets its foot at a crease of 121 degrees (patches 4-7 u1 / 14-17 u0);
+    every other shared edge of the three models is smooth (the spoon's five largest kinks:
+    0.01-0.02 degrees, the data's rounding).  Checked against normals from the sums above."""
+    ps = tea_set.patch_set(model)
+    found = seams.crease_angles(ps)
+    creased = [(ka, ea, kb, eb) for ka, ea, kb, eb, a in found if a > 1.0]
+    assert creased == ([(k, "u1", k + 10, "u0") for k in (4, 5, 6, 7)] if model == "TEACUP" else [])
+    assert max(a for *_, a in found if a <= 1.0) < (0.05 if model == "TEASPOON" else 1e-3)
+    t = np.linspace(0.05, 0.95, 5)  # inside: the edges' ends may be poles or degenerate points
+    for ka, ea, kb, eb, angle in found:
+        rev = next(r for a_, e_, b_, f_, r in ps.shared_edges() if (a_, e_, b_, f_) == (ka, ea, kb, eb))
+        _, pu, pv = reference(ps.patches()[ka], *_edge(ea, t))
+        na = np.cross(pu, pv)
+        _, pu, pv = reference(ps.patches()[kb], *_edge(eb, t[::-1] if rev else t))
+        nb = np.cross(pu, pv)
+        cos = np.sum(na * nb, axis=1) / np.linalg.norm(na, axis=1) / np.linalg.norm(nb, axis=1)
+        assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() <= angle + 0.05
