@@ -257,3 +257,30 @@ def test_creases_across_shared_edges(model):
         nb = np.cross(pu, pv)
         cos = np.sum(na * nb, axis=1) / np.linalg.norm(na, axis=1) / np.linalg.norm(nb, axis=1)
         assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() <= angle + 0.05
+
+
+def test_the_planner_plans_on_the_sets_own_patches():
+    """A plan for the cup samples the cup (its cells' sample points lie on the cup's surface, not
+    the teapot's), has its 26 patches and no collapsed cells, and a stored plan reads back
+    with the same counts for the cup."""
+    from analytic_bump.core import height, planner
+
+    from .test_planner import look_at
+
+    ps = tea_set.patch_set("TEACUP")
+    cam = look_at((0.0, -6.0, 3.0), (0.0, 0.0, 0.4))
+    plan = planner.plan(height.HeightSettings(pattern="DIMPLES", amplitude=0.02), cam, tolerance_px=2.0,
+                        patch_set=ps)
+    assert plan.patch_set is ps and plan.patches == tuple(range(26))
+    pot = planner.plan(height.HeightSettings(pattern="DIMPLES", amplitude=0.02), cam, tolerance_px=2.0,
+                       patches=range(26))
+    assert not np.array_equal(pot.rates, plan.rates)  # the teapot's first 26 patches plan otherwise
+    assert plan.collapsed == (None,) * len(plan.rates)
+    s = planner._cell_samples(plan.patches, plan.split, planner.SAMPLES, ps)
+    k, u, v = planner.cell_points(plan.patches, plan.split, (np.arange(planner.SAMPLES) + 0.5) / planner.SAMPLES)
+    nets, _ = oriented_reference("TEACUP")
+    p = np.concatenate([reference(nets[i], u[k == i], v[k == i])[0] for i in range(26)])
+    assert np.abs(s["position"].reshape(-1, 3) - p).max() < 1e-12
+    back = planner.Plan.from_dict(plan.to_dict(), ps)
+    assert back.same_mesh(plan) and back.triangles == plan.triangles
+    assert not back.same_mesh(planner.Plan.from_dict(plan.to_dict()))  # the teapot's is another mesh
