@@ -14,13 +14,14 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import _bootstrap  # noqa: E402
 from gallery import size  # noqa: E402
 
-# Per model: where it stands (object location, z turn in degrees, object scale) and its pattern.
+# Per model: where it stands (object location, rotation in degrees, object scale) and its pattern.
 # The data's coordinates are kept in the meshes (a cup's rim is 0.45 across, the spoon 1.2 long);
 # the objects are placed with their transforms only.
 LAYOUT = (
-    ("TEAPOT", (0.0, 0.0, 0.0), 0.0, 1.0, {"pattern": "SCALES", "amplitude": 0.015}),
-    ("TEACUP", (3.3, 0.4, 0.0), -30.0, 1.2, {"pattern": "TILES", "amplitude": 0.012}),
-    ("TEASPOON", (5.0, -0.4, 0.0), 60.0, 1.3, {"pattern": "WAVES", "amplitude": 0.006}),
+    ("TEAPOT", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 1.0, {"pattern": "SCALES", "amplitude": 0.015}),
+    ("TEACUP", (3.6, 0.0, 0.0), (0.0, 0.0, -60.0), 1.6, {"pattern": "TILES", "amplitude": 0.01}),
+    # bowl down in the cup, the handle leaning out over the rim
+    ("TEASPOON", (3.75, 0.0, 0.45), (0.0, 160.0, 0.0), 1.5, {"pattern": "WAVES", "amplitude": 0.004}),
 )
 
 
@@ -42,19 +43,16 @@ def main(argv=None) -> int:
     studio.engines.use_cycles_cpu(scene, samples=args.samples)
     studio.engines.use_standard_view(scene)
     objects = []
-    for model, location, turn, scale, settings in LAYOUT:
+    for model, location, rotation, scale, settings in LAYOUT:
         bpy.ops.mesh.primitive_bezier_patches_add(model=model, resolution=args.resolution)
         ob = bpy.context.active_object
         ob.location = location
-        ob.rotation_euler = (0.0, 0.0, math.radians(turn))
+        ob.rotation_euler = tuple(math.radians(a) for a in rotation)
         ob.scale = (scale,) * 3
-        if model == "TEASPOON":  # it stands on its handle in the data: laid down, bowl up
-            ob.rotation_euler = (math.radians(90.0), 0.0, math.radians(turn))
-            ob.location.z = 0.1
         bpy.ops.analytic_bump.add_bump_material(**settings)
         objects.append(ob)
     bpy.context.view_layer.update()
-    studio.stage.add_camera(scene, objects, azimuth_deg=-20.0, elevation_deg=25.0)
+    studio.stage.add_camera(scene, objects, azimuth_deg=-10.0, elevation_deg=20.0)
     studio.stage.add_lights(scene)
     path = os.path.join(out, "tea_set.png")
     studio.stage.render_still(scene, path)
