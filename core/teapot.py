@@ -3,7 +3,9 @@
 The control points come from ``data/newell_teapot.txt`` (the project's copy of the canonical
 file).  Each patch is a (4, 4, 3) array indexed [i, j] with u along i and v along j (see
 ``bezier``).  Orientation is decided once per patch and recorded in ``SWAP_UV``: where the data's
-order gives an inward normal p_u x p_v, the patch's u and v are swapped.
+order gives an inward normal p_u x p_v, the patch's u and v are swapped (``orientation.swaps``
+finds the same from the data alone).  The evaluation is ``patch_set.PatchSet``'s: the functions
+here are the teapot's set's (``patch_set()``), kept as the teapot's own API.
 """
 
 from __future__ import annotations
@@ -13,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 
-from . import bezier
 from .patch_set import EDGES, NO_POLE, POLE_AXIS, PatchSet, edge_uv  # noqa: F401  (the teapot's API)
 
 DATA_FILE = Path(__file__).with_name("data") / "newell_teapot.txt"
