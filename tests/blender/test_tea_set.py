@@ -15,7 +15,8 @@ from .. import patch_reference  # noqa: E402
 FREE_NORMALS = bpy.app.version >= (4, 5, 0)
 # Float32 storage.  Measured at N = 6 (5.2.4, cup / spoon): positions 1.5e-8 / 3.7e-8 of the
 # size, dp_du and dp_dv 1.3e-7 / 2.0e-7 relative, corner normals 6e-6 / 1.1e-5 degrees, dn_du and
-# dn_dv 1.8e-7 / 3.0e-7; corner normals on 4.2.23 (compressed custom normals) in the report below.
+# dn_dv 1.8e-7 / 3.0e-7; corner normals on 4.2.23 (custom normals stored compressed) 0.064 / 0.146
+# degrees.
 POSITION_RTOL = 1e-5  # of the model's size (the target)
 DERIVATIVE_RTOL = 1e-4  # of the vector's length (the target)
 CORNER_NORMAL_DEG = 0.5  # the target
