@@ -32,11 +32,13 @@ def needs_control_points(shading: str) -> bool:
 
 
 def teapot_parameters(mesh) -> dict:
-    """{'parts': [...], 'size': float} of a teapot mesh made by the add-on; ValueError if the
-    mesh is not one (the twin is rebuilt from the patches, not copied)."""
+    """{'parts': [...], 'size': float, 'patch_set': PatchSet} of a patch mesh made by the add-on
+    (a teapot, teacup, teaspoon or imported patches); ValueError if the mesh is not one (the
+    twin is rebuilt from the patches, not copied)."""
     stored = mesh.get(mesh_build.PARAMETERS_KEY)  # written by mesh_build.teapot_mesh
     if stored is not None:
-        return {"parts": list(stored["parts"]), "size": float(stored["size"])}
+        return {"parts": list(stored["parts"]), "size": float(stored["size"]),
+                "patch_set": mesh_build.patch_set_of(mesh)}
     raise ValueError(f"{mesh.name!r} is not a Bézier teapot made by Analytic Bump (Add › Mesh › Bézier Teapot)")
 
 
@@ -119,7 +121,8 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
                                            control_points=control_points, progress=building)
     else:
         mesh = mesh_build.teapot_mesh(resolution, params["parts"], params["size"], name=source.data.name + TWIN_SUFFIX,
-                                      control_points=control_points, progress=building)
+                                      control_points=control_points, progress=building,
+                                      patch_set=params["patch_set"])
     # A rebuilt twin shaded MESH keeps the user's own materials (read before its mesh goes).
     kept = user_materials(twin.data) if twin is not None and shading == "MESH" else []
     if twin is None:

@@ -49,6 +49,7 @@ class Options:
     # teapots ('MESH' | 'PATCH'): the operator passes the active teapot's.
     bump_model: str = "FIRST_ORDER"
     frame: str = "MESH"
+    patch_set: object = None  # the patches compared (a core.patch_set.PatchSet; None: the teapot)
 
 
 def _progress_print(fraction: float, message: str) -> None:
@@ -111,7 +112,7 @@ def _timed_render(scene, path) -> float:
 
 
 def measure(settings, objects: dict, id_view: np.ndarray, normal_view: np.ndarray, size: float,
-            methods=compare_scene.METHODS) -> dict:
+            methods=compare_scene.METHODS, patch_set=None) -> dict:
     """Per-method angle statistics and NaN counts from the two data views; ``methods``: the
     method ids in the id's order (as given to ``views.render_view``)."""
     valid, patch, backfacing, method_index = normal_error.decode_id(id_view[..., 2])
@@ -127,7 +128,7 @@ def measure(settings, objects: dict, id_view: np.ndarray, normal_view: np.ndarra
         ok = sel & finite
         a = normal_error.angle_errors(settings, np.array(ob.matrix_world), shading[ok], patch[ok],
                                       id_view[..., 0][ok].astype(np.float64), id_view[..., 1][ok].astype(np.float64),
-                                      backfacing[ok], size)
+                                      backfacing[ok], size, patch_set)
         angles[ok] = a
         result[method] = {"angle_deg": normal_error.summary(a), "nan_pixels": nan, "pixels": int(np.count_nonzero(sel))}
     return {"methods": result, "angles": angles, "mask": valid}
@@ -139,6 +140,9 @@ def stages(options: Options):
     and stop between stages (then ``cleanup``)."""
     hs = options.settings
     hs.validate()
+    if options.patch_set is not None and len(options.patch_set) > normal_error.ID_PATCH:
+        raise ValueError(f"the comparison tells at most {normal_error.ID_PATCH} patches apart; "
+                         f"these patches number {len(options.patch_set)}")
     check_out_dir(options.out_dir)
     try:
         os.makedirs(options.out_dir, exist_ok=True)
@@ -166,7 +170,8 @@ def _stages(options: Options, hs):
     engines.use_cycles_cpu(scene, samples=options.samples)
     engines.use_standard_view(scene)
     objects = compare_scene.build(scene, hs, options.resolution, options.twin_resolution, options.size,
-                                  methods=options.methods, bump_model=options.bump_model, frame=options.frame)
+                                  methods=options.methods, bump_model=options.bump_model, frame=options.frame,
+                                  patch_set=options.patch_set)
     methods = tuple(objects)
     camera, labels = compare_scene.frame(scene, objects)
     compare_scene.plan_adaptive(scene, objects)
@@ -191,7 +196,7 @@ def _stages(options: Options, hs):
     normal_view = views.render_view(scene, objects, "normal", hidden=labels, methods=methods)
 
     yield (0.8, "measuring angles against the exact normal of p + d·n")
-    measured = measure(hs, objects, id_view, normal_view, options.size, methods=methods)
+    measured = measure(hs, objects, id_view, normal_view, options.size, methods=methods, patch_set=options.patch_set)
     depsgraph = _depsgraph(scene)
     for method, ob in objects.items():
         entry = metrics["methods"][method]
@@ -205,14 +210,15 @@ def _stages(options: Options, hs):
     poster.write(os.path.join(options.out_dir, "error.png"), measured["angles"], measured["mask"], columns,
                  hi=options.error_max_deg, title=f"{hs.pattern.title()} · amplitude {hs.amplitude:g}")
 
-    report = seams.seam_report(hs)
+    report = seams.seam_report(hs, patch_set=options.patch_set)
     metrics.update({
         "settings": _settings_dict(hs),
-        "mesh": {"resolution": options.resolution, "twin_resolution": options.twin_resolution, "size": options.size},
+        "mesh": {"resolution": options.resolution, "twin_resolution": options.twin_resolution, "size": options.size,
+                 "model": "TEAPOT" if options.patch_set is None else options.patch_set.model},
         "bump": {"bump_model": options.bump_model, "frame": options.frame},
         "image": {"width": options.width, "height": options.height, "samples": options.samples},
         # where the exact surface p + d n folds or turns grazing (core.fold): no normal is right there
-        "fold": fold.fold_report(hs, size=options.size).as_dict(),
+        "fold": fold.fold_report(hs, size=options.size, patch_set=options.patch_set).as_dict(),
         "seams": {"max_patch_jump": report.max_seam_jump, "open_seams": report.open_seams(1e-6 * max(abs(hs.amplitude), 1e-30)),
                   "period_jump_x": report.period_jump_x, "period_jump_y": report.period_jump_y,
                   "summary": report.lines()},

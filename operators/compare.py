@@ -18,6 +18,7 @@ from ..bump import twin as bump_twin
 from ..compare import report, run
 from ..compare import scene as compare_scene
 from ..core import height
+from ..mesh import build as mesh_build
 from ..selection import active_mesh, teapot_of
 from ..ui import jobs, preferences
 
@@ -60,6 +61,13 @@ def show_image(context, path: str) -> bool:
     image.reload()
     editors[0].spaces.active.image = image
     return True
+
+
+def _patch_set(ob):
+    """The patches of the active object (teapot, teacup, teaspoon, imported), None for the teapot."""
+    if ob is None or ob.type != "MESH" or ob.data.get(mesh_build.PARAMETERS_KEY) is None:
+        return None
+    return mesh_build.patch_set_of(ob.data)
 
 
 class AB_OT_compare(bpy.types.Operator):
@@ -140,7 +148,7 @@ class AB_OT_compare(bpy.types.Operator):
         return run.Options(out_dir=out_dir, settings=hs, resolution=self.resolution,
                            twin_resolution=self.twin_resolution, width=self.width, height=self.height,
                            samples=self.samples, methods=compare_scene.check_methods(sorted(self.methods)),
-                           **shading)
+                           patch_set=_patch_set(ob), **shading)
 
     def execute(self, context):
         try:

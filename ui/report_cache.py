@@ -4,7 +4,7 @@ settings so that drawing stays cheap."""
 
 from ..bump import sync
 from ..core import fold, seams
-from ..mesh import build as mesh_build
+from ..mesh import build
 
 # A coarser grid than the comparison's (core.fold.RESOLUTION): 32 x 17^2 points, ~0.05-0.1 s
 # per new setting, so that dragging a slider stays responsive.
@@ -13,10 +13,11 @@ PANEL_RESOLUTION = 16
 CACHE_SIZE = 32
 
 
-def per_settings(report, sized: bool = False):
-    """``report_for(ob)``: ``report(height_settings)`` of ``ob``'s height settings, computed once
-    per distinct settings (None if they are invalid); ``sized``: ``report(height_settings,
-    size)`` with the teapot's size (a fold depends on d against the teapot's curvature)."""
+def per_settings(report):
+    """``report_for(ob)``: ``report(height_settings, size, patch_set)`` of ``ob``'s height
+    settings, the size it was added at (a fold depends on d against the surface's curvature) and
+    its patches (the teapot's for a mesh that records none), computed once per distinct
+    settings, size and patches (None if they are invalid)."""
     cache: dict = {}
 
     def report_for(ob):
@@ -24,12 +25,13 @@ def per_settings(report, sized: bool = False):
             hs = sync.height_settings(ob)
         except ValueError:
             return None
-        args = (hs, teapot_size(ob)) if sized else (hs,)
-        key = repr(args)
+        patch_set = _patch_set(ob)
+        size = teapot_size(ob)
+        key = (repr(hs), size, None if patch_set is None else patch_set.key)
         if key not in cache:
             if len(cache) > CACHE_SIZE:
                 cache.clear()
-            cache[key] = report(*args)
+            cache[key] = report(hs, size, patch_set)
         return cache[key]
 
     return report_for
@@ -37,9 +39,19 @@ def per_settings(report, sized: bool = False):
 
 def teapot_size(ob) -> float:
     """The size the teapot was added at (1 for a mesh that does not say)."""
-    stored = ob.data.get(mesh_build.PARAMETERS_KEY) if ob.type == "MESH" else None
+    stored = ob.data.get(build.PARAMETERS_KEY) if ob.type == "MESH" else None
     return float(stored["size"]) if stored is not None else 1.0
 
 
-fold_report_for = per_settings(lambda hs, size: fold.fold_report(hs, PANEL_RESOLUTION, size=size), sized=True)
-seam_report_for = per_settings(seams.seam_report)
+def _patch_set(ob):
+    data = getattr(ob, "data", None)
+    if data is None or not hasattr(data, "get") or data.get(build.PARAMETERS_KEY) is None:
+        return None
+    try:
+        return build.patch_set_of(data)
+    except ValueError:
+        return None
+
+
+fold_report_for = per_settings(lambda hs, size, ps: fold.fold_report(hs, PANEL_RESOLUTION, size=size, patch_set=ps))
+seam_report_for = per_settings(lambda hs, size, ps: seams.seam_report(hs, patch_set=ps))
