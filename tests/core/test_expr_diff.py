@@ -13,7 +13,7 @@ import pytest
 from analytic_bump.core.expr import diff
 from analytic_bump.core.expr import graph as g
 from analytic_bump.core.expr.numpy_eval import evaluate
-from analytic_bump.core.expr.parse import parse_expression
+from analytic_bump.core.expr.parse import ExpressionError, parse_expression
 
 x, y = g.var("x"), g.var("y")
 
@@ -255,4 +255,6 @@ def test_graph_folds_follow_blender_conventions():
     assert g.power(-8.0, 1.0 / 3.0) is g.const(0.0)
     assert g.power(-2.0, 3.0) is g.const(-8.0)
     assert g.const(-0.0).value == 0.0 and math.copysign(1.0, g.const(-0.0).value) == 1.0
-    assert parse_expression("(-8) ** 0.5 + x") is x
+    # ... but a user's expression that asks for it is refused, not folded to 0 (a non-real power)
+    with pytest.raises(ExpressionError, match="not a real number"):
+        parse_expression("(-8) ** 0.5 + x")

@@ -203,13 +203,15 @@ def test_shared_and_open_edges_from_the_data(model, shared, open_edges):
 def test_how_d_q_can_join_across_shared_edges(model, kinds):
     """Every shared edge of the cup and the spoon is a unit step in u or v (h joins for an L that
     maps it onto B's periods: the default pattern has no open seam on either); the teapot's
-    four reflected edges (lid and bottom centres) join only for mirror-symmetric patterns."""
+    four reflected edges (lid and bottom centres) join only for mirror-symmetric patterns: the
+    default Waves (a cosine, even in x) does, a pattern odd in x opens exactly those four."""
     ps = tea_set.patch_set(model)
     assert seams.edge_maps(ps) == kinds
     from analytic_bump.core import height
 
-    report = seams.seam_report(height.HeightSettings(), patch_set=ps)
-    assert report.open_seams(1e-8) == (4 if model == "TEAPOT" else 0)
+    assert seams.seam_report(height.HeightSettings(), patch_set=ps).open_seams(1e-8) == 0
+    odd = height.HeightSettings(pattern="EXPRESSION", expression="sin(2*pi*4*x)")
+    assert seams.seam_report(odd, patch_set=ps).open_seams(1e-8) == (4 if model == "TEAPOT" else 0)
 
 
 def test_edge_map_kinds():
