@@ -132,10 +132,12 @@ def sampled_errors(settings, camera, topo, patch_ids, object_matrix=None, size: 
     if len(tri) > triangles_ and split:
         # Stratified by cell: as many triangles from each cell (a cell mostly out of view
         # still gets its share), the same seeded choice for the same twin.
-        centre = topo.vertex_uv[tri].mean(axis=1)
-        cell = ((topo.vertex_patch[tri[:, 0]] * split + np.minimum((centre[:, 1] * split).astype(np.int64), split - 1))
-                * split + np.minimum((centre[:, 0] * split).astype(np.int64), split - 1))
-        order = np.lexsort((np.random.default_rng(seed).random(len(tri)), cell))
+        vuv = topo.vertex_uv
+        centre = (vuv[tri[:, 0]] + vuv[tri[:, 1]] + vuv[tri[:, 2]]) * (split / 3.0)
+        cell = ((topo.vertex_patch[tri[:, 0]] * split + np.minimum(centre[:, 1].astype(np.int64), split - 1))
+                * split + np.minimum(centre[:, 0].astype(np.int64), split - 1))
+        # One sort: by cell, in a seeded random order within each.
+        order = np.argsort(cell + np.random.default_rng(seed).random(len(tri)))
         if cells is not None:
             order = order[np.asarray(cells, dtype=bool)[cell[order]]]
         cell = cell[order]
