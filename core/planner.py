@@ -550,20 +550,10 @@ def projection_factors(camera: Camera, cam, direction, reach: float = 0.0):
 
 # -- the measured plan ---------------------------------------------------------------------------
 
-# Samples per wavelength of the pattern (from its gradient and Hessian maxima) along a cell's
-# axes: the sampled maximum of a sine's second derivative at 6 per wavelength is at least
-# cos(pi / 6) = 0.87 of the true one.
-PER_WAVELENGTH = 4
-# Samples per cell edge: at least MEASURE_MIN (the patch's own curvature, bicubic), at most
-# MEASURE_MAX (131,072 samples over 512 cells); a pattern that needs more is not trusted to the
-# samples, and its cells keep the a-priori bound.
-MEASURE_MIN = 5
-MEASURE_MAX = 16
-# Finite-difference step (patch parameters) of the displaced surface's derivatives: rounding
-# costs 1e-16 |p^| / step^2 ~ 1e-8, truncation (k step)^2 / 12 ~ 5e-4 for a wave number k of
-# 100 per unit of u (L = 6 I Waves: 38).
-MEASURE_STEP = 2e-4
-# The candidate aspect ratios n_u : n_v of a cell (geometric, 1/16 to 16).
+# Samples per cell edge of the undisplaced surface's screen second derivatives (bicubic patches:
+# smooth across a cell, as the a-priori plan's SAMPLES).
+MEASURE_SAMPLES = 5
+# The candidate aspect ratios n_u : n_v of a cell (geometric, 1/8 to 8).
 RATIOS = 2.0 ** np.arange(-3.0, 3.01, 0.5)
 # Each cell's estimated largest error (a maximum over its samples and over the pattern's) is
 # aimed at AIM times the tolerance: what is calibrated is the twin's measured p99 (within the
@@ -573,71 +563,18 @@ RATIOS = 2.0 ** np.arange(-3.0, 3.01, 0.5)
 AIM = 1.6
 
 
-def _wavelengths_per_unit(settings: height.HeightSettings) -> tuple:
-    """(waves per unit of u, per unit of v) of the pattern: its wave number k ~ |h''| / |h'| in
-    pattern space (a sine's exactly), through L's columns."""
-    b = pattern_bounds(settings)
-    k_x = b["xx"] / b["x"] if b["x"] > 0 else 0.0
-    k_y = b["yy"] / b["y"] if b["y"] > 0 else 0.0
-    k = max(k_x, k_y, (b["xy"] / max(b["x"], b["y"])) if max(b["x"], b["y"]) > 0 else 0.0)
-    m00, m01, m10, m11 = (float(x) for x in settings.matrix)
-    return k * math.hypot(m00, m10) / (2 * math.pi), k * math.hypot(m01, m11) / (2 * math.pi)
-
-
-def measure_density(settings: height.HeightSettings, split: int) -> tuple:
-    """(samples per cell edge, trusted): PER_WAVELENGTH samples per wavelength of the pattern
-    along the cell's finer axis, within [MEASURE_MIN, MEASURE_MAX]; not trusted where more were
-    needed (features finer than the samples)."""
-    if float(settings.amplitude) == 0.0:
-        return MEASURE_MIN, True
-    wu, wv = _wavelengths_per_unit(settings)
-    need = int(math.ceil(PER_WAVELENGTH * max(wu, wv) / split))
-    return int(min(max(need, MEASURE_MIN), MEASURE_MAX)), need <= MEASURE_MAX
-
-
-def _settings_key(settings: height.HeightSettings):
-    import dataclasses
-    d = dataclasses.asdict(settings)
-    return repr(sorted((k, repr(v)) for k, v in d.items()))
-
-
-_MEASURE_CACHE: dict = {}
-
-
-def measured_samples(settings: height.HeightSettings, patches, split: int, size: float, n: int) -> dict:
-    """The displaced surface p^ = p + h n (object space, teapot of size 1, h / size) at n x n
-    interior points of every cell, with its first and second derivatives in patch parameters
-    (central differences of p^ itself at MEASURE_STEP), and the undisplaced p's own (exact), n,
-    and h: what the measured plan projects for each camera.  Cached per settings (the last 4)."""
-    key = (_settings_key(settings), tuple(int(k) for k in patches), int(split), float(size), int(n))
-    hit = _MEASURE_CACHE.get(key)
-    if hit is not None:
-        return hit
+@functools.lru_cache(maxsize=8)
+def measured_samples(patches: tuple, split: int, n: int) -> dict:
+    """The undisplaced patches at n x n interior points of every cell (object space, teapot of
+    size 1): p ('g') and its exact first and second derivatives in patch parameters ('gu', 'gv',
+    'guu', 'guv', 'gvv'), read-only, what the measured plan projects for each camera."""
     k, u, v = cell_points(patches, split, (np.arange(n) + 0.5) / n)
-    pole = np.array([teapot.pole_axis(i) for i in range(32)])
-    step = MEASURE_STEP
-    scale = 1.0 / float(size)
-
-    def displaced(du, dv):
-        uu, vv = u + du * step, v + dv * step
-        d = teapot.evaluate_patch_points(k, uu, vv)
-        h = height.evaluate(settings, np.stack([uu, vv], axis=-1), pole[k])[0] * scale
-        return d, d["position"] + h[:, None] * d["normal"], h
-
-    centre, c, h = displaced(0, 0)
-    e, w, nn, s = (displaced(*o)[1] for o in ((1, 0), (-1, 0), (0, 1), (0, -1)))
-    ne, nw, se, sw = (displaced(*o)[1] for o in ((1, 1), (-1, 1), (1, -1), (-1, -1)))
-    out = {"p": c, "pu": (e - w) / (2 * step), "pv": (nn - s) / (2 * step),
-           "puu": (e - 2 * c + w) / step ** 2, "pvv": (nn - 2 * c + s) / step ** 2,
-           "puv": (ne - nw - se + sw) / (4 * step * step),
-           "g": centre["position"], "gu": centre["dp_du"], "gv": centre["dp_dv"], "guu": centre["d2p_du2"],
-           "guv": centre["d2p_dudv"], "gvv": centre["d2p_dv2"], "n": centre["normal"], "h": h}
-    out = {key_: np.ascontiguousarray(a) for key_, a in out.items()}
+    d = teapot.evaluate_patch_points(k, u, v)
+    out = {"g": d["position"], "gu": d["dp_du"], "gv": d["dp_dv"], "guu": d["d2p_du2"], "guv": d["d2p_dudv"],
+           "gvv": d["d2p_dv2"]}
+    out = {key: np.ascontiguousarray(a) for key, a in out.items()}
     for a in out.values():
         a.setflags(write=False)
-    if len(_MEASURE_CACHE) >= 4:
-        _MEASURE_CACHE.pop(next(iter(_MEASURE_CACHE)))
-    _MEASURE_CACHE[key] = out
     return out
 
 
@@ -922,12 +859,12 @@ def _measured_plan(settings, camera, patches, split, size, lin, M, tol, max_rate
     within the tolerance, and the cheaper of that and leaving the pattern to the shading (the
     undisplaced surface within the tolerance less ``vis_cap``), or the a-priori ``rates_v``
     where they are cheaper still.  (rates, estimated error px, diagonals)."""
-    m = measured_samples(settings, patches, split, size, MEASURE_MIN)
+    n = MEASURE_SAMPLES
+    m = measured_samples(tuple(int(k) for k in patches), int(split), n)
     W = camera.world_to_camera
     T = W[:3, :3] @ lin
     offset = W[:3, :3] @ M[:3, 3] + W[:3, 3]
     C = len(rates_v)
-    n = MEASURE_MIN
     X, Guu, Guv, Gvv, depth = screen_hessians(camera, T, offset, m["g"], m["gu"], m["gv"], m["guu"], m["guv"],
                                               m["gvv"])
     grid = X.reshape(C, n, n, 2)
