@@ -574,12 +574,13 @@ AIM = 1.6
 
 
 @functools.lru_cache(maxsize=8)
-def measured_samples(patches: tuple, split: int, n: int) -> dict:
-    """The undisplaced patches at n x n interior points of every cell (object space, teapot of
-    size 1): p ('g') and its exact first and second derivatives in patch parameters ('gu', 'gv',
-    'guu', 'guv', 'gvv'), read-only, what the measured plan projects for each camera."""
+def measured_samples(patches: tuple, split: int, n: int, patch_set=None) -> dict:
+    """The undisplaced patches (of ``patch_set``, the teapot's for None) at n x n interior points
+    of every cell (object space, size 1): p ('g') and its exact first and second derivatives in
+    patch parameters ('gu', 'gv', 'guu', 'guv', 'gvv'), read-only, what the measured plan
+    projects for each camera."""
     k, u, v = cell_points(patches, split, (np.arange(n) + 0.5) / n)
-    d = teapot.evaluate_patch_points(k, u, v)
+    d = _set(patch_set).evaluate_patch_points(k, u, v)
     out = {"g": d["position"], "gu": d["dp_du"], "gv": d["dp_dv"], "guu": d["d2p_du2"], "guv": d["d2p_dudv"],
            "gvv": d["d2p_dv2"]}
     out = {key: np.ascontiguousarray(a) for key, a in out.items()}
@@ -810,7 +811,7 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
                                             (Rvv, s["pvv"], Pv, Pv, s["pv"], s["pv"]))]
         along_n = SAMPLE_MARGIN * np.where(in_frame, cn, 0.0).max(axis=1)
         rates_v, bound_v, diag = _measured_plan(settings, camera, patches, split, size, lin, M, tol, max_rate,
-                                                vis_cap, extra, along_n, rates_v, bound_v, diag)
+                                                vis_cap, extra, along_n, rates_v, bound_v, diag, patch_set)
     # Every patch: the distance-based bound over all samples at the off-screen tolerance.
     off_A = (A(c1_off, 0.0, c1_off * sigma, everywhere, False), A(c1_off, 0.0, c1_off * sigma, everywhere, True))
     off_cap = SAMPLE_MARGIN * (c1_off * sigma * (h_range + turn)).max(axis=1)
@@ -829,7 +830,8 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     bound = np.where(visible, vis_bound, bound)
     if measure:
         bound = np.where(visible, bound_v, bound)
-        out = _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles, diag)
+        out = _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles, diag,
+                      patch_set)
         if verify_triangles:
             out = verify(out, settings, camera, M, size, verify_triangles, max_rate=max_rate,
                          max_triangles=max_triangles)
@@ -862,7 +864,7 @@ def pattern_curvature_along(settings: height.HeightSettings, size: float = 1.0) 
 
 
 def _measured_plan(settings, camera, patches, split, size, lin, M, tol, max_rate, vis_cap, extra, along_n,
-                   rates_v, bound_v, diag_v):
+                   rates_v, bound_v, diag_v, patch_set=None):
     """The visible cells' rates from the estimated error per triangle edge: the undisplaced
     surface's screen second derivatives measured at ``measured_samples``' points
     (``screen_hessians``: exact, per sample, as vectors), plus the pattern's curvature along
@@ -872,7 +874,7 @@ def _measured_plan(settings, camera, patches, split, size, lin, M, tol, max_rate
     undisplaced surface within the tolerance less ``vis_cap``), or the a-priori ``rates_v``
     where they are cheaper still.  (rates, estimated error px, diagonals)."""
     n = MEASURE_SAMPLES
-    m = measured_samples(tuple(int(k) for k in patches), int(split), n)
+    m = measured_samples(tuple(int(k) for k in patches), int(split), n, patch_set)
     W = camera.world_to_camera
     T = W[:3, :3] @ lin
     offset = W[:3, :3] @ M[:3, 3] + W[:3, 3]
@@ -929,11 +931,11 @@ def verify(plan_: Plan, settings: height.HeightSettings, camera: Camera, object_
     def measure(p, cells):
         budget = max(1, int(round(triangles * cells.sum() / max(1, plan_.visible.sum()))))  # the same per cell
         e, patch, uv = twin_error.sampled_errors(settings, camera, p.topology(), p.patches, M, size, budget, seed,
-                                                  p.split, cells)
+                                                  p.split, cells, patch_set=p.patch_set)
         return e, cell_of(patch, uv)
 
     def cell_of(patch, uv):
-        where = np.full(32, -1, dtype=np.int64)
+        where = np.full(len(_set(plan_.patch_set)), -1, dtype=np.int64)
         where[np.asarray(plan_.patches)] = np.arange(len(plan_.patches))
         S = plan_.split
         i = np.minimum((uv[:, 0] * S).astype(np.int64), S - 1)
@@ -951,12 +953,13 @@ def verify(plan_: Plan, settings: height.HeightSettings, camera: Camera, object_
         cap = max(adaptive_topology.MIN_RATE, int(max_rate) // plan_.split)
         rates = np.clip(rates, adaptive_topology.MIN_RATE, cap).astype(np.int64)
         refined = _finish(plan_.patches, plan_.split, rates, plan_.visible, np.maximum(plan_.bound_px, worst),
-                          plan_.saturated, plan_.tolerance_px, plan_.offscreen_scale, max_triangles, plan_.diagonals)
+                          plan_.saturated, plan_.tolerance_px, plan_.offscreen_scale, max_triangles, plan_.diagonals,
+                          plan_.patch_set)
         # The refined cells measured again (their budget's share), the others' samples kept:
         # a cell's triangles change only where its own or a neighbour's rates did (its strips),
         # so the refined cells' neighbours are measured again too.
         again = over.copy()
-        ca, _, cb, _ = (np.array(x) for x in zip(*cell_edges(plan_.patches, plan_.split)))
+        ca, _, cb, _ = (np.array(x) for x in zip(*cell_edges(plan_.patches, plan_.split, plan_.patch_set)))
         again[ca[over[cb]]] = True
         again[cb[over[ca]]] = True
         again &= plan_.visible
@@ -1038,7 +1041,8 @@ def uniform(resolution: int, patches=None, settings: height.HeightSettings | Non
 
 
 def cycles_dice_count(camera: Camera, object_matrix=None, size: float = 1.0, base_resolution: int = 16,
-                      dicing_rate: float = 1.0, offscreen_scale: float = OFFSCREEN_SCALE, patches=None) -> int:
+                      dicing_rate: float = 1.0, offscreen_scale: float = OFFSCREEN_SCALE, patches=None,
+                      patch_set=None) -> int:
     """Triangles Cycles' adaptive subdivision would dice a uniform teapot mesh of
     ``base_resolution`` segments into, by its rule: each base quad's sides split into segments of
     ``dicing_rate`` pixels on screen (the longer of two opposite sides sets the quad's count
@@ -1046,13 +1050,14 @@ def cycles_dice_count(camera: Camera, object_matrix=None, size: float = 1.0, bas
     behind the camera), two triangles per diced quad.  The sides are straight between the
     base vertices on the undisplaced surface (what Cycles measures), so this is the count, not a
     render of it."""
-    patches = tuple(int(k) for k in (range(32) if patches is None else patches))
+    ps = _set(patch_set)
+    patches = tuple(int(k) for k in (range(len(ps)) if patches is None else patches))
     M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
     r = int(base_resolution)
     t = np.linspace(0.0, 1.0, r + 1)
     gu, gv = np.meshgrid(t, t)
     k = np.repeat(np.asarray(patches), gu.size)
-    d = teapot.evaluate_patch_points(k, np.tile(gu.ravel(), len(patches)), np.tile(gv.ravel(), len(patches)))
+    d = ps.evaluate_patch_points(k, np.tile(gu.ravel(), len(patches)), np.tile(gv.ravel(), len(patches)))
     world = (d["position"] * float(size)) @ M[:3, :3].T + M[:3, 3]
     x, y, depth = camera.project(world)
     near = max(float(camera.clip_start), 1e-9)

@@ -41,9 +41,10 @@ def triangles(topo, positions=None) -> np.ndarray:
     return np.concatenate(out)
 
 
-def _surface(settings, patch, uv, size):
-    d = teapot.evaluate_patch_points(patch, uv[:, 0], uv[:, 1])  # 10x evaluate_points' speed here
-    pole = np.array([teapot.pole_axis(k) for k in range(32)])[patch]
+def _surface(settings, patch, uv, size, patch_set=None):
+    ps = teapot.patch_set() if patch_set is None else patch_set
+    d = ps.evaluate_patch_points(patch, uv[:, 0], uv[:, 1])  # 10x evaluate_points' speed here
+    pole = ps.pole_axes()[patch]
     h, hu, hv = height.evaluate(settings, uv, pole)
     for key in ("position", "dp_du", "dp_dv", "d2p_du2", "d2p_dudv", "d2p_dv2"):
         d[key] = d[key] * size
@@ -99,7 +100,8 @@ def cell_maxima(errors, patch, uv, patch_ids, split: int) -> np.ndarray:
     samples (teapot ``patch`` id, ``uv``, as ``screen_errors(..., where=True)`` gives) lie in it;
     0 where a cell has none."""
     where = {int(k): i for i, k in enumerate(patch_ids)}
-    lookup = np.full(32, -1, dtype=np.int64)
+    patch = np.asarray(patch, dtype=np.int64)
+    lookup = np.full(max(max(where, default=0), int(patch.max(initial=0))) + 1, -1, dtype=np.int64)
     for k, i in where.items():
         lookup[k] = i
     position = lookup[np.asarray(patch, dtype=np.int64)]
@@ -119,13 +121,13 @@ VERIFY_BARYCENTRIC = BARYCENTRIC[:4]
 
 
 def sampled_errors(settings, camera, topo, patch_ids, object_matrix=None, size: float = 1.0,
-                   triangles_: int = 4096, seed: int = 0, split: int = 0, cells=None):
+                   triangles_: int = 4096, seed: int = 0, split: int = 0, cells=None, patch_set=None):
     """``screen_errors(..., where=True)`` of an all-triangle twin at ``VERIFY_BARYCENTRIC`` in a
     seeded random subset of about ``triangles_`` of its triangles (with ``split``, as many from
     each of the ``split`` x ``split`` cells of every patch, only from ``cells`` (a mask over them)
     where given), evaluating only their vertices (the
     adaptive twin's verification: a fixed budget whatever the twin's size).  Returns (errors,
-    patch id, uv) of the visible samples."""
+    patch id, uv) of the visible samples.  ``patch_set``: the twin's patches (None: the teapot's)."""
     M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
     patch_ids = np.asarray(patch_ids)
     tri = triangles(topo)
@@ -157,7 +159,7 @@ def sampled_errors(settings, camera, topo, patch_ids, object_matrix=None, size: 
     # fast path of teapot.evaluate_patch_points).
     all_patch = np.concatenate([vpatch, patch])
     order = np.argsort(all_patch, kind="stable")
-    surface, d, h, hu, hv = _surface(settings, all_patch[order], np.concatenate([vuv, uv])[order], size)
+    surface, d, h, hu, hv = _surface(settings, all_patch[order], np.concatenate([vuv, uv])[order], size, patch_set)
     back = np.empty_like(order)
     back[order] = np.arange(len(order))
     nv = len(vpatch)
