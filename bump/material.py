@@ -68,6 +68,12 @@ def missing_attributes(mesh, frame: str = FRAME_MESH, bump_model: str = FIRST_OR
     return missing
 
 
+def twin_frame(mesh) -> str:
+    """The frame an analytic twin's material reads: its patches' (PATCH) where the twin mesh
+    carries control points, else its interpolated attributes (MESH: a prepared mesh's twin)."""
+    return FRAME_PATCH if CONTROL_POINTS[0] in mesh.attributes else FRAME_MESH
+
+
 def new_material(name: str, method: str = ANALYTIC):
     material = bpy.data.materials.new(name)
     compat.node_tree(material)  # a new 4.x material has none until asked

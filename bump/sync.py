@@ -171,9 +171,10 @@ def _sync_groups(ob, s, hg, values, twins) -> None:
         set_inputs(mod, values)
         shading = twin.analytic_bump.material  # the analytic twin's material (bump.twin), or None
         if shading is not None:
-            # the exact model on the patch's own frame: independent of the twin's resolution
-            bump_material.build(shading, hg, bump_material.ANALYTIC, frame=bump_material.FRAME_PATCH,
-                                bump_model=bump_material.EXACT)
+            # the exact model on the patch's own frame: independent of the twin's resolution (a
+            # prepared mesh's twin has no patches: its interpolated frame, bump.mesh_twin)
+            frame = bump_material.twin_frame(twin.data)
+            bump_material.build(shading, hg, bump_material.ANALYTIC, frame=frame, bump_model=bump_material.EXACT)
             set_inputs(bump_material.height_node(shading), values)
 
 

@@ -10,7 +10,7 @@ from ..core import progress as core_progress
 from ..mesh import adaptive as mesh_adaptive
 from ..mesh import build as mesh_build
 from . import material as bump_material
-from . import sync, twin_plan
+from . import mesh_twin, prepare, sync, twin_plan
 
 TWIN_SUFFIX = " · Displaced"
 # How the twin is shaded: 'MESH' with the displaced mesh's own normals, 'ANALYTIC' with the exact
@@ -75,7 +75,10 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
         raise ValueError(f"resolution_mode must be one of {twin_plan.RESOLUTION_MODES}, not {resolution_mode!r}")
     if is_orphan(source):
         raise ValueError(orphan_message(source))
-    params = teapot_parameters(source.data)
+    prepared = prepare.is_prepared(source.data)  # a mesh of the user's (bump.mesh_twin), not patches
+    if prepared and resolution_mode == "ADAPTIVE":
+        raise ValueError(mesh_twin.ADAPTIVE_REFUSAL)
+    params = None if prepared else teapot_parameters(source.data)
     twin = None if new else find_twin(source)
     if twin is None:
         placed = source.matrix_world.copy()
@@ -86,7 +89,9 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     # Planning over frames costs a frame change each (seconds over a range); the build and the
     # sync that follows then share the rest.
     planning, building = core_progress.stages(progress, (0.5 if frames else 0.0, 0.95))
-    if resolution_mode == "ADAPTIVE":  # planned where the twin is (or will be)
+    if prepared:
+        mesh = mesh_twin.twin_mesh(source.data, resolution, name=source.data.name + TWIN_SUFFIX)
+    elif resolution_mode == "ADAPTIVE":  # planned where the twin is (or will be)
         plan = twin_plan.plan_for(source, placed if twin is None else (lambda: twin.matrix_world),
                                   scene or bpy.context.scene, pixel_size, frames,
                                   progress=planning)
@@ -112,6 +117,8 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
         mesh.materials.append(plain_material() if shading == "MESH" else analytic_material(twin))
     if shading == "MESH":
         twin.analytic_bump.material = None  # sync then leaves the twin's own material alone
+    if prepared:
+        mesh_twin.ensure_subdivision(twin, resolution)
     mod = twin.modifiers.get(sync.MODIFIER_NAME)
     if mod is None:
         mod = twin.modifiers.new(sync.MODIFIER_NAME, "NODES")
@@ -177,6 +184,8 @@ def build_settings(twin) -> dict:
     stored = twin.data.get(mesh_build.PARAMETERS_KEY) if twin.type == "MESH" else None
     if stored is not None:
         out["resolution"] = int(stored["resolution"])
+    elif twin.type == "MESH" and mesh_twin.stored_resolution(twin.data) is not None:
+        out["resolution"] = mesh_twin.stored_resolution(twin.data)
     return out
 
 

@@ -13,9 +13,17 @@ the faces around the corner's vertex *on the same side of any UV seam*: corners 
 (vertex, UV coordinate), so a vertex on a seam gets one frame per UV island, each from its own
 island's faces only (across a seam u and v jump, and their Jacobians belong to other charts).
 
+One kind of seam is pooled over (``frame_groups``): where the UVs on the two sides of an edge
+differ by the same translation at both its ends -- the wrap-around of a periodic map (a UV
+sphere's u = 0 | 1, a cylinder's, a torus's) -- the two sides are one chart shifted, their
+Jacobians are comparable, and a one-sided mean would be first-order wrong (the tangent turned
+by half a face: 20 % on a 16-segment sphere, measured).  Mirrored or rotated seams, and poles
+(where neighbouring corners' UVs differ by different amounts), stay apart.
+
 Triangles whose UVs are degenerate (|det T| at most ``DEGENERATE_UV`` times the largest |T|
 entry squared) and faces of zero area take no part; a group left with no face at all gets a
-zero frame and is counted in ``MeshFrames.empty_groups``.
+zero frame and is counted in ``MeshFrames.empty_groups`` (``without_uv_motion`` gives such
+corners the frame of a UV map that does not move there).
 """
 
 from __future__ import annotations
@@ -37,9 +45,10 @@ class MeshFrames:
     dp_dv: np.ndarray
     dn_du: np.ndarray
     dn_dv: np.ndarray
-    corner_group: np.ndarray  # (C,) group of each corner: one per (vertex, UV coordinate)
+    corner_group: np.ndarray  # (C,) frame group of each corner (``frame_groups``)
     group_vertex: np.ndarray  # (G,) the vertex of each group
     empty_groups: int  # groups with no usable face (their frame is zero)
+    corner_empty: np.ndarray  # (C,) bool: the corner's group has no usable face
     degenerate_triangles: int  # fan triangles skipped for degenerate UVs or zero area
 
 
@@ -51,6 +60,60 @@ def corner_groups(corner_verts, corner_uv):
     keys = np.column_stack((corner_verts, uv_bits[:, 0].astype(np.int64), uv_bits[:, 1].astype(np.int64)))
     unique, corner_group = np.unique(keys, axis=0, return_inverse=True)
     return corner_group.reshape(-1), unique[:, 0]
+
+
+# Two translations agree when they differ by at most this times the UVs' extent (float32 UVs).
+SAME_SHIFT = 1e-5
+
+
+def frame_groups(corner_verts, corner_uv, loop_starts, loop_totals):
+    """(corner_group (C,), group_vertex (G,)): ``corner_groups`` merged across translation seams
+    (the module docstring), through the edges that exactly two faces share."""
+    corner_verts = np.asarray(corner_verts, dtype=np.int64).reshape(-1)
+    uv = np.asarray(corner_uv, dtype=np.float64).reshape(-1, 2)
+    group, group_vertex = corner_groups(corner_verts, corner_uv)
+    starts = np.asarray(loop_starts, dtype=np.int64).reshape(-1)
+    totals = np.asarray(loop_totals, dtype=np.int64).reshape(-1)
+    if len(starts) == 0:
+        return group, group_vertex
+    corner = _corner_order(starts, totals)  # corners face after face
+    first = np.repeat(np.cumsum(totals) - totals, totals)
+    position = np.arange(len(corner)) - first  # index within the face
+    nxt = corner[first + (position + 1) % np.repeat(totals, totals)]
+    a, b = corner_verts[corner], corner_verts[nxt]
+    key = np.minimum(a, b) * (int(corner_verts.max()) + 1) + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    k = key[order]
+    # edges of exactly two face sides: k[i] == k[i + 1], not k[i - 1], not k[i + 2]
+    same = np.flatnonzero(k[:-1] == k[1:])
+    if len(same) == 0:
+        return group, group_vertex
+    lone = np.ones(len(same), dtype=bool)
+    lone &= (same == 0) | (k[np.maximum(same - 1, 0)] != k[same])
+    lone &= (same + 2 >= len(k)) | (k[np.minimum(same + 2, len(k) - 1)] != k[same])
+    i, j = order[same[lone]], order[same[lone] + 1]
+    c1, c1n, c2, c2n = corner[i], nxt[i], corner[j], nxt[j]
+    flipped = corner_verts[c1] != corner_verts[c2]  # the usual case: the faces run the edge both ways
+    m0 = np.where(flipped, c2n, c2)  # the side-2 corner at c1's vertex
+    m1 = np.where(flipped, c2, c2n)  # ... at c1n's
+    d0, d1 = uv[c1] - uv[m0], uv[c1n] - uv[m1]
+    extent = max(float(np.ptp(uv, axis=0).max()), 1e-30)
+    shifted = (np.abs(d0 - d1).max(axis=1) <= SAME_SHIFT * extent) & (np.abs(d0).max(axis=1) > SAME_SHIFT * extent)
+    pairs = np.concatenate((np.column_stack((group[c1[shifted]], group[m0[shifted]])),
+                            np.column_stack((group[c1n[shifted]], group[m1[shifted]]))))
+    if len(pairs) == 0:
+        return group, group_vertex
+    label = np.arange(len(group_vertex))
+    while True:  # connected components by repeated minimum over the pairs (seams: a few rounds)
+        low = np.minimum(label[pairs[:, 0]], label[pairs[:, 1]])
+        before = label.copy()
+        np.minimum.at(label, pairs[:, 0], low)
+        np.minimum.at(label, pairs[:, 1], low)
+        label = label[label]
+        if np.array_equal(label, before):
+            break
+    roots, merged = np.unique(label, return_inverse=True)
+    return merged.reshape(-1)[group], group_vertex[roots]
 
 
 def fan_triangles(loop_starts, loop_totals):
@@ -120,7 +183,7 @@ def mesh_frames(positions, corner_verts, loop_starts, loop_totals, corner_uv, co
     if np.asarray(corner_uv).reshape(-1, 2).shape[0] != corners or np.asarray(corner_normals).reshape(-1, 3).shape[0] != corners:
         raise ValueError("corner_uv and corner_normals need one row per corner")
     J, K, area, skipped = face_jacobians(positions, corner_verts, starts, totals, corner_uv, corner_normals)
-    group, group_vertex = corner_groups(corner_verts, corner_uv)
+    group, group_vertex = frame_groups(corner_verts, corner_uv, starts, totals)
     corner_face = np.empty(corners, dtype=np.int64)
     corner_face[_corner_order(starts, totals)] = np.repeat(np.arange(len(starts)), totals)
     w = area[corner_face]
@@ -134,7 +197,33 @@ def mesh_frames(positions, corner_verts, loop_starts, loop_totals, corner_uv, co
     sums[has] /= weight[has, None, None]
     per_corner = sums[group]
     return MeshFrames(per_corner[:, 0], per_corner[:, 1], per_corner[:, 2], per_corner[:, 3], group, group_vertex,
-                      int(np.count_nonzero(~has)), skipped)
+                      int(np.count_nonzero(~has)), ~has[group], skipped)
+
+
+# Length of the tangents ``without_uv_motion`` gives, relative to the mesh's size: the bump's
+# tilt is about |g| / |dp/du|, so 1e6 leaves the normal within 1e-6 |g| radians of n.
+STILL_TANGENT = 1e6
+
+
+def without_uv_motion(dp_du, dp_dv, normals, mask, size: float = 1.0):
+    """dp_du, dp_dv with the ``mask``ed rows replaced by long tangents (``STILL_TANGENT`` times
+    ``size``) perpendicular to ``normals`` and to each other: where the UV map collapses a face
+    to a point, u and v do not change along the surface, dp/du is unbounded and the pattern
+    cannot tilt the normal.  A zero frame would make the bump normal zero (a black shading)."""
+    dp_du = np.array(dp_du, dtype=np.float64)
+    dp_dv = np.array(dp_dv, dtype=np.float64)
+    mask = np.asarray(mask, dtype=bool)
+    if not mask.any():
+        return dp_du, dp_dv
+    n = np.asarray(normals, dtype=np.float64)[mask]
+    axis = np.where(np.abs(n[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
+    t = np.cross(n, axis)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    b = np.cross(n, t)
+    length = STILL_TANGENT * max(float(size), 1e-30)
+    dp_du[mask] = length * t
+    dp_dv[mask] = length * b
+    return dp_du, dp_dv
 
 
 def _corner_order(starts, totals):

@@ -5,8 +5,9 @@ Each operator module lists its classes in ``CLASSES`` and its menu entries in ``
 """
 
 from . import add_bump_material, add_displaced_twin, add_teapot, compare, menus
+from . import prepare_mesh
 
-_MODULES = (add_teapot, add_bump_material, add_displaced_twin, compare, menus)
+_MODULES = (add_teapot, add_bump_material, add_displaced_twin, compare, menus, prepare_mesh)
 
 CLASSES = tuple(cls for module in _MODULES for cls in module.CLASSES)
 

@@ -10,7 +10,7 @@ import bpy
 
 from ..selection import active_mesh, teapot_of
 from ..bump import material as bump_material
-from ..bump import properties, sync
+from ..bump import prepare, properties, sync
 from ..bump import twin as bump_twin
 from ..core import seams
 
@@ -32,6 +32,19 @@ def _material_for(ob, method: str):
     return mat
 
 
+def missing_message(ob, missing, frame) -> str:
+    """Why the analytic bump refuses ``ob`` (it lacks the attributes ``missing``) and what to do."""
+    if prepare.is_prepared(ob.data) and frame == bump_material.FRAME_PATCH:
+        # the patch frame evaluates Bézier patches from per-face control points: a mesh has none
+        return (f"{ob.name!r} is a prepared mesh, without Bézier patches: the Patch frame needs their control "
+                "points; use the Mesh frame")
+    if not prepare.is_patch_mesh(ob.data):
+        return (f"{ob.name!r} lacks {', '.join(missing)}: Prepare Mesh first (analytic_bump.prepare_mesh: "
+                "its frames from the UV map), or add a Bézier Teapot (Add › Mesh)")
+    return (f"{ob.name!r} lacks {', '.join(missing)}: add a Bézier Teapot (Add › Mesh) — "
+            "the analytic bump needs its exact tangents, normal and patch UVs")
+
+
 def apply(ob, owner, method: str = bump_material.ANALYTIC):
     """Copy the height properties of ``owner`` into ``ob``'s settings, make or reuse the
     material, put it on the mesh and sync.  Returns (material, error message or '')."""
@@ -40,8 +53,7 @@ def apply(ob, owner, method: str = bump_material.ANALYTIC):
     missing = bump_material.missing_attributes(ob.data, getattr(owner, "frame", bump_material.FRAME_MESH),
                                                getattr(owner, "bump_model", bump_material.FIRST_ORDER))
     if missing:
-        return None, (f"{ob.name!r} lacks {', '.join(missing)}: add a Bézier Teapot (Add › Mesh) — "
-                      "the analytic bump needs its exact tangents, normal and patch UVs")
+        return None, missing_message(ob, missing, getattr(owner, "frame", bump_material.FRAME_MESH))
     try:
         sync.validated(properties.to_height_settings(owner))  # before anything changes
     except ValueError as exc:

@@ -5,7 +5,7 @@ import bpy
 
 from .. import icons
 from ..bump import mapping as bump_mapping
-from ..bump import properties
+from ..bump import prepare, properties
 from ..bump import twin as bump_twin
 from ..mesh import checksum
 from ..selection import active_mesh, teapot_of
@@ -92,6 +92,7 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
         note = frame_note(source, s.frame)
         if note:
             layout.box().label(text=note, icon="INFO")
+        _draw_prepare(layout, source)
         col = layout.column()
         col.operator("analytic_bump.add_bump_material", icon=icons.BUMP_MATERIAL)
         col.operator("analytic_bump.add_displaced_twin", icon=icons.TWIN)
@@ -101,6 +102,19 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
             box = layout.box()
             for line in summary:
                 box.label(text=line)
+
+
+def _draw_prepare(layout, ob) -> None:
+    """Prepare Mesh, offered on a mesh that lacks the bump's attributes (not a Bézier patch mesh:
+    those have them from their patches); Prepare Again on a prepared one (after a UV edit)."""
+    if prepare.is_patch_mesh(ob.data):
+        return
+    if prepare.is_prepared(ob.data):
+        layout.operator("analytic_bump.prepare_mesh", text="Prepare Again (after UV edits)", icon="FILE_REFRESH")
+        return
+    box = layout.box()
+    box.label(text="Not prepared: frames from its UV map", icon="INFO")
+    box.operator("analytic_bump.prepare_mesh", icon="MOD_UVPROJECT")
 
 
 def comparison_lines(context) -> list[str]:
