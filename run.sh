@@ -8,6 +8,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/tools/env.sh"
 cd "$AB_ROOT"
 args=("$@")
 [ ${#args[@]} -gt 0 ] || args=(--out out)
+[[ " ${args[*]}" == *" --out"* ]] || args+=(--out out)  # e.g. ./run.sh --object Suzanne --blend FILE
 if command -v blender >/dev/null 2>&1 && blender -b --python-expr 'import bpy, sys; sys.exit(0 if bpy.app.version >= (4, 2, 0) else 1)' >/dev/null 2>&1; then
     exec blender -b --python-exit-code 1 -P scripts/compare.py -- "${args[@]}"
 fi

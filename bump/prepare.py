@@ -6,7 +6,8 @@ Written on the mesh (the names the material and the twin read, ``bump.material``
 
 * ``dp_du``, ``dp_dv``, ``dn_du``, ``dn_dv`` -- FLOAT_VECTOR on the CORNER domain: one value per
   (vertex, UV island), so a vertex on a UV seam has one frame per side (a POINT attribute could
-  hold only one, and u, v jump across the seam).  The shader's Attribute node interpolates corner
+  hold only one, and u, v jump across the seam); in the tangent plane of ``patch_normal``
+  (``core.mesh_frames.tangential``).  The shader's Attribute node interpolates corner
   attributes over each triangle as it does the teapot's point ones.
 * ``patch_normal`` -- the mesh's own corner normals (smooth, sharp edges and custom normals as the
   user set them), CORNER too: the normal the bump tilts.
@@ -95,7 +96,8 @@ def _attribute(mesh, name, data_type, domain):
 
 def prepare(mesh) -> dict:
     """Write the attributes (module docstring); ValueError (mesh unchanged) where ``refusal``.
-    Returns {'uv_source', 'copied_uv', 'empty_groups', 'degenerate_triangles', 'islands_split'}."""
+    Returns {'uv_source', 'copied_uv', 'empty_groups', 'mirrored_corners', 'degenerate_triangles',
+    'islands_split'}."""
     reason = refusal(mesh)
     if reason:
         raise ValueError(reason)
@@ -109,8 +111,11 @@ def prepare(mesh) -> dict:
     size = float(np.ptp(arrays["positions"], axis=0).max()) if len(arrays["positions"]) else 1.0
     dp_du, dp_dv = mesh_frames.without_uv_motion(frames.dp_du, frames.dp_dv, arrays["corner_normals"],
                                                  frames.corner_empty, size)
-    values = {"dp_du": dp_du, "dp_dv": dp_dv, "dn_du": frames.dn_du, "dn_dv": frames.dn_dv,
-              "patch_normal": arrays["corner_normals"]}
+    n = arrays["corner_normals"]
+    values = {"dp_du": mesh_frames.tangential(dp_du, n), "dp_dv": mesh_frames.tangential(dp_dv, n),
+              "dn_du": mesh_frames.tangential(frames.dn_du, n), "dn_dv": mesh_frames.tangential(frames.dn_dv, n),
+              "patch_normal": n}
+    flipped = mesh_frames.mirrored(values["dp_du"], values["dp_dv"], n)
     copied = source != UV_MAP
     if copied:
         layer = mesh.uv_layers.get(UV_MAP) or mesh.uv_layers.new(name=UV_MAP, do_init=False)
@@ -125,6 +130,7 @@ def prepare(mesh) -> dict:
     mesh[PREPARED_KEY] = {"uv_source": source}
     mesh.update()
     return {"uv_source": source, "copied_uv": copied, "empty_groups": frames.empty_groups,
+            "mirrored_corners": int(np.count_nonzero(flipped)),
             "degenerate_triangles": frames.degenerate_triangles,
             "islands_split": int(len(frames.group_vertex) - len(np.unique(frames.group_vertex)))}
 
@@ -140,4 +146,7 @@ def summary(mesh, report: dict) -> str:
     if report["empty_groups"]:
         line += (f"; {report['empty_groups']:,} vertices lie only on faces whose UVs collapse (no bump there: "
                  "the pattern does not move over them)")
+    if report["mirrored_corners"]:
+        line += (f"; {report['mirrored_corners']:,} corners have mirrored UVs (their relief comes out inverted: "
+                 "flip those UV islands)")
     return line

@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass, field
 import bpy
 import numpy as np
 
+from ..bump import prepare as bump_prepare
 from ..core import fold, height, normal_error, seams
 from ..studio import engines, stage
 from . import poster, report as metrics_report, scene as compare_scene, views
@@ -43,6 +44,9 @@ class Options:
     samples: int = 32
     error_max_deg: float = 10.0  # top of the heat map's scale
     methods: tuple = compare_scene.METHODS  # which teapots (compare.scene.METHODS ids)
+    # A mesh object of the open file to compare on instead of the teapot (prepared first if it
+    # is not: bump.prepare); '' for the teapot.
+    template: str = ""
 
 
 def _progress_print(fraction: float, message: str) -> None:
@@ -88,10 +92,29 @@ def _timed_render(scene, path) -> float:
     return time.perf_counter() - t0
 
 
+# What a prepared mesh's reference normal is made of: frame name -> the attribute rendered.
+FRAME_VIEWS = {"dp_du": "dp_du", "dp_dv": "dp_dv", "normal": "patch_normal", "dn_du": "dn_du", "dn_dv": "dn_dv"}
+
+
+def template_object(name: str):
+    """The mesh object ``name`` of the open file, prepared (bump.prepare) if it was not;
+    ValueError with the reason otherwise."""
+    ob = bpy.data.objects.get(name)
+    if ob is None:
+        raise ValueError(f"no object called {name!r} in this file")
+    if ob.type != "MESH":
+        raise ValueError(f"{name!r} is a {ob.type.lower()}, not a mesh")
+    if not bump_prepare.is_prepared(ob.data):
+        bump_prepare.prepare(ob.data)
+    return ob
+
+
 def measure(settings, objects: dict, id_view: np.ndarray, normal_view: np.ndarray, size: float,
-            methods=compare_scene.METHODS) -> dict:
+            methods=compare_scene.METHODS, frame_views=None) -> dict:
     """Per-method angle statistics and NaN counts from the two data views; ``methods``: the
-    method ids in the id's order (as given to ``views.render_view``)."""
+    method ids in the id's order (as given to ``views.render_view``).  ``frame_views`` ({frame
+    name: view}, ``FRAME_VIEWS``): a prepared mesh's, measured against its own frame's exact
+    normal of p + h n (core.normal_error.mesh_angle_errors) instead of the teapot's patches."""
     valid, patch, backfacing, method_index = normal_error.decode_id(id_view[..., 2])
     valid &= id_view[..., 3] > 0.5  # alpha: a teapot, not the background
     shading = normal_view[..., :3].astype(np.float64) * 2.0 - 1.0
@@ -103,9 +126,14 @@ def measure(settings, objects: dict, id_view: np.ndarray, normal_view: np.ndarra
         ob = objects[method]
         nan = int(np.count_nonzero(sel & ~finite))
         ok = sel & finite
-        a = normal_error.angle_errors(settings, np.array(ob.matrix_world), shading[ok], patch[ok],
-                                      id_view[..., 0][ok].astype(np.float64), id_view[..., 1][ok].astype(np.float64),
-                                      backfacing[ok], size)
+        u, v = id_view[..., 0][ok].astype(np.float64), id_view[..., 1][ok].astype(np.float64)
+        if frame_views is None:
+            a = normal_error.angle_errors(settings, np.array(ob.matrix_world), shading[ok], patch[ok], u, v,
+                                          backfacing[ok], size)
+        else:
+            frame = {k: view[..., :3][ok] for k, view in frame_views.items()}
+            a = normal_error.mesh_angle_errors(settings, np.array(ob.matrix_world), shading[ok], frame, u, v,
+                                               backfacing[ok])
         angles[ok] = a
         result[method] = {"angle_deg": normal_error.summary(a), "nan_pixels": nan, "pixels": int(np.count_nonzero(sel))}
     return {"methods": result, "angles": angles, "mask": valid}
@@ -123,8 +151,9 @@ def stages(options: Options):
     stage.set_output(scene, options.width, options.height)
     engines.use_cycles_cpu(scene, samples=options.samples)
     engines.use_standard_view(scene)
+    template = template_object(options.template) if options.template else None
     objects = compare_scene.build(scene, hs, options.resolution, options.twin_resolution, options.size,
-                                  methods=options.methods)
+                                  methods=options.methods, template=template)
     methods = tuple(objects)
     camera, labels = compare_scene.frame(scene, objects)
     compare_scene.plan_adaptive(scene, objects)
@@ -147,9 +176,12 @@ def stages(options: Options):
     yield (0.65, "rendering the data views (ids, shading normals)")
     id_view = views.render_view(scene, objects, "id", hidden=labels, methods=methods)
     normal_view = views.render_view(scene, objects, "normal", hidden=labels, methods=methods)
+    frame_views = None if template is None else {
+        name: views.render_view(scene, objects, views.ATTRIBUTE_VIEW + attribute, hidden=labels, methods=methods)
+        for name, attribute in FRAME_VIEWS.items()}
 
     yield (0.8, "measuring angles against the exact normal of p + d·n")
-    measured = measure(hs, objects, id_view, normal_view, options.size, methods=methods)
+    measured = measure(hs, objects, id_view, normal_view, options.size, methods=methods, frame_views=frame_views)
     depsgraph = _depsgraph(scene)
     for method, ob in objects.items():
         entry = metrics["methods"][method]
@@ -161,6 +193,7 @@ def stages(options: Options):
     poster.write(os.path.join(options.out_dir, "error.png"), measured["angles"], measured["mask"], columns,
                  hi=options.error_max_deg, title=f"{hs.pattern.title()} · amplitude {hs.amplitude:g}")
 
+    metrics_for_teapot = template is None  # the fold and seam reports are about the teapot's patches
     report = seams.seam_report(hs)
     metrics.update({
         "settings": _settings_dict(hs),
@@ -174,6 +207,11 @@ def stages(options: Options):
         "blender": bpy.app.version_string,
         "engine": "CYCLES (CPU)",
     })
+    if not metrics_for_teapot:
+        metrics["mesh"] = {"object": options.template, "twin_resolution": options.twin_resolution,
+                           "reference": "the exact normal of p + h n on the prepared mesh's own frame"}
+        for key in ("fold", "seams"):
+            del metrics[key]
     with open(os.path.join(options.out_dir, "metrics.json"), "w") as fh:
         json.dump(metrics_report.json_safe(metrics), fh, indent=2)
     yield (1.0, "done")

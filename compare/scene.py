@@ -9,6 +9,7 @@ import bpy
 from mathutils import Vector
 
 from ..bump import material as bump_material
+from ..bump import mesh_twin
 from ..bump import properties, sync
 from ..bump import twin as bump_twin
 from ..bump import twin_plan
@@ -21,6 +22,9 @@ from ..studio import engines, stage
 # The last, the camera-adaptive twin, is planned for the comparison's own camera (plan_adaptive).
 METHODS = ("bump", "bump_exact", "displacement", "displacement_analytic", "bump_node", "twin_adaptive")
 ALL_METHODS = METHODS
+# On a prepared mesh of the user's (``build(template=...)``): all but the adaptive twin, which
+# plans Bézier patches.
+OBJECT_METHODS = tuple(m for m in METHODS if m != "twin_adaptive")
 LABELS = {"bump": "Analytic bump", "bump_exact": "Exact bump", "displacement": "True displacement",
           "displacement_analytic": "Analytic twin", "bump_node": "Bump node", "twin_adaptive": "Adaptive twin"}
 COMPARE_TAG = "analytic_bump_compare"  # custom property: method name, on what the comparison adds
@@ -35,9 +39,18 @@ def no_terminator_tricks(ob, mat=None) -> None:
     engines.disable_terminator_corrections(ob, mat)
 
 
-def _teapot(scene, name, resolution, size, method):
-    mesh = mesh_build.teapot_mesh(resolution, size=size, name=name)
+def _teapot(scene, name, resolution, size, method, template=None):
+    """A teapot of ``resolution`` and ``size``, or with a ``template`` (a prepared mesh object of
+    the user's: ``compare.run``) a copy of its mesh, turned and scaled as it is."""
+    if template is None:
+        mesh = mesh_build.teapot_mesh(resolution, size=size, name=name)
+    else:
+        mesh = template.data.copy()
+        mesh.name = name
+        mesh.materials.clear()
     ob = bpy.data.objects.new(name, mesh)
+    if template is not None:
+        ob.matrix_world = template.matrix_world
     scene.collection.objects.link(ob)
     ob[COMPARE_TAG] = method
     return ob
@@ -79,9 +92,10 @@ def check_methods(methods) -> tuple:
     return tuple(m for m in ALL_METHODS if m in methods)
 
 
-def _bump_teapot(scene, hs, name, method, resolution, size, bump_model):
-    """A teapot with its own settings ``hs`` and an analytic material of ``bump_model``."""
-    ob = _teapot(scene, name, resolution, size, method)
+def _bump_teapot(scene, hs, name, method, resolution, size, bump_model, template=None):
+    """A teapot (or ``template``'s copy) with its own settings ``hs`` and an analytic material
+    of ``bump_model``."""
+    ob = _teapot(scene, name, resolution, size, method, template)
     with sync.suspended():
         properties.set_from_height_settings(ob.analytic_bump, hs)
         ob.analytic_bump.bump_model = bump_model
@@ -97,11 +111,11 @@ def _bump(scene, hs, source, opts):
 
 def _bump_exact(scene, hs, source, opts):
     return _bump_teapot(scene, hs, "AB Compare · Exact Bump", "bump_exact", opts["resolution"], opts["size"],
-                        bump_material.EXACT)
+                        bump_material.EXACT, opts["template"])
 
 
 def _bump_node(scene, hs, source, opts):
-    ob = _teapot(scene, "AB Compare · Bump Node", opts["resolution"], opts["size"], "bump_node")
+    ob = _teapot(scene, "AB Compare · Bump Node", opts["resolution"], opts["size"], "bump_node", opts["template"])
     mat = bump_material.new_material("AB Compare · Bump Node", bump_material.BUMP_NODE)
     source.analytic_bump.bump_node_material = mat
     ob.data.materials.append(mat)
@@ -144,14 +158,18 @@ BUILDERS = {"bump": _bump, "bump_exact": _bump_exact, "displacement": _twin("MES
 
 
 def build(scene, hs, resolution: int = 32, twin_resolution: int = 128, size: float = 1.0,
-          methods=METHODS) -> dict:
+          methods=METHODS, template=None) -> dict:
     """Add a teapot per method (``METHODS`` order) for the height settings ``hs`` to ``scene``;
     {method: object}.  The first-order bump teapot carries the settings the twins and the
-    Bump-node material follow; without "bump" among ``methods`` it stays hidden."""
+    Bump-node material follow; without "bump" among ``methods`` it stays hidden.  With a
+    ``template`` (a prepared mesh object, bump.prepare) copies of its mesh stand in for the
+    teapots; its twins are uniform (``OBJECT_METHODS``)."""
     methods = check_methods(methods)
+    if template is not None and "twin_adaptive" in methods:
+        raise ValueError(f"twin_adaptive: {mesh_twin.ADAPTIVE_REFUSAL}")
     source = _bump_teapot(scene, hs, "AB Compare · Analytic Bump", "bump", resolution, size,
-                          bump_material.FIRST_ORDER)
-    opts = {"resolution": resolution, "twin_resolution": twin_resolution, "size": size}
+                          bump_material.FIRST_ORDER, template)
+    opts = {"resolution": resolution, "twin_resolution": twin_resolution, "size": size, "template": template}
     objects = {}
     for method in methods:
         if method in ("displacement", "displacement_analytic", "twin_adaptive"):

@@ -24,6 +24,9 @@ from ..studio import compat
 from .scene import METHODS
 
 VIEW_NODE_PREFIX = "AB View"
+# The view kind "attribute:NAME" emits the mesh attribute NAME (a prepared mesh's frame, for its
+# reference normal: core.normal_error.mesh_angle_errors).
+ATTRIBUTE_VIEW = "attribute:"
 
 
 def _emission(tree, name):
@@ -49,7 +52,13 @@ def _add_view_nodes(tree, kind: str, method_index: int):
     added = []
     emit = _emission(tree, kind)
     added.append(emit)
-    if kind == "normal":
+    if kind.startswith(ATTRIBUTE_VIEW):  # a mesh attribute as it is interpolated (object space)
+        attr = tree.nodes.new("ShaderNodeAttribute")
+        attr.attribute_type = "GEOMETRY"
+        attr.attribute_name = kind[len(ATTRIBUTE_VIEW):]
+        tree.links.new(attr.outputs["Vector"], emit.inputs["Color"])
+        added.append(attr)
+    elif kind == "normal":
         src = _normal_source(tree)
         if src.node.name.startswith(VIEW_NODE_PREFIX):
             added.append(src.node)
@@ -154,10 +163,10 @@ def read_image(path: str) -> np.ndarray:
 
 
 def render_view(scene, objects: dict, kind: str, hidden=(), methods=METHODS) -> np.ndarray:
-    """Render the ``kind`` data view ('normal' or 'id'); (H, W, 4) float32.  ``methods``: the
+    """Render the ``kind`` data view ('normal', 'id' or 'attribute:NAME'); (H, W, 4) float32.  ``methods``: the
     method ids in id order (see ``data_view``)."""
     with tempfile.TemporaryDirectory(prefix="analytic_bump_view_") as tmp:
-        path = os.path.join(tmp, f"{kind}.exr")
+        path = os.path.join(tmp, f"{kind.replace(':', '_')}.exr")
         with data_render_settings(scene), data_view(objects, kind, methods), hide_render(hidden):
             scene.render.filepath = path
             bpy.ops.render.render(write_still=True, scene=scene.name)

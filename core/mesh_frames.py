@@ -200,6 +200,23 @@ def mesh_frames(positions, corner_verts, loop_starts, loop_totals, corner_uv, co
                       int(np.count_nonzero(~has)), ~has[group], skipped)
 
 
+def tangential(vectors, normals) -> np.ndarray:
+    """``vectors`` with their component along the unit ``normals`` removed (float64).  The mean
+    Jacobian around a vertex spans a plane a little off the mesh's smooth normal there; the
+    bump tilts that normal, so its frame must lie in the normal's tangent plane (p_u x p_v then
+    points along n, as on a patch, and n_u, n_v are tangent, as a unit normal's derivatives are)."""
+    v = np.asarray(vectors, dtype=np.float64)
+    n = np.asarray(normals, dtype=np.float64)
+    n = n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-30)
+    return v - np.einsum("...i,...i->...", v, n)[..., None] * n
+
+
+def mirrored(dp_du, dp_dv, normals) -> np.ndarray:
+    """Where the UV map is mirrored against the normal (n . (p_u x p_v) < 0): there the first-order
+    bump formula, written for a patch's orientation, tilts the normal the wrong way."""
+    return np.einsum("...i,...i->...", np.cross(dp_du, dp_dv), np.asarray(normals, dtype=np.float64)) < 0
+
+
 # Length of the tangents ``without_uv_motion`` gives, relative to the mesh's size: the bump's
 # tilt is about |g| / |dp/du|, so 1e6 leaves the normal within 1e-6 |g| radians of n.
 STILL_TANGENT = 1e6

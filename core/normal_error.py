@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import bump, height, shape, teapot
+from . import bump, height, mesh_frames, shape, teapot
 
 # The id channel of the comparison's data view: 1 + patch + 32 backfacing + 64 method.
 ID_PATCH = 32
@@ -49,6 +49,28 @@ def angle_errors(settings, matrix_world, shading_normal, patch, u, v, backfacing
     n = np.asarray(shading_normal, dtype=np.float64)
     n = n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-30)
     return bump.angle_deg(n, exact)
+
+
+def mesh_angle_errors(settings, matrix_world, shading_normal, frame: dict, u, v, backfacing):
+    """``angle_errors`` on a prepared mesh (bump.prepare), which has no patches to evaluate: the
+    exact normal of p + h n from the mesh's own interpolated frame at each pixel (``frame``:
+    object-space 'dp_du', 'dp_dv', 'normal', 'dn_du', 'dn_dv', (..., 3) each, as rendered) --
+    the surface the analytic bump and the twin both start from."""
+    uv = np.stack([np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64)], axis=-1)
+    h, hu, hv = height.evaluate(settings, uv)
+    n = np.asarray(frame["normal"], dtype=np.float64)
+    n = n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-30)
+    # the frame as the bump uses it: in n's tangent plane (interpolation leaves it a little off)
+    f = {k: mesh_frames.tangential(frame[k], n) for k in ("dp_du", "dp_dv", "dn_du", "dn_dv")}
+    local = bump.displaced_normal({"normal": n, "dp_du": f["dp_du"], "dp_dv": f["dp_dv"]}, h, hu, hv,
+                                  f["dn_du"], f["dn_dv"])
+    # oriented like n where the UV map is mirrored (p_u x p_v against n)
+    local = np.where(mesh_frames.mirrored(f["dp_du"], f["dp_dv"], n)[..., None], -local, local)
+    exact = bump.transform_normal(np.asarray(matrix_world), local)
+    exact = np.where(np.asarray(backfacing)[..., None], -exact, exact)
+    s = np.asarray(shading_normal, dtype=np.float64)
+    s = s / np.maximum(np.linalg.norm(s, axis=-1, keepdims=True), 1e-30)
+    return bump.angle_deg(s, exact)
 
 
 def summary(angles: np.ndarray) -> dict:

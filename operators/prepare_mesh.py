@@ -33,7 +33,8 @@ class AB_OT_prepare_mesh(bpy.types.Operator):
         except ValueError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
-        self.report({"WARNING"} if report["empty_groups"] else {"INFO"}, prepare.summary(ob.data, report))
+        warn = report["empty_groups"] or report["mirrored_corners"]
+        self.report({"WARNING"} if warn else {"INFO"}, prepare.summary(ob.data, report))
         return {"FINISHED"}
 
 

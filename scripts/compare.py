@@ -43,7 +43,8 @@ def parser():
     p.add_argument("--period-max", type=floats(2), default=None, metavar="'b d'")
     p.add_argument("--pole-fade", type=_bootstrap.finite_float, default=None, help="fade width at collapsed edges (0 = off)")
     p.add_argument("--resolution", type=_bootstrap.int_in(1, 256), default=32, help="segments per patch edge of the bump teapots")
-    p.add_argument("--twin-resolution", type=_bootstrap.int_in(1, 256), default=128, help="... of the displaced twin")
+    p.add_argument("--twin-resolution", type=_bootstrap.int_in(1, 256), default=None,
+                   help="... of the displaced twin (default 128; with --object segments per face edge, default 8)")
     p.add_argument("--size", type=_bootstrap.positive_float, default=1.0, help="teapot scale")
     p.add_argument("--width", type=_bootstrap.int_in(64, 8192), default=1536)
     p.add_argument("--height", type=_bootstrap.int_in(32, 8192), default=320)
@@ -51,7 +52,26 @@ def parser():
     p.add_argument("--methods", default=None, metavar="a,b,c",
                    help="which teapots, comma-separated, from bump, bump_exact, displacement, "
                         "displacement_analytic, bump_node, twin_adaptive (default: all)")
+    p.add_argument("--object", default=None, metavar="NAME",
+                   help="compare on this mesh object of --blend instead of the teapot (prepared first "
+                        "if it is not; needs a UV map; without twin_adaptive)")
+    p.add_argument("--blend", default=None, metavar="FILE", help="the .blend file --object is in")
     return p
+
+
+def object_options(args):
+    """(blend path or None, object name or '') from --object / --blend; a one-line error (exit 2)
+    when one comes without the other or the file is not a readable .blend."""
+    if (args.object is None) != (args.blend is None):
+        parser().error("--object and --blend go together")
+    if args.blend is None:
+        return None, ""
+    path = os.path.abspath(args.blend)
+    if not path.lower().endswith(".blend") or not os.path.isfile(path):
+        parser().error(f"--blend: not a .blend file: {args.blend}")
+    if not args.object.strip():
+        parser().error("--object: empty name")
+    return path, args.object
 
 
 def height_settings(args, core_height):
@@ -96,23 +116,31 @@ def main(argv=None) -> int:
     warning = addon.core.seams.period_warning(settings)
     if warning:
         print(f"compare.py: warning: {warning}", file=sys.stderr)
-    methods = addon.compare.scene.METHODS
+    blend, template = object_options(args)
+    methods = addon.compare.scene.OBJECT_METHODS if template else addon.compare.scene.METHODS
     if args.methods is not None:
         try:
             methods = addon.compare.scene.check_methods(args.methods)
         except ValueError as exc:
             parser().error(f"--methods: {exc}")
-    bpy.ops.wm.read_homefile(use_empty=True)
+    if blend is None:
+        bpy.ops.wm.read_homefile(use_empty=True)
+    else:
+        try:
+            bpy.ops.wm.open_mainfile(filepath=blend, load_ui=False)
+        except RuntimeError as exc:
+            raise _bootstrap.ScriptError(f"--blend {args.blend}: {str(exc).strip().splitlines()[-1]}") from None
+    twin_resolution = args.twin_resolution or (8 if template else 128)
     options = addon.compare.run.Options(out_dir=out, settings=settings, resolution=args.resolution,
-                                        twin_resolution=args.twin_resolution, size=args.size,
+                                        twin_resolution=twin_resolution, size=args.size,
                                         width=args.width, height=args.height, samples=args.samples,
-                                        methods=methods)
+                                        methods=methods, template=template)
     try:
         metrics = addon.compare.run.run(options)
     except (ValueError, MemoryError) as exc:
         raise _bootstrap.ScriptError(str(exc)) from None
     print(addon.compare.report.table(metrics))
-    for line in metrics["seams"]["summary"]:
+    for line in metrics.get("seams", {}).get("summary", []):  # the teapot's patch edges
         print(line)
     print(f"wrote {', '.join(os.path.join(out, f) for f in addon.compare.run.FILES)}")
     return 0

@@ -22,7 +22,7 @@ def ab(addon):
     return addon_modules(addon, height="core.height", bump="core.bump", mesh_frames="core.mesh_frames",
                          material="bump.material", sync="bump.sync", properties="bump.properties",
                          prepare="bump.prepare", mesh_twin="bump.mesh_twin", twin="bump.twin",
-                         stage="studio.stage", compat="studio.compat")
+                         stage="studio.stage", compat="studio.compat", run="compare.run")
 
 
 def vectors(mesh, name):
@@ -193,3 +193,24 @@ def test_suzanne_and_a_subdivided_cube_take_bump_and_twin_without_nan(clean_scen
     pixels = _render_exr(ab, scene, os.path.join(str(tmp_path), "render.exr"))
     assert np.isfinite(pixels).all()
     assert pixels[..., :3].max() > 0.05  # something was lit
+
+
+@pytest.mark.slow
+def test_the_comparison_runs_on_a_prepared_mesh(clean_scene, ab, tmp_path):
+    """compare.run on an object of the file (a UV sphere, prepared by the run): every pixel
+    measured against the exact normal of p + h n on the mesh's own frame.  Measured at 256 x 64
+    (5.2.4): exact bump median 5e-6 deg, p95 0.039; first order p95 0.146; Bump node p95 7.4;
+    no NaN.  A reference that skips projecting the frame onto n's plane: exact median 0.030."""
+    run = ab.run
+    sphere.add_sphere(64).name = "Ball"
+    hs = ab.height.HeightSettings(pattern="DIMPLES", amplitude=0.01, matrix=(6.0, 0.0, 0.0, 6.0))
+    options = run.Options(out_dir=str(tmp_path), settings=hs, twin_resolution=2, width=256, height=64, samples=1,
+                          methods=("bump", "bump_exact", "displacement", "bump_node"), template="Ball")
+    metrics = run.run(options, progress=lambda *_: None)
+    m = metrics["methods"]
+    assert all(e["nan_pixels"] == 0 and e["pixels"] > 300 for e in m.values()), m
+    assert m["bump_exact"]["angle_deg"]["median"] < 0.005 and m["bump_exact"]["angle_deg"]["p95"] < 0.06, m
+    assert m["bump"]["angle_deg"]["p95"] < m["bump_node"]["angle_deg"]["p95"], m
+    assert metrics["mesh"]["object"] == "Ball" and "seams" not in metrics
+    assert ab.prepare.is_prepared(bpy.data.objects["Ball"].data)
+

@@ -188,3 +188,30 @@ def test_heatmap_colours_hit_the_anchors_and_the_background():
 def test_heatmap_ticks_are_the_decades():
     assert heatmap.ticks(0.01, 10.0) == pytest.approx([0.01, 0.1, 1.0, 10.0])
     assert heatmap.ticks(0.05, 20.0) == pytest.approx([0.1, 1.0, 10.0])
+
+
+def test_mesh_angle_errors_against_finite_differences_of_the_displaced_sphere():
+    """The prepared-mesh reference on the unit sphere's closed-form frame (dn/du = dp/du there):
+    the normal of p + h n taken by central differences of positions, float64, written here."""
+    from analytic_bump.core import mesh_frames
+
+    hs = height.HeightSettings(pattern="WAVES", amplitude=0.03)
+    rng = np.random.default_rng(3)
+    u, v = rng.uniform(0.05, 0.95, 50), rng.uniform(0.25, 0.75, 50)
+    fr = mesh_frames.uv_sphere_frame(u, v)
+    frame = {"dp_du": fr["dp_du"], "dp_dv": fr["dp_dv"], "normal": fr["normal"], "dn_du": fr["dp_du"],
+             "dn_dv": fr["dp_dv"]}
+
+    def displaced(uu, vv):
+        h, _, _ = height.evaluate(hs, np.stack([uu, vv], -1))
+        return mesh_frames.uv_sphere_frame(uu, vv)["position"] * (1.0 + h[:, None])
+
+    e = 1e-6
+    pu = (displaced(u + e, v) - displaced(u - e, v)) / (2 * e)
+    pv = (displaced(u, v + e) - displaced(u, v - e)) / (2 * e)
+    want = np.cross(pu, pv)
+    want /= np.linalg.norm(want, axis=1, keepdims=True)
+    angles = normal_error.mesh_angle_errors(hs, np.eye(4), want, frame, u, v, np.zeros(50, bool))
+    assert angles.max() < 1e-5  # measured 2e-7 deg (the differences' rounding)
+    tilted = normal_error.mesh_angle_errors(hs, np.eye(4), fr["normal"], frame, u, v, np.zeros(50, bool))
+    assert tilted.max() > 1.0  # the pattern does tilt it
