@@ -147,11 +147,11 @@ def stages(options: Options):
     hs.validate()
     os.makedirs(options.out_dir, exist_ok=True)
     yield (0.0, "building the scene")
+    template = template_object(options.template) if options.template else None  # before the scene exists
     scene = new_scene()
     stage.set_output(scene, options.width, options.height)
     engines.use_cycles_cpu(scene, samples=options.samples)
     engines.use_standard_view(scene)
-    template = template_object(options.template) if options.template else None
     objects = compare_scene.build(scene, hs, options.resolution, options.twin_resolution, options.size,
                                   methods=options.methods, template=template)
     methods = tuple(objects)

@@ -70,6 +70,9 @@ def apply(ob, owner, method: str = bump_material.ANALYTIC):
         if len(mats) == 0:
             mats.append(mat)
         else:
+            replaced = mats[0]
+            if replaced is not None and replaced.get(bump_material.METHOD_KEY) is None:
+                replaced.use_fake_user = True  # a material of the user's (a prepared mesh's): kept on saving
             mats[0] = mat
     return mat, ""
 

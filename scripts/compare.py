@@ -99,6 +99,7 @@ def height_settings(args, core_height):
 
 def main(argv=None) -> int:
     args = parser().parse_args(_bootstrap.script_args() if argv is None else argv)
+    blend, template = object_options(args)
     out = _bootstrap.output_dir(args.out)
     addon = _bootstrap.enable_addon()
     import bpy
@@ -116,7 +117,6 @@ def main(argv=None) -> int:
     warning = addon.core.seams.period_warning(settings)
     if warning:
         print(f"compare.py: warning: {warning}", file=sys.stderr)
-    blend, template = object_options(args)
     methods = addon.compare.scene.OBJECT_METHODS if template else addon.compare.scene.METHODS
     if args.methods is not None:
         try:

@@ -214,3 +214,43 @@ def test_the_comparison_runs_on_a_prepared_mesh(clean_scene, ab, tmp_path):
     assert metrics["mesh"]["object"] == "Ball" and "seams" not in metrics
     assert ab.prepare.is_prepared(bpy.data.objects["Ball"].data)
 
+
+
+def _compare_script(*args):
+    import subprocess
+    import sys
+
+    from ..conftest import REPO
+
+    r = subprocess.run([sys.executable, str(REPO / "scripts" / "compare.py"), *args], capture_output=True, text=True,
+                       timeout=600, cwd=str(REPO))
+    lines = [ln for ln in r.stderr.strip().splitlines() if ln.strip()]
+    assert lines and "Traceback" not in r.stderr, r.stdout + r.stderr
+    return r.returncode, lines[-1]
+
+
+@pytest.mark.parametrize("args,message", [(["--object", "Suzanne"], "go together"),
+                                          (["--blend", "x.blend"], "go together"),
+                                          (["--object", "Suzanne", "--blend", "missing.blend"], "not a .blend file")])
+def test_compare_object_options_are_checked(args, message, tmp_path):
+    code, line = _compare_script("--out", str(tmp_path), *args)
+    assert code == 2 and message in line, line
+
+
+@pytest.mark.slow
+def test_compare_names_an_object_the_file_lacks(clean_scene, tmp_path):
+    path = str(tmp_path / "one.blend")
+    bpy.ops.mesh.primitive_cube_add()
+    bpy.data.libraries.write(path, {bpy.context.active_object})
+    code, line = _compare_script("--out", str(tmp_path), "--object", "Nobody", "--blend", path)
+    assert code == 1 and "no object called 'Nobody'" in line, line
+
+
+def test_the_users_own_material_is_kept_when_the_bump_takes_its_slot(clean_scene, ab):
+    ob = sphere.add_sphere(8)
+    mine = bpy.data.materials.new("Mine")
+    ob.data.materials.append(mine)
+    assert bpy.ops.analytic_bump.prepare_mesh() == {"FINISHED"}
+    assert bpy.ops.analytic_bump.add_bump_material() == {"FINISHED"}
+    assert ob.data.materials[0] == ob.analytic_bump.material
+    assert mine.use_fake_user  # survives saving with no user left

@@ -258,3 +258,15 @@ def test_a_wrap_around_seam_is_pooled_so_its_frames_stay_second_order():
     assert np.array_equal(fr.corner_group[seam], fr.corner_group[other])
     split, _ = mesh_frames.corner_groups(mesh["corner_verts"], mesh["corner_uv"])
     assert not np.array_equal(split[seam], split[other])  # the exact-UV grouping keeps them apart
+
+
+def test_tangential_frames_lie_in_the_normals_plane_and_mirrors_are_found():
+    rng = np.random.default_rng(5)
+    v = rng.normal(size=(20, 3))
+    n = rng.normal(size=(20, 3)) * 3.0  # not unit: tangential normalises
+    t = mesh_frames.tangential(v, n)
+    unit = n / np.linalg.norm(n, axis=1, keepdims=True)
+    assert np.abs(np.einsum("ij,ij->i", t, unit)).max() < 1e-12
+    assert np.allclose(t + np.einsum("ij,ij->i", v, unit)[:, None] * unit, v)
+    du, dv = np.array([[1.0, 0, 0], [1.0, 0, 0]]), np.array([[0, 1.0, 0], [0, -1.0, 0]])
+    assert mesh_frames.mirrored(du, dv, [[0, 0, 1.0], [0, 0, 1.0]]).tolist() == [False, True]
