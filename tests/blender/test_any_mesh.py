@@ -35,9 +35,10 @@ def vectors(mesh, name):
 def test_sphere_at_64_segments_meets_the_target_and_beats_the_bump_node(clean_scene, ab):
     """The issue's target at 64 x 32 away from the poles: median <= 0.25 deg, p99 <= 1 deg of the
     true sphere's first-order bump, and closer than the Bump node on the same height.  Measured
-    (5.2.4 and 4.2.23 alike): analytic median 0.034, p99 0.127 deg; Bump node 0.134, 0.54 deg;
-    the pattern tilts the true normal by 6.4 deg (median), 11.2 deg (max).  The tighter bounds
-    below are a margin over that: dp_du and dp_dv swapped fails them by far (tens of degrees)."""
+    (5.2.4 and 4.2.23 alike): analytic median 0.033, p99 0.116 deg; Bump node 0.134, 0.54 deg
+    (4.2.23: 0.48, 0.91); the pattern tilts the true normal by 6.4 deg (median), 11.2 deg (max).
+    The tighter bounds below are a margin over that: dp_du and dp_dv swapped fails them at a
+    median of 8.4 deg."""
     ob = sphere.add_sphere(64)
     hs = sphere.shade(ab, ob)
     analytic, tilt = sphere.angles(ab, ob, hs, "ANALYTIC")
@@ -46,7 +47,7 @@ def test_sphere_at_64_segments_meets_the_target_and_beats_the_bump_node(clean_sc
     assert a["texels"] > 0.55 * sphere.BAKE_SIZE[0] * sphere.BAKE_SIZE[1]
     assert 5.0 <= t["median"] and t["max"] <= 12.0, t  # the pattern tilts the normal by 5-12 deg
     assert a["median"] <= 0.25 and a["p99"] <= 1.0, a  # the issue's target
-    assert a["median"] <= 0.06 and a["p99"] <= 0.25, a  # measured 0.034 / 0.127
+    assert a["median"] <= 0.06 and a["p99"] <= 0.25, a  # measured 0.033 / 0.116
     assert a["median"] < b["median"] and a["p99"] < b["p99"], (a, b)
 
 
