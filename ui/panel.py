@@ -104,17 +104,27 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
                 box.label(text=line)
 
 
+PREPARE_NOTE = "Not prepared: frames from its UV map"
+PREPARE_AGAIN = "Prepare Again (after mesh or UV edits)"
+
+
+def prepare_offer(mesh):
+    """What the panel offers for Prepare Mesh: None on a Bézier patch mesh (its frames are the
+    patches'), ``PREPARE_AGAIN`` on a prepared mesh, ``PREPARE_NOTE`` (with the button) on a
+    mesh that lacks the bump's attributes."""
+    if prepare.is_patch_mesh(mesh):
+        return None
+    return PREPARE_AGAIN if prepare.is_prepared(mesh) else PREPARE_NOTE
+
+
 def _draw_prepare(layout, ob) -> None:
-    """Prepare Mesh, offered on a mesh that lacks the bump's attributes (not a Bézier patch mesh:
-    those have them from their patches); Prepare Again on a prepared one (after a UV edit)."""
-    if prepare.is_patch_mesh(ob.data):
-        return
-    if prepare.is_prepared(ob.data):
-        layout.operator("analytic_bump.prepare_mesh", text="Prepare Again (after UV edits)", icon="FILE_REFRESH")
-        return
-    box = layout.box()
-    box.label(text="Not prepared: frames from its UV map", icon="INFO")
-    box.operator("analytic_bump.prepare_mesh", icon="MOD_UVPROJECT")
+    offer = prepare_offer(ob.data)
+    if offer == PREPARE_AGAIN:
+        layout.operator("analytic_bump.prepare_mesh", text=PREPARE_AGAIN, icon="FILE_REFRESH")
+    elif offer == PREPARE_NOTE:
+        box = layout.box()
+        box.label(text=PREPARE_NOTE, icon="INFO")
+        box.operator("analytic_bump.prepare_mesh", icon="MOD_UVPROJECT")
 
 
 def comparison_lines(context) -> list[str]:

@@ -22,7 +22,8 @@ def ab(addon):
     return addon_modules(addon, height="core.height", bump="core.bump", mesh_frames="core.mesh_frames",
                          material="bump.material", sync="bump.sync", properties="bump.properties",
                          prepare="bump.prepare", mesh_twin="bump.mesh_twin", twin="bump.twin",
-                         stage="studio.stage", compat="studio.compat", run="compare.run")
+                         stage="studio.stage", compat="studio.compat", run="compare.run",
+                         panel="ui.panel")
 
 
 def vectors(mesh, name):
@@ -255,3 +256,12 @@ def test_the_users_own_material_is_kept_when_the_bump_takes_its_slot(clean_scene
     assert bpy.ops.analytic_bump.add_bump_material() == {"FINISHED"}
     assert ob.data.materials[0] == ob.analytic_bump.material
     assert mine.use_fake_user  # survives saving with no user left
+
+
+def test_the_panel_offers_prepare_on_a_mesh_without_the_attributes(clean_scene, ab):
+    ob = sphere.add_sphere(8)
+    assert ab.panel.prepare_offer(ob.data) == ab.panel.PREPARE_NOTE
+    assert bpy.ops.analytic_bump.prepare_mesh() == {"FINISHED"}
+    assert ab.panel.prepare_offer(ob.data) == ab.panel.PREPARE_AGAIN
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=2) == {"FINISHED"}
+    assert ab.panel.prepare_offer(bpy.context.active_object.data) is None
