@@ -15,7 +15,10 @@ h for EXACT).  In object space (core.bump):
   the surface folds, and the guard then caps the tilt instead of flipping the normal.
 
 n x (g1 P_v - g2 P_u) is g1 (n x P_v) + g2 (P_u x n) with one cross product.  n is used as
-interpolated (not normalised): a n + t scales with |n|, so its direction does not depend on it.
+interpolated (not normalised) by FIRST_ORDER: a n + t scales with |n|, so its direction does not
+depend on it.  EXACT normalises it first: its a0 = n . (P_u x P_v) scales with |n| too, so a0 n
+would go as |n|^2 against t's |n| (between a coarse mesh's smooth corner normals |n| drops to
+cos of half their angle: 0.92 across 45 degrees, a tenth of the tilt lost).
 Blender's Bump-node conventions: Distance scales the gradient (and, for EXACT, h itself: the
 surface shaded is p + Distance h n), Invert negates both, Strength mixes with n.  The finished
 normal is normalised once, transformed once as a normal (the inverse transpose: right under
@@ -53,7 +56,7 @@ EXACT_INPUTS = (
     ("Height", "NodeSocketFloat", 0.0, None, None, "h from the AB Height group (the exact model moves p by h n)"),
 )
 # Bump this when the group's content changes (its hash makes old files keep their own copy).
-VERSION = 3
+VERSION = 4
 
 
 def inputs_of(model: str):
@@ -117,6 +120,8 @@ def build(tree, model: str = FIRST_ORDER) -> None:
     b = _Builder(tree)
     gi = b.node("NodeGroupInput", 0, 2)
     n = gi.outputs["Normal"]
+    if model == EXACT:
+        n = b.vmath("NORMALIZE", 1, 2, n, label="unit n (a0 scales with it)")
     # signed scale: Distance, negated by Invert
     sign = b.math("MULTIPLY_ADD", 1, 6, gi.outputs["Invert"], -2.0, 1.0, label="1 − 2·invert")
     scale = b.math("MULTIPLY", 2, 6, gi.outputs["Distance"], sign, label="distance")

@@ -265,3 +265,23 @@ def test_the_panel_offers_prepare_on_a_mesh_without_the_attributes(clean_scene, 
     assert ab.panel.prepare_offer(ob.data) == ab.panel.PREPARE_AGAIN
     assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=2) == {"FINISHED"}
     assert ab.panel.prepare_offer(bpy.context.active_object.data) is None
+
+
+def test_the_exact_model_normalises_the_interpolated_normal(clean_scene, ab, tmp_path):
+    """A smooth-shaded subdivided cube: between its corner normals (up to 45 deg apart at the
+    edges) the interpolated n is up to 8 % short.  The exact model's a0 = n . (P_u x P_v) scales
+    with |n|, so it must use a unit n.  Measured (the comparison at 256 x 64, Dimples 0.01, L = 6 I):
+    exact bump p95 0.000 deg, max 0.001; with the interpolated n as it is, p95 1.1 deg, max 2.3."""
+    bpy.ops.mesh.primitive_cube_add()
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.select_all(action="SELECT")
+    bpy.ops.mesh.subdivide(number_cuts=3)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    ob = bpy.context.active_object
+    ob.data.polygons.foreach_set("use_smooth", [True] * len(ob.data.polygons))
+    hs = ab.height.HeightSettings(pattern="DIMPLES", amplitude=0.01, matrix=(6.0, 0.0, 0.0, 6.0))
+    options = ab.run.Options(out_dir=str(tmp_path), settings=hs, width=256, height=64, samples=1,
+                             methods=("bump_exact",), template=ob.name)
+    exact = ab.run.run(options, progress=lambda *_: None)["methods"]["bump_exact"]
+    assert exact["nan_pixels"] == 0 and exact["pixels"] > 500
+    assert exact["angle_deg"]["p95"] < 0.05 and exact["angle_deg"]["max"] < 0.2, exact
