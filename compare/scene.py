@@ -9,6 +9,7 @@ import bpy
 from mathutils import Vector
 
 from ..bump import material as bump_material
+from ..bump import mesh_twin
 from ..bump import properties, sync
 from ..bump import twin as bump_twin
 from ..bump import twin_plan
@@ -21,6 +22,9 @@ from ..studio import engines, stage
 # The last, the camera-adaptive twin, is planned for the comparison's own camera (plan_adaptive).
 METHODS = ("bump", "bump_exact", "displacement", "displacement_analytic", "bump_node", "twin_adaptive")
 ALL_METHODS = METHODS
+# On a prepared mesh of the user's (``build(template=...)``): all but the adaptive twin, which
+# plans Bézier patches.
+OBJECT_METHODS = tuple(m for m in METHODS if m != "twin_adaptive")
 LABELS = {"bump": "Analytic bump", "bump_exact": "Exact bump", "displacement": "True displacement",
           "displacement_analytic": "Analytic twin", "bump_node": "Bump node", "twin_adaptive": "Adaptive twin"}
 COMPARE_TAG = "analytic_bump_compare"  # custom property: method name, on what the comparison adds
@@ -35,9 +39,19 @@ def no_terminator_tricks(ob, mat=None) -> None:
     engines.disable_terminator_corrections(ob, mat)
 
 
-def _teapot(scene, name, resolution, size, method, patch_set=None):
-    mesh = mesh_build.teapot_mesh(resolution, size=size, name=name, patch_set=patch_set)
+def _teapot(scene, name, resolution, size, method, patch_set=None, template=None):
+    """A teapot of ``resolution`` and ``size`` (of ``patch_set``'s patches, the teapot's by
+    default), or with a ``template`` (a prepared mesh object of the user's: ``compare.run``) a
+    copy of its mesh, turned and scaled as it is."""
+    if template is None:
+        mesh = mesh_build.teapot_mesh(resolution, size=size, name=name, patch_set=patch_set)
+    else:
+        mesh = template.data.copy()
+        mesh.name = name
+        mesh.materials.clear()
     ob = bpy.data.objects.new(name, mesh)
+    if template is not None:
+        ob.matrix_world = template.matrix_world
     scene.collection.objects.link(ob)
     ob[COMPARE_TAG] = method
     return ob
@@ -80,10 +94,10 @@ def check_methods(methods) -> tuple:
 
 
 def _bump_teapot(scene, hs, name, method, resolution, size, bump_model, frame=bump_material.FRAME_MESH,
-                 patch_set=None):
-    """A teapot with its own settings ``hs`` and an analytic material of ``bump_model`` on
-    ``frame``; ``patch_set``: its patches (the teapot's by default)."""
-    ob = _teapot(scene, name, resolution, size, method, patch_set)
+                 patch_set=None, template=None):
+    """A teapot (or ``template``'s copy) with its own settings ``hs`` and an analytic material of
+    ``bump_model`` on ``frame``; ``patch_set``: its patches (the teapot's by default)."""
+    ob = _teapot(scene, name, resolution, size, method, patch_set, template)
     with sync.suspended():
         properties.set_from_height_settings(ob.analytic_bump, hs)
         ob.analytic_bump.bump_model = bump_model
@@ -100,11 +114,12 @@ def _bump(scene, hs, source, opts):
 
 def _bump_exact(scene, hs, source, opts):
     return _bump_teapot(scene, hs, "AB Compare · Exact Bump", "bump_exact", opts["resolution"], opts["size"],
-                        bump_material.EXACT, opts["frame"], opts["patch_set"])
+                        bump_material.EXACT, opts["frame"], opts["patch_set"], opts["template"])
 
 
 def _bump_node(scene, hs, source, opts):
-    ob = _teapot(scene, "AB Compare · Bump Node", opts["resolution"], opts["size"], "bump_node", opts["patch_set"])
+    ob = _teapot(scene, "AB Compare · Bump Node", opts["resolution"], opts["size"], "bump_node", opts["patch_set"],
+                 opts["template"])
     mat = bump_material.new_material("AB Compare · Bump Node", bump_material.BUMP_NODE)
     source.analytic_bump.bump_node_material = mat
     ob.data.materials.append(mat)
@@ -148,17 +163,20 @@ BUILDERS = {"bump": _bump, "bump_exact": _bump_exact, "displacement": _twin("MES
 
 def build(scene, hs, resolution: int = 32, twin_resolution: int = 128, size: float = 1.0,
           methods=METHODS, bump_model: str = bump_material.FIRST_ORDER, frame: str = bump_material.FRAME_MESH,
-          patch_set=None) -> dict:
+          patch_set=None, template=None) -> dict:
     """Add a teapot per method (``METHODS`` order) for the height settings ``hs`` to ``scene``;
     {method: object}.  The "bump" teapot (``bump_model``, first order by default) carries the
     settings the twins and the Bump-node material follow; without "bump" among ``methods`` it
     stays hidden.  Both bump teapots shade on ``frame``.  ``patch_set``: the patches of every
-    object (the teapot's by default)."""
+    object (the teapot's by default).  With a ``template`` (a prepared mesh object, bump.prepare)
+    copies of its mesh stand in for the teapots; its twins are uniform (``OBJECT_METHODS``)."""
     methods = check_methods(methods)
+    if template is not None and "twin_adaptive" in methods:
+        raise ValueError(f"twin_adaptive: {mesh_twin.ADAPTIVE_REFUSAL}")
     source = _bump_teapot(scene, hs, "AB Compare · Analytic Bump", "bump", resolution, size, bump_model, frame,
-                          patch_set)
+                          patch_set, template)
     opts = {"resolution": resolution, "twin_resolution": twin_resolution, "size": size, "frame": frame,
-            "patch_set": patch_set}
+            "patch_set": patch_set, "template": template}
     objects = {}
     for method in methods:
         if method in ("displacement", "displacement_analytic", "twin_adaptive"):

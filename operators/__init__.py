@@ -4,9 +4,9 @@ Each operator module lists its classes in ``CLASSES`` and its menu entries in ``
 ((menu class, draw function) pairs); this package collects them for ``registration``.
 """
 
-from . import add_bump_material, add_displaced_twin, add_patches, add_teapot, bake, compare, menus
+from . import add_bump_material, add_displaced_twin, add_patches, add_teapot, bake, compare, menus, prepare_mesh
 
-_MODULES = (add_teapot, add_patches, add_bump_material, add_displaced_twin, compare, menus, bake)
+_MODULES = (add_teapot, add_patches, add_bump_material, add_displaced_twin, compare, menus, bake, prepare_mesh)
 
 CLASSES = tuple(cls for module in _MODULES for cls in module.CLASSES)
 

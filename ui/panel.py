@@ -7,7 +7,7 @@ from .. import icons
 from ..bump import bump_inputs
 from ..bump import mapping as bump_mapping
 from ..bump import material as bump_material
-from ..bump import properties, sync
+from ..bump import prepare, properties, sync
 from ..bump import twin as bump_twin
 from ..mesh import build as mesh_build
 from ..mesh import checksum
@@ -115,6 +115,7 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
         note = frame_note(source, s.frame)
         if note:
             layout.box().label(text=note, icon="INFO")
+        _draw_prepare(layout, source)
         col = layout.column()
         built = source.data.get(mesh_build.PARAMETERS_KEY) if source.type == "MESH" else None
         if built is not None:
@@ -131,6 +132,29 @@ class AB_PT_main(_SidebarPanel, bpy.types.Panel):
             box = layout.box()
             for line in summary:
                 box.label(text=line)
+
+
+PREPARE_NOTE = "Not prepared: frames from its UV map"
+PREPARE_AGAIN = "Prepare Again (after mesh or UV edits)"
+
+
+def prepare_offer(mesh):
+    """What the panel offers for Prepare Mesh: None on a Bézier patch mesh (its frames are the
+    patches'), ``PREPARE_AGAIN`` on a prepared mesh, ``PREPARE_NOTE`` (with the button) on a
+    mesh that lacks the bump's attributes."""
+    if prepare.is_patch_mesh(mesh):
+        return None
+    return PREPARE_AGAIN if prepare.is_prepared(mesh) else PREPARE_NOTE
+
+
+def _draw_prepare(layout, ob) -> None:
+    offer = prepare_offer(ob.data)
+    if offer == PREPARE_AGAIN:
+        layout.operator("analytic_bump.prepare_mesh", text=PREPARE_AGAIN, icon="FILE_REFRESH")
+    elif offer == PREPARE_NOTE:
+        box = layout.box()
+        box.label(text=PREPARE_NOTE, icon="INFO")
+        box.operator("analytic_bump.prepare_mesh", icon="MOD_UVPROJECT")
 
 
 def comparison_lines(context) -> list[str]:
