@@ -200,7 +200,8 @@ def test_a_non_finite_expression_is_refused_by_the_operator_and_the_settings(cle
     s.expression = expression
     s.pattern = "EXPRESSION"  # from Python: the panel shows why, the material keeps Waves
     assert match in s.error
-    assert ab.material.height_node(s.material).node_tree.name.endswith("Waves")
+    # still Waves' group (its pole-fade variant: the default fade is on)
+    assert ab.material.height_node(s.material).node_tree.name.startswith("AB Height · Waves")
 
 
 # -- presets and the teapot's Size --------------------------------------------------------------
