@@ -254,8 +254,10 @@ def test_the_users_own_material_is_kept_when_the_bump_takes_its_slot(clean_scene
     ob.data.materials.append(mine)
     assert bpy.ops.analytic_bump.prepare_mesh() == {"FINISHED"}
     assert bpy.ops.analytic_bump.add_bump_material() == {"FINISHED"}
-    assert ob.data.materials[0] == ob.analytic_bump.material
-    assert mine.use_fake_user  # survives saving with no user left
+    # the bump goes into the user's own material (operators.add_bump_material.users_material),
+    # as on a teapot: nothing of theirs is replaced
+    assert ob.data.materials[0] == ob.analytic_bump.material == mine
+    assert ab.material.height_node(mine) is not None
 
 
 def test_the_panel_offers_prepare_on_a_mesh_without_the_attributes(clean_scene, ab):
