@@ -5,6 +5,7 @@ import bpy
 
 from . import operators, ui
 from .ui import group_builds, preferences
+from .ui import jobs
 from .bump import animation, settings
 from .bump import session
 
@@ -22,6 +23,7 @@ def register():
     operators.register_menus()
     animation.register_handlers()
     session.register()
+    jobs.register()
     group_builds.register()
     preferences.apply_saved()
     bpy.types.WindowManager.analytic_bump_compare = bpy.props.StringProperty(
@@ -34,6 +36,7 @@ def unregister():
     group_builds.unregister()
     animation.unregister_handlers()
     session.unregister()
+    jobs.unregister()
     operators.unregister_menus()
     settings.unregister_properties()
     for cls in reversed(_classes):

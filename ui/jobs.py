@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass, field
 
 import bpy
+from bpy.app.handlers import persistent
 
 TICK_S = 0.02  # timer interval: short enough not to add noticeable time between steps
 
@@ -50,6 +51,26 @@ class Job:
 
 
 _current: Job | None = None
+
+
+@persistent
+def on_load_post(*_args) -> None:
+    """A file load ends the job's modal operator (Blender frees it) and closes the data its steps
+    work on: the job is forgotten, not aborted (its ``cancel`` would reach into the closed file),
+    so that the next job can start."""
+    global _current
+    _current = None
+
+
+def register() -> None:
+    if on_load_post not in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.append(on_load_post)
+
+
+def unregister() -> None:
+    if on_load_post in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(on_load_post)
+    on_load_post()
 
 
 def current() -> Job | None:

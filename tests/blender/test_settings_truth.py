@@ -19,7 +19,7 @@ from .conftest import addon_modules  # noqa: E402
 def ab(addon):
     return addon_modules(addon, sync="bump.sync", twin="bump.twin", material="bump.material",
                          animation="bump.animation", build="mesh.build", compat="studio.compat", checksum="mesh.checksum",
-                         run="compare.run", session="bump.session", topology="core.adaptive_topology", groups="nodes.groups")
+                         run="compare.run", session="bump.session", jobs="ui.jobs", topology="core.adaptive_topology", groups="nodes.groups")
 
 
 def _teapot(resolution=4, size=1.0, **settings):
@@ -131,7 +131,9 @@ def test_module_state_is_reset_when_a_file_loads(clean_scene, ab, addon, tmp_pat
     ab.sync._suspended = 3  # as left by a script that loaded a file inside ``suspended()``
     ab.animation._object_count[0] = 1000
     ab.topology._pieces.put(("stale",), object(), 8)
+    ab.jobs._current = ab.jobs.Job(title="a job of the file before", steps=iter(()))  # its modal gone with it
     bpy.ops.wm.read_homefile(use_empty=True)
+    assert ab.jobs.current() is None
     assert ab.sync._suspended == 0
     assert not ab.sync.last_structure and not ab.sync._fade_variant
     assert ab.animation._object_count[0] <= len(bpy.data.objects)
