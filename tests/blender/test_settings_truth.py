@@ -18,8 +18,9 @@ from .conftest import addon_modules  # noqa: E402
 @pytest.fixture(scope="module")
 def ab(addon):
     return addon_modules(addon, sync="bump.sync", twin="bump.twin", material="bump.material",
-                         animation="bump.animation", build="mesh.build", compat="studio.compat", checksum="mesh.checksum",
-                         run="compare.run", session="bump.session", jobs="ui.jobs", topology="core.adaptive_topology", groups="nodes.groups")
+                         animation="bump.animation", session="bump.session", build="mesh.build",
+                         checksum="mesh.checksum", compat="studio.compat", run="compare.run", jobs="ui.jobs",
+                         topology="core.adaptive_topology", groups="nodes.groups")
 
 
 def _teapot(resolution=4, size=1.0, **settings):
@@ -83,7 +84,8 @@ def test_add_bump_material_bumps_the_users_material_and_keeps_it(clean_scene, ab
     gold = bpy.data.materials["MyGold"]
     ob = bpy.data.objects[name]
     assert ob.material_slots[0].material == gold and gold.users >= 1
-    assert tuple(gold.node_tree.nodes[bsdf_name].inputs["Base Color"].default_value) == pytest.approx((1.0, 0.7, 0.2, 1.0))
+    color = gold.node_tree.nodes[bsdf_name].inputs["Base Color"].default_value
+    assert tuple(color) == pytest.approx((1.0, 0.7, 0.2, 1.0))
 
 
 def test_a_material_shared_with_another_object_is_left_as_it_was(clean_scene, ab):
