@@ -26,7 +26,6 @@ import bpy
 import numpy as np
 
 from ..core import mesh_frames
-from ..mesh import build as mesh_build
 from ..mesh import memory
 from ..nodes.groups import get_or_create_group
 from ..nodes.height_group import set_inputs

@@ -193,7 +193,7 @@ def find_group(tree_type: str, content_hash: str):
 def _alive(tree) -> bool:
     """Whether ``tree`` still exists (it was not removed since it was found)."""
     try:
-        tree.name
+        tree.name  # noqa: B018 -- reading it raises ReferenceError once the tree is gone
     except ReferenceError:
         return False
     return True

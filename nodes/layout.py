@@ -159,7 +159,7 @@ def arrange(tree, stages: dict[str, str], frame_labels: dict[str, str] | None = 
             if not cell:
                 continue
 
-            def key(name, _order={n: i for i, n in enumerate(cell)}):
+            def key(name, _order={n: i for i, n in enumerate(cell)}):  # noqa: B006 -- this cell's order, bound now
                 ys = [band_index[band_of(p)] * 1e7 + local_y[p]
                       for p in preds[name] if p in local_y]
                 return (sum(ys) / len(ys) if ys else -1.0, _order[name])

@@ -264,7 +264,7 @@ def print_census(rows) -> None:
         b = rows[0]["bump_group"]
         kinds = sorted(b["inlined_kinds"].items(), key=lambda kv: (-kv[1], kv[0]))
         print(f"- AB Bump ({', '.join(b['trees'])}): " + ", ".join(f"{k} {v}" for k, v in kinds))
-        print(f"- material reads: " + ", ".join(f"{k} {v}" for k, v in rows[0]["material_reads"].items()))
+        print("- material reads: " + ", ".join(f"{k} {v}" for k, v in rows[0]["material_reads"].items()))
 
 
 # ---------------------------------------------------------------- first build

@@ -42,6 +42,9 @@ AB_EXTRA_MODULES=(numpy pytest hypothesis matplotlib openjd.cli)
 # templates' runner, tests/blender/test_farm.py).
 declare -A AB_PIP_FOR=([openjd.cli]=openjd-cli)
 
+# The linter tools/lint.sh (and CI) runs, configured in ruff.toml; installed into the 5.2 venv.
+AB_RUFF_PIN=0.17.8
+
 ab_find_python() {  # ab_find_python 3.13 -> path of a python3.13 that runs, or nothing
     local want="$1" c
     for c in "/usr/bin/python$want" "/usr/local/bin/python$want" \

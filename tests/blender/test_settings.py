@@ -3,7 +3,6 @@ settings, every L reaches the node groups as set, bad values are refused (docs/s
 
 from __future__ import annotations
 
-import math
 import os
 
 import numpy as np
@@ -212,7 +211,7 @@ def presets(addon):
 
 
 def test_removing_a_shipped_preset_says_why(clean_scene, ab, presets):
-    ob = add_teapot()
+    add_teapot()
     assert bpy.ops.analytic_bump.add_bump_material() == {"FINISHED"}
     menu = presets.AB_MT_height_presets.bl_idname
     assert bpy.ops.script.execute_preset(filepath=presets.shipped_presets()["Scales"], menu_idname=menu) == {"FINISHED"}
@@ -222,7 +221,7 @@ def test_removing_a_shipped_preset_says_why(clean_scene, ab, presets):
 
 
 def test_a_user_preset_named_like_a_shipped_one_is_one_menu_entry(clean_scene, ab, presets):
-    ob = add_teapot()
+    add_teapot()
     assert bpy.ops.analytic_bump.add_bump_material(pattern="SCALES", amplitude=0.0123) == {"FINISHED"}
     assert bpy.ops.analytic_bump.height_preset_add(name="Scales") == {"FINISHED"}
     try:

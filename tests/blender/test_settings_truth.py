@@ -128,7 +128,7 @@ def test_copy_modifiers_from_a_twin_does_not_lock_its_teapot_out(clean_scene, ab
 # -- item 11: state that belongs to the file --------------------------------------------------------
 
 def test_module_state_is_reset_when_a_file_loads(clean_scene, ab, addon, tmp_path):
-    ob = _teapot(pattern="SCALES")
+    _teapot(pattern="SCALES")
     assert ab.sync.last_structure and ab.sync._fade_variant
     ab.sync._suspended = 3  # as left by a script that loaded a file inside ``suspended()``
     ab.animation._object_count[0] = 1000

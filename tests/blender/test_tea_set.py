@@ -2,7 +2,6 @@
 operator against float64 Bernstein sums of the data at every vertex (tests/patch_reference.py),
 the import's refusals, the material, the twin and the comparison on a teacup, and Rebuild."""
 
-import importlib
 import json
 
 import numpy as np

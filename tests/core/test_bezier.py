@@ -56,7 +56,10 @@ def test_second_derivatives_against_central_differences():
     k = RNG.integers(0, 32, 500)
     u, v = RNG.uniform(0.01, 0.99, (2, 500))
     h = 1e-5
-    e = lambda uu, vv: bezier.evaluate(P[k], uu, vv)
+
+    def e(uu, vv):
+        return bezier.evaluate(P[k], uu, vv)
+
     ex = e(u, v)
     checks = {
         "d2p_du2": (e(u + h, v)["dp_du"] - e(u - h, v)["dp_du"]) / (2 * h),

@@ -4,7 +4,6 @@ the library patterns' periodicity by construction (which lets the emitters drop 
 
 from __future__ import annotations
 
-import math
 import struct
 
 import numpy as np
