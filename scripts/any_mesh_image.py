@@ -11,7 +11,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import _bootstrap  # noqa: E402
-from gallery import size  # noqa: E402  (WIDTHxHEIGHT, one parser for the pictures' scripts)
+from gallery import photograph, picture_scene, size  # noqa: E402  (the pictures' scripts share these)
 
 SETTINGS = {"pattern": "SCALES", "amplitude": 0.006, "matrix": (6.0, 0.0, 0.0, 6.0)}
 
@@ -28,11 +28,7 @@ def main(argv=None) -> int:
 
     studio = addon.studio
     material = addon.bump.material
-    bpy.ops.wm.read_homefile(use_empty=True)
-    scene = bpy.context.scene
-    studio.stage.set_output(scene, *args.size)
-    studio.engines.use_cycles_cpu(scene, samples=args.samples)
-    studio.engines.use_standard_view(scene)
+    scene = picture_scene(addon, args.size, args.samples)
     bpy.ops.mesh.primitive_monkey_add(rotation=(0.0, 0.0, 0.0))
     ob = bpy.context.active_object
     ob.data.polygons.foreach_set("use_smooth", [True] * len(ob.data.polygons))
@@ -52,10 +48,7 @@ def main(argv=None) -> int:
     for o in (ob, node):
         studio.engines.disable_terminator_corrections(o, o.data.materials[0])
     studio.stage.refresh(scene)  # the copy's new place, for the camera's bounds
-    studio.stage.add_camera(scene, [ob, node], azimuth_deg=-10.0, elevation_deg=10.0)
-    studio.stage.add_lights(scene)
-    studio.stage.render_still(scene, out)
-    print(f"wrote {out} (left: analytic bump, right: Bump node)")
+    photograph(addon, scene, [ob, node], out, azimuth_deg=-10.0, elevation_deg=10.0)  # left: analytic, right: Bump node
     return 0
 
 

@@ -32,6 +32,29 @@ def size(text):
     return w, h
 
 
+def picture_scene(addon, size, samples: int):
+    """An empty scene for one of the documentation pictures: ``size`` (width, height) pixels,
+    Cycles on the CPU at ``samples``, the Standard view transform."""
+    import bpy
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    addon.studio.stage.set_output(scene, *size)
+    addon.studio.engines.use_cycles_cpu(scene, samples=samples)
+    addon.studio.engines.use_standard_view(scene)
+    return scene
+
+
+def photograph(addon, scene, objects, path: str, **camera) -> None:
+    """A camera framing ``objects`` (``camera``: ``studio.stage.add_camera``'s angles), the
+    studio's lights, and one still written to ``path``."""
+    stage = addon.studio.stage
+    stage.add_camera(scene, objects, **camera)
+    stage.add_lights(scene)
+    stage.render_still(scene, path)
+    print(f"wrote {path}")
+
+
 def main(argv=None) -> int:
     p = _bootstrap.ArgumentParser(prog="gallery.py", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", required=True, help="output folder")
@@ -43,21 +66,12 @@ def main(argv=None) -> int:
     addon = _bootstrap.enable_addon()
     import bpy
 
-    studio = addon.studio
     for pattern, settings in SHOWCASE.items():
-        bpy.ops.wm.read_homefile(use_empty=True)
-        scene = bpy.context.scene
-        studio.stage.set_output(scene, *args.size)
-        studio.engines.use_cycles_cpu(scene, samples=args.samples)
-        studio.engines.use_standard_view(scene)
+        scene = picture_scene(addon, args.size, args.samples)
         bpy.ops.mesh.primitive_bezier_teapot_add(resolution=args.resolution)
         ob = bpy.context.active_object
         bpy.ops.analytic_bump.add_bump_material(pattern=pattern, **settings)
-        studio.stage.add_camera(scene, [ob])
-        studio.stage.add_lights(scene)
-        path = os.path.join(out, f"pattern_{pattern.lower()}.png")
-        studio.stage.render_still(scene, path)
-        print(f"wrote {path}")
+        photograph(addon, scene, [ob], os.path.join(out, f"pattern_{pattern.lower()}.png"))
     return 0
 
 

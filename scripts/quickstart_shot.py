@@ -15,7 +15,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import _bootstrap  # noqa: E402
-from gallery import size  # noqa: E402
+from gallery import photograph, picture_scene, size  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -28,22 +28,14 @@ def main(argv=None) -> int:
     addon = _bootstrap.enable_addon()
     import bpy
 
-    studio = addon.studio
-    bpy.ops.wm.read_homefile(use_empty=True)
-    scene = bpy.context.scene
-    studio.stage.set_output(scene, *args.size)
-    studio.engines.use_cycles_cpu(scene, samples=args.samples)
-    studio.engines.use_standard_view(scene)
+    scene = picture_scene(addon, args.size, args.samples)
     # the quick start, every default: Add › Mesh › Bézier Teapot, Add Bump Material, Add Displaced Twin
     for op in (bpy.ops.mesh.primitive_bezier_teapot_add, bpy.ops.analytic_bump.add_bump_material,
                bpy.ops.analytic_bump.add_displaced_twin):
         if op() != {"FINISHED"}:
             raise _bootstrap.ScriptError(f"{op.idname_py()} did not finish")
     shown = [o for o in scene.objects if o.type == "MESH"]
-    studio.stage.add_camera(scene, shown, azimuth_deg=0.0, elevation_deg=18.0)
-    studio.stage.add_lights(scene)
-    studio.stage.render_still(scene, out)
-    print(f"wrote {out}")
+    photograph(addon, scene, shown, out, azimuth_deg=0.0, elevation_deg=18.0)
     return 0
 
 

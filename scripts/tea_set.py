@@ -12,7 +12,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import _bootstrap  # noqa: E402
-from gallery import size  # noqa: E402
+from gallery import photograph, picture_scene, size  # noqa: E402
 
 # Per model: where it stands (object location, rotation in degrees, object scale) and its pattern.
 # The data's coordinates are kept in the meshes (a cup's rim is 0.45 across, the spoon 1.2 long);
@@ -36,12 +36,7 @@ def main(argv=None) -> int:
     addon = _bootstrap.enable_addon()
     import bpy
 
-    studio = addon.studio
-    bpy.ops.wm.read_homefile(use_empty=True)
-    scene = bpy.context.scene
-    studio.stage.set_output(scene, *args.size)
-    studio.engines.use_cycles_cpu(scene, samples=args.samples)
-    studio.engines.use_standard_view(scene)
+    scene = picture_scene(addon, args.size, args.samples)
     objects = []
     for model, location, rotation, scale, settings in LAYOUT:
         bpy.ops.mesh.primitive_bezier_patches_add(model=model, resolution=args.resolution)
@@ -52,11 +47,7 @@ def main(argv=None) -> int:
         bpy.ops.analytic_bump.add_bump_material(**settings)
         objects.append(ob)
     bpy.context.view_layer.update()
-    studio.stage.add_camera(scene, objects, azimuth_deg=-10.0, elevation_deg=20.0)
-    studio.stage.add_lights(scene)
-    path = os.path.join(out, "tea_set.png")
-    studio.stage.render_still(scene, path)
-    print(f"wrote {path}")
+    photograph(addon, scene, objects, os.path.join(out, "tea_set.png"), azimuth_deg=-10.0, elevation_deg=20.0)
     return 0
 
 
