@@ -162,16 +162,21 @@ def _render_exr(ab, scene, path):
 
 
 @pytest.mark.slow
+def _subdivided_cube():
+    """The default cube, each face cut 4 x 4 (its edges' corner normals 45 deg apart)."""
+    bpy.ops.mesh.primitive_cube_add()
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.select_all(action="SELECT")
+    bpy.ops.mesh.subdivide(number_cuts=3)
+    bpy.ops.object.mode_set(mode="OBJECT")
+
+
 @pytest.mark.parametrize("shape", ["SUZANNE", "CUBE"])
 def test_suzanne_and_a_subdivided_cube_take_bump_and_twin_without_nan(clean_scene, ab, shape, tmp_path):
     if shape == "SUZANNE":
         bpy.ops.mesh.primitive_monkey_add()
     else:
-        bpy.ops.mesh.primitive_cube_add()
-        bpy.ops.object.mode_set(mode="EDIT")
-        bpy.ops.mesh.select_all(action="SELECT")
-        bpy.ops.mesh.subdivide(number_cuts=3)
-        bpy.ops.object.mode_set(mode="OBJECT")
+        _subdivided_cube()
     ob = bpy.context.active_object
     ob.data.polygons.foreach_set("use_smooth", [True] * len(ob.data.polygons))
     assert bpy.ops.analytic_bump.prepare_mesh() == {"FINISHED"}
@@ -274,11 +279,7 @@ def test_the_exact_model_normalises_the_interpolated_normal(clean_scene, ab, tmp
     edges) the interpolated n is up to 8 % short.  The exact model's a0 = n . (P_u x P_v) scales
     with |n|, so it must use a unit n.  Measured (the comparison at 256 x 64, Dimples 0.01, L = 6 I):
     exact bump p95 0.000 deg, max 0.001; with the interpolated n as it is, p95 1.1 deg, max 2.3."""
-    bpy.ops.mesh.primitive_cube_add()
-    bpy.ops.object.mode_set(mode="EDIT")
-    bpy.ops.mesh.select_all(action="SELECT")
-    bpy.ops.mesh.subdivide(number_cuts=3)
-    bpy.ops.object.mode_set(mode="OBJECT")
+    _subdivided_cube()
     ob = bpy.context.active_object
     ob.data.polygons.foreach_set("use_smooth", [True] * len(ob.data.polygons))
     hs = ab.height.HeightSettings(pattern="DIMPLES", amplitude=0.01, matrix=(6.0, 0.0, 0.0, 6.0))
