@@ -2,6 +2,8 @@
 difference, the Pareto front, and the angle measure (core.normal_error, as scripts/trade.py
 uses it) on normals turned by a known angle."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -97,3 +99,64 @@ def test_angle_measure_recovers_a_known_tilt():
     assert stats["p95"] == pytest.approx(np.percentile(theta, 95), abs=1e-4)
     assert stats["max"] == pytest.approx(theta.max(), abs=1e-4)
     assert trade_measures.angle_stats([np.nan]) == {"median": None, "p95": None, "max": None}
+
+
+def test_image_error_stats():
+    e = np.arange(100, dtype=np.float64).reshape(10, 10) / 100.0  # 0.00 .. 0.99
+    s = trade_measures.image_error_stats(e)
+    assert s["mean"] == pytest.approx(0.495, abs=1e-12)
+    assert s["p95"] == pytest.approx(0.9405, abs=1e-12)  # numpy's linear percentile of 0..0.99
+    e[0, 0] = np.nan
+    assert trade_measures.image_error_stats(e)["mean"] == pytest.approx(sum(range(1, 100)) / 99 / 100, abs=1e-12)
+    assert trade_measures.image_error_stats(np.full((2, 2), np.nan)) == {"mean": None, "p95": None}
+
+
+def test_crop_border_fractions():
+    b = trade_measures.crop_border((1920, 1080), (960, 270, 480, 540))
+    assert b == {"min_x": 0.5, "max_x": 0.75, "min_y": 0.25, "max_y": 0.75}
+    top_left = trade_measures.crop_border((100, 50), (0, 0, 10, 5))
+    assert top_left["min_y"] == pytest.approx(0.9) and top_left["max_y"] == 1.0
+    for bad in ((0, 0, 0, 5), (95, 0, 10, 5), (0, -1, 10, 5)):
+        with pytest.raises(ValueError):
+            trade_measures.crop_border((100, 50), bad)
+
+
+def _square_at(depth, side, x0=0.0):
+    return np.array([[x0, 0, -depth], [x0 + side, 0, -depth], [x0 + side, side, -depth], [x0, side, -depth]], float)
+
+
+def test_diced_triangles_of_a_square_facing_the_camera():
+    # side 1 at depth 10, focal 100 px: every edge is 10 px long, so 10 segments at 1 px,
+    # 5 at 2 px, 4 at 3 px (ceil 3.33): a 10 x 10 grid is 200 triangles
+    eye = np.eye(4)
+    for tol, t in ((1.0, 10), (2.0, 5), (3.0, 4), (100.0, 1)):
+        assert trade_measures.diced_triangles(_square_at(10, 1), [(0, 1, 2, 3)], eye, 100.0, tol) == 2 * t * t
+
+
+def test_diced_triangles_uses_each_edges_depth_and_the_longer_opposite_edge():
+    # a quad whose near edge (depth 5) is 20 px and far edge (depth 10) is 10 px; its sides
+    # run from depth 5 to 10 (world length 5, midpoint depth 7.5: 66.7 px, foreshortening ignored)
+    v = np.array([[0, 0, -5], [1, 0, -5], [1, 0, -10], [0, 0, -10]], float)
+    side = math.ceil(5.0 * 100 / 7.5)  # 67
+    assert trade_measures.diced_triangles(v, [(0, 1, 2, 3)], np.eye(4), 100.0, 1.0) == 2 * 20 * side
+    # the camera moved back 5 along +z: every depth grows by 5
+    m = np.eye(4)
+    m[2, 3] = -5.0
+    side_back = 40  # 5 x 100 / 12.5 exactly: no extra segment
+    assert trade_measures.diced_triangles(v, [(0, 1, 2, 3)], m, 100.0, 1.0) == 2 * 10 * side_back
+
+
+def test_diced_triangles_splits_a_triangle_into_three_quads():
+    # right triangle, legs 1 at depth 10, focal 100: legs 10 px; the sub-quads' edges are half
+    # legs (5 px), centre-to-midpoint lengths computed here by hand
+    v = np.array([[0, 0, -10], [1, 0, -10], [0, 1, -10]], float)
+    c = v.mean(axis=0)
+    m01, m12, m20 = (v[0] + v[1]) / 2, (v[1] + v[2]) / 2, (v[2] + v[0]) / 2
+    expected = 0
+    for quad in ((v[0], m01, c, m20), (v[1], m12, c, m01), (v[2], m20, c, m12)):
+        t = [math.ceil(float(np.linalg.norm(quad[(i + 1) % 4] - quad[i])) * 100 / 10 - 1e-9) for i in range(4)]
+        expected += 2 * max(t[0], t[2]) * max(t[1], t[3])
+    assert trade_measures.diced_triangles(v, [(0, 1, 2)], np.eye(4), 100.0, 1.0) == expected
+    # by hand: (5, 4, 4, 5) -> 5 x 5; (8, 3, 4, 5) twice -> 8 x 5 (half legs 5 px, half hypotenuse 7.07,
+    # centre to a leg's midpoint sqrt(5)/6 = 3.73 px, to the hypotenuse's 2.36 px)
+    assert expected == 50 + 80 + 80
