@@ -28,6 +28,7 @@ import json
 import math
 import os
 import platform
+import shutil
 import statistics
 import sys
 import tempfile
@@ -45,8 +46,18 @@ FULL_TWINS = (16, 32, 64, 128, 256)
 QUICK_TWINS = (16, 64, 256)
 # Frame and repeats: the full run as the issue's first reading (640x480, 32 samples); the quick
 # run at 16 % of the pixels and half the samples, to finish in a few minutes on 2 busy cores.
-FULL = {"width": 640, "height": 480, "samples": 32, "repeat": 3, "pixel_sizes": (1.0, 0.5), "eevee": True}
-QUICK = {"width": 256, "height": 192, "samples": 16, "repeat": 2, "pixel_sizes": (1.0,), "eevee": False}
+# The frame users render (1920x1080: the adaptive twin's plan and Cycles' dicing follow it) and a
+# crop window of it rendered at full resolution (Cycles' border render), as fractions of the
+# frame (x, y from the top-left, width, height): the pot's right side, its body, spout and the
+# silhouette against the background, 480x270 px at 1080p (what the time affords).
+CROP_FRACTION = (0.5625, 0.3, 0.25, 0.25)
+FULL = {"width": 1920, "height": 1080, "samples": 32, "repeat": 3, "pixel_sizes": (1.0, 0.5), "eevee": True,
+        "reference_samples": 512}
+QUICK = {"width": 1920, "height": 1080, "samples": 16, "repeat": 2, "pixel_sizes": (1.0,), "eevee": False,
+         "reference_samples": 256}
+REFERENCE_SEEDS = (0, 1)  # two references, the second's difference from the first is its own noise
+FLIP_MODE = "LDR"  # on the display-referred sRGB PNG (Standard view, 8 bits): what a user looks at
+DISPLACEMENT_BUMP = "cycles_displacement_bump_1px"
 SHADING = "shading"  # --scene's name for the shading-cost table
 PART_FILE = "trade_part.json"  # one part's figures (--scene), joined by --merge
 BUMP_RESOLUTION = 32  # segments of the bump teapots (the comparison's)
@@ -85,7 +96,12 @@ def parser():
                    help="dicing rates of Cycles' adaptive displacement, in pixels")
     p.add_argument("--width", type=_bootstrap.int_in(16, 4096), default=None)
     p.add_argument("--height", type=_bootstrap.int_in(16, 4096), default=None)
+    p.add_argument("--crop", type=_bootstrap.int_in(0, 4096), nargs=4, default=None, metavar=("X", "Y", "W", "H"),
+                   help="the window of the frame rendered, in pixels from its top-left corner "
+                        "(default: the pot's right side, a quarter of the frame each way)")
     p.add_argument("--samples", type=_bootstrap.int_in(1, 4096), default=None)
+    p.add_argument("--reference-samples", type=_bootstrap.int_in(1, 65536), default=None,
+                   help="samples of the two ꟻLIP reference renders (default: quick 256, full 512)")
     p.add_argument("--repeat", type=_bootstrap.int_in(1, 20), default=None, help="timed renders per method (median)")
     p.add_argument("--bump-resolution", type=_bootstrap.int_in(1, 512), default=BUMP_RESOLUTION)
     p.add_argument("--cycles-base", type=_bootstrap.int_in(1, 512), default=CYCLES_BASE)
@@ -104,7 +120,7 @@ def parser():
 def _options(args) -> dict:
     base = QUICK if args.quick else FULL
     o = dict(base)
-    for key in ("width", "height", "samples", "repeat", "eevee"):
+    for key in ("width", "height", "samples", "repeat", "eevee", "reference_samples"):
         if getattr(args, key) is not None:
             o[key] = getattr(args, key)
     o["pixel_sizes"] = tuple(args.pixel_sizes) if args.pixel_sizes else base["pixel_sizes"]
@@ -113,7 +129,21 @@ def _options(args) -> dict:
     o["bump_resolution"], o["cycles_base"] = args.bump_resolution, args.cycles_base
     o["shading_patterns"] = tuple(args.shading_patterns)
     o["quick"] = bool(args.quick)
+    if args.crop is not None:
+        o["crop"] = tuple(args.crop)
+    else:
+        fx, fy, fw, fh = CROP_FRACTION
+        w, h = max(1, round(fw * o["width"])), max(1, round(fh * o["height"]))
+        o["crop"] = (min(round(fx * o["width"]), o["width"] - w), min(round(fy * o["height"]), o["height"] - h), w, h)
     return o
+
+
+def _need_flip():
+    try:
+        import flip_evaluator  # noqa: F401
+    except ImportError:
+        raise _bootstrap.ScriptError("the image error needs ꟻLIP in this Python: pip install flip-evaluator "
+                                     "(tools/env.sh installs it into the project's environments)") from None
 
 
 def _need_matplotlib():
@@ -198,10 +228,17 @@ def plan_methods(o) -> list[Method]:
     if not (_op_offers(twin_op, "resolution_mode", "ADAPTIVE") and _op_offers(twin_op, "pixel_size")):
         m.available, m.reason = False, "add_displaced_twin has no resolution_mode='ADAPTIVE' in this build"
     methods.append(m)
+    adaptive = _mod(_bootstrap.enable_addon(), "studio.adaptive")  # enabled already: returns it
     for px in o["pixel_sizes"]:
         m = Method(f"cycles_adaptive_{px:g}px", "cycles", f"Cycles adaptive displacement, {px:g} px")
-        m.pixel_size = px
+        m.pixel_size, m.displacement_method = px, "DISPLACEMENT"
         methods.append(m)
+    # Displacement and Bump: dicing at 1 px plus the bump of what the dicing leaves out
+    m = Method(DISPLACEMENT_BUMP, "cycles", "Cycles Displacement and Bump, adaptive 1 px")
+    m.pixel_size, m.displacement_method = 1.0, "BOTH"
+    if not adaptive.displacement_and_bump_adaptive():
+        m.available, m.reason = False, adaptive.DISPLACEMENT_AND_BUMP_BEFORE_5
+    methods.append(m)
     return methods
 
 
@@ -258,6 +295,7 @@ def build_method(addon, m: Method, scene, pattern, amplitude, o) -> float:
         error = sync.sync(ob)
         if error:
             raise _bootstrap.ScriptError(error)
+        mat.displacement_method = m.displacement_method
         adaptive.use_adaptive_subdivision(scene, ob, m.pixel_size)
         # 4.2-4.5 have one dicing rate per scene: set this method's before each of its renders
         m.before_render = lambda ob=ob, px=m.pixel_size: adaptive.use_adaptive_subdivision(scene, ob, px)
@@ -310,7 +348,8 @@ class Renderer:
         self.stage, self.stats, self.views = _mod(addon, "studio.stage"), _mod(addon, "studio.render_stats"), _mod(addon, "compare.views")
         self.stats.enable(scene)
 
-    def render(self, objects: list, ob, before=None) -> tuple[float, dict]:
+    def render(self, objects: list, ob, before=None, keep=None) -> tuple[float, dict]:
+        """Seconds and stats of a render of ``ob`` alone; ``keep``: a path to copy the picture to."""
         others = [o for o in objects if o is not ob]
         with self.views.hide_render(others):
             ob.hide_render = False
@@ -319,6 +358,8 @@ class Renderer:
             t0 = time.perf_counter()
             self.stage.render_still(self.scene, self.path)
             seconds = time.perf_counter() - t0
+        if keep is not None:
+            shutil.copyfile(self.path, keep)
         return seconds, self.stats.read(self.path)
 
 
@@ -326,15 +367,19 @@ def _all_objects(scene, studio_tag):
     return [ob for ob in scene.objects if not ob.get(studio_tag) and ob.type == "MESH"]
 
 
-def time_methods(methods, renderer, scene, studio_tag, repeat, progress, label, engine="CYCLES") -> dict:
-    """Round-robin renders: a warm-up pass, then ``repeat`` passes; {id: {first_s, times, stats}}."""
+def time_methods(methods, renderer, scene, studio_tag, repeat, progress, label, engine="CYCLES", keep_dir=None) -> dict:
+    """Round-robin renders: a warm-up pass, then ``repeat`` passes; {id: {first_s, times, stats}}
+    (and ``picture``: the last render's copy in ``keep_dir``, when given)."""
     objects = _all_objects(scene, studio_tag)
     out = {m.id: {"first_s": None, "times": [], "stats": []} for m in methods}
     for rep in range(repeat + 1):
         for m in methods:
             what = "first render" if rep == 0 else f"render {rep}/{repeat}"
             progress(f"{label} · {m.id}{' (EEVEE)' if engine != 'CYCLES' else ''} · {what}")
-            seconds, stats = renderer.render(objects, m.ob, m.before_render)
+            keep = os.path.join(keep_dir, f"{m.id}.png") if keep_dir is not None and rep == repeat else None
+            seconds, stats = renderer.render(objects, m.ob, m.before_render, keep=keep)
+            if keep is not None:
+                out[m.id]["picture"] = keep
             if rep == 0:
                 out[m.id]["first_s"] = seconds
             else:
@@ -387,6 +432,11 @@ def main(argv=None) -> int:
     if args.scene is not None and args.scene != SHADING and args.scene not in o["scenes"]:
         p.error(f"--scene {args.scene[0]}:{args.scene[1]:g} is not one of this run's scenes "
                 f"({' '.join(f'{pt}:{a:g}' for pt, a in o['scenes'])}; see --scenes, --quick)")
+    x, y, w, h = o["crop"]
+    if w < 1 or h < 1 or x + w > o["width"] or y + h > o["height"]:
+        p.error(f"--crop {x} {y} {w} {h} is not a window inside the {o['width']}x{o['height']} frame")
+    if args.merge is None:
+        _need_flip()
     if args.scene is None:
         _need_matplotlib()
     out_dir = _bootstrap.output_dir(args.out)
@@ -401,12 +451,12 @@ def main(argv=None) -> int:
         scenes, shading = [], bool(o["shading_patterns"])
     else:
         scenes, shading = [(o["scenes"].index(args.scene), args.scene)], False
-    per_scene = len(studio.available) * (1 + (o["repeat"] + 1) + 1) + 1
+    per_scene = len(studio.available) * (1 + (o["repeat"] + 1) + 1) + 1 + len(REFERENCE_SEEDS) + 1
     eevee_steps = len(studio.bump_methods) * (o["repeat"] + 1) if o["eevee"] and any(i == 0 for i, _ in scenes) else 0
     total = len(scenes) * per_scene + eevee_steps + (len(o["shading_patterns"]) * (1 + 3 * (o["repeat"] + 1))
                                                       if shading else 0) + 2
     progress = Progress(total)
-    parts = [studio.measure_scene(pattern, amplitude, o, progress, eevee=o["eevee"] and index == 0)
+    parts = [studio.measure_scene(pattern, amplitude, o, progress, eevee=o["eevee"] and index == 0, out_dir=out_dir)
              for index, (pattern, amplitude) in scenes]
     shading_rows = studio.shading_cost(o, progress) if shading else []
     duration = time.perf_counter() - started
@@ -437,9 +487,11 @@ class Studio:
 
         self.stage, self.engines = _mod(addon, "studio.stage"), _mod(addon, "studio.engines")
         self.core_tm = _mod(addon, "core.trade_measures")
+        self.views = _mod(addon, "compare.views")
         bpy.ops.wm.read_homefile(use_empty=True)
         self.scene = scene = bpy.context.scene
         self.stage.set_output(scene, o["width"], o["height"])
+        self.stage.use_crop(scene, self.core_tm.crop_border((o["width"], o["height"]), o["crop"]))
         self.engines.use_cycles_cpu(scene, samples=o["samples"])
         self.engines.use_standard_view(scene)
         probe = _teapot(2)
@@ -449,9 +501,10 @@ class Studio:
         bpy.data.objects.remove(probe)
         self.available = [m for m in plan_methods(o) if m.available]
         self.bump_methods = [m for m in self.available if m.family == "bump"]
-        self.renderer = Renderer(addon, scene, tempfile.mkdtemp(prefix="analytic_bump_trade_"))
+        self.folder = tempfile.mkdtemp(prefix="analytic_bump_trade_")
+        self.renderer = Renderer(addon, scene, self.folder)
 
-    def measure_scene(self, pattern, amplitude, o, progress, eevee) -> dict:
+    def measure_scene(self, pattern, amplitude, o, progress, eevee, out_dir) -> dict:
         """Every method on one scene: {rows, unavailable, scene, eevee_note} (EEVEE's bump rows
         too when ``eevee``: the first scene of a run)."""
         import bpy
@@ -468,7 +521,8 @@ class Studio:
         for m in methods:
             progress(f"{label} · {m.id} · building")
             builds[m.id] = build_method(addon, m, scene, pattern, amplitude, o)
-        timed = time_methods(methods, renderer, scene, stage.STUDIO_TAG, o["repeat"], progress, label)
+        timed = time_methods(methods, renderer, scene, stage.STUDIO_TAG, o["repeat"], progress, label,
+                             keep_dir=self.folder)
         depsgraph = bpy.context.evaluated_depsgraph_get()
         run = _mod(addon, "compare.run")
         measured, id_views = {}, {}
@@ -478,6 +532,7 @@ class Studio:
         twins = [m for m in methods if m.family == "twin" and m.id.startswith("twin_uniform_") and not m.id.endswith("_analytic")]
         reference = max(twins, key=lambda m: m.extra["resolution"]) if twins else None
         ref_alpha = measured[reference.id][2] if reference else None
+        flip = self.image_errors(methods, timed, o, progress, label, out_dir, pattern, amplitude)
         rows = []
         for m in methods:
             t = timed[m.id]
@@ -491,9 +546,11 @@ class Studio:
                 "build_s": builds[m.id], "first_render_s": t["first_s"],
                 "peak_mib": _median([s["peak_mib"] for s in t["stats"]]),
                 "sync_s": _median([s["sync_s"] for s in t["stats"]]),
-                "triangles": tris,
-                "triangles_source": "base mesh (Cycles dices at render time; it does not report the diced count)"
-                if m.family == "cycles" else "evaluated mesh",
+                "triangles": self.diced_triangles(m) if m.family == "cycles" else tris,
+                "triangles_source": f"estimated by Cycles' dicing rule from the {tris:,}-triangle base mesh in the "
+                                    f"{o['width']}x{o['height']} frame (core.trade_measures.diced_triangles; Cycles "
+                                    "reports no diced count)" if m.family == "cycles" else "evaluated mesh",
+                "flip": flip["rows"][m.id]["mean"], "flip_p95": flip["rows"][m.id]["p95"],
                 "angle_deg": angles, "nan_pixels": nan_px,
                 "silhouette_px": core_tm.silhouette_px(alpha, ref_alpha) if ref_alpha is not None else None,
                 "teapot_px": int(core_tm.coverage_mask(alpha).sum()),
@@ -508,7 +565,67 @@ class Studio:
         clear_scene(scene, stage.STUDIO_TAG)
         return {"rows": rows, "unavailable": unavailable, "eevee_note": eevee_note,
                 "scene": {"pattern": pattern, "amplitude": amplitude,
-                          "reference": reference.id if reference else None, "groups_s": groups_s}}
+                          "reference": reference.id if reference else None, "groups_s": groups_s,
+                          "flip_reference": flip["reference"], "flip_reference_samples": o["reference_samples"],
+                          "flip_reference_noise": flip["noise"], "flip_image": flip["image"]}}
+
+    def diced_triangles(self, m) -> int:
+        """Cycles' diced triangles of ``m``'s base mesh by its rule, at ``m``'s dicing rate."""
+        import numpy as np
+
+        camera = _mod(self.addon, "bump.twin_plan").planner_camera(self.scene)
+        mesh = m.ob.data
+        co = np.empty(len(mesh.vertices) * 3)
+        mesh.vertices.foreach_get("co", co)
+        world = np.array(m.ob.matrix_world)
+        points = co.reshape(-1, 3) @ world[:3, :3].T + world[:3, 3]
+        faces = [tuple(poly.vertices) for poly in mesh.polygons]
+        return self.core_tm.diced_triangles(points, faces, camera.world_to_camera, camera.focal_px, m.pixel_size)
+
+    def image_errors(self, methods, timed, o, progress, label, out_dir, pattern, amplitude) -> dict:
+        """ꟻLIP of each method's last timed render against the reference (the finest analytic
+        twin at ``reference_samples``); a second reference with another seed gives the reference's
+        own noise.  Writes one picture of the error maps into ``out_dir``.  {rows, reference,
+        noise, image}."""
+        import flip_evaluator
+
+        twins = [m for m in methods if m.family == "twin" and m.id.startswith("twin_uniform_")]
+        finest = max((m.extra["resolution"] for m in twins), default=None)
+        candidates = [m for m in twins if m.extra["resolution"] == finest]
+        reference = next((m for m in candidates if m.id.endswith("_analytic")), candidates[0] if candidates else None)
+        if reference is None:
+            return {"rows": {m.id: {"mean": None, "p95": None} for m in methods}, "reference": None,
+                    "noise": None, "image": None}
+        scene, objects = self.scene, _all_objects(self.scene, self.stage.STUDIO_TAG)
+        saved = scene.cycles.samples, scene.cycles.seed
+        refs = []
+        try:
+            for seed in REFERENCE_SEEDS:
+                progress(f"{label} · ꟻLIP reference: {reference.id}, {o['reference_samples']} samples, seed {seed}")
+                scene.cycles.samples, scene.cycles.seed = o["reference_samples"], seed
+                path = os.path.join(self.folder, f"reference_{seed}.png")
+                self.renderer.render(objects, reference.ob, reference.before_render, keep=path)
+                refs.append(self._srgb(path))
+        finally:
+            scene.cycles.samples, scene.cycles.seed = saved
+
+        def error_map(test):
+            return flip_evaluator.evaluate(refs[0], test, FLIP_MODE, applyMagma=False)[0][..., 0]
+
+        progress(f"{label} · ꟻLIP of every method")
+        maps = {m.id: error_map(self._srgb(timed[m.id]["picture"])) for m in methods}
+        noise = error_map(refs[1])
+        name = f"flip_{pattern.lower()}_{amplitude:g}.png"
+        _flip_picture(os.path.join(out_dir, name), refs[0], maps, noise, f"{label}: ꟻLIP against {reference.id}")
+        return {"rows": {k: self.core_tm.image_error_stats(e) for k, e in maps.items()}, "reference": reference.id,
+                "noise": {"flip": self.core_tm.image_error_stats(noise)["mean"],
+                          "flip_p95": self.core_tm.image_error_stats(noise)["p95"]}, "image": name}
+
+    def _srgb(self, path):
+        """A render's PNG as ꟻLIP's LDR input: the stored (display-referred sRGB) values in 0..1, RGB."""
+        import numpy as np
+
+        return np.ascontiguousarray(self.views.read_image(path)[..., :3], dtype=np.float32)
 
     def shading_cost(self, o, progress) -> list:
         scene, stage, renderer = self.scene, self.stage, self.renderer
@@ -527,9 +644,41 @@ class Studio:
             "blender": bpy.app.version_string, "machine": _machine(), "duration_s": duration,
             "image": {"width": o["width"], "height": o["height"], "samples": o["samples"], "engine": "CYCLES (CPU)",
                       "threads": self.scene.render.threads},
+            "frame": [o["width"], o["height"]], "crop": list(o["crop"]),
+            "flip": {"mode": FLIP_MODE, "input": "the render's 8-bit sRGB PNG (Standard view)",
+                     "reference_samples": o["reference_samples"], "seeds": list(REFERENCE_SEEDS)},
             "repeat": o["repeat"], "quick": o["quick"], "bump_resolution": o["bump_resolution"],
             "cycles_base_resolution": o["cycles_base"],
         }
+
+
+def _flip_picture(path, reference, maps, noise, title):
+    """The scene's ꟻLIP error maps side by side (magma, 0..1), with the reference render and the
+    reference's own noise (a second seed against the first)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [("reference", reference, None)] + [(k, e, e.mean()) for k, e in maps.items()] + \
+             [("reference noise (seed 1 vs 0)", noise, noise.mean())]
+    cols = 4
+    rows = math.ceil(len(panels) / cols)
+    h, w = reference.shape[:2]
+    fig, axes = plt.subplots(rows, cols, figsize=(cols * 3.6, rows * 3.6 * h / w + 0.6), squeeze=False)
+    for ax in axes.ravel():
+        ax.axis("off")
+    for ax, (name, img, mean) in zip(axes.ravel(), panels):
+        if mean is None:
+            ax.imshow(img)
+            ax.set_title(name, fontsize=8)
+        else:
+            ax.imshow(img, cmap="magma", vmin=0.0, vmax=1.0)
+            ax.set_title(f"{name}\nmean {mean:.4f}", fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def _write_json(path, result, report):
@@ -546,7 +695,8 @@ def write_results(out_dir, result, core_tm, report):
 
 
 # What must agree between the parts of one merged trade (else their figures do not compare).
-_SAME_IN_EVERY_PART = ("blender", "image", "repeat", "quick", "bump_resolution", "cycles_base_resolution")
+_SAME_IN_EVERY_PART = ("blender", "image", "frame", "crop", "flip", "repeat", "quick", "bump_resolution",
+                       "cycles_base_resolution")
 
 
 def merge(folders, out_dir) -> int:
@@ -585,6 +735,11 @@ def merge(folders, out_dir) -> int:
               "rows": [r for part in scene_parts for r in part["rows"]],
               "unavailable": [u for part in scene_parts for u in part["unavailable"]],
               "shading_cost": [r for part in parts if part["part"] == SHADING for r in part["shading_cost"]]}
+    for folder, part in zip(folders, parts):  # each scene's ꟻLIP picture beside the merged tables
+        for sc in part["scenes"]:
+            src = os.path.join(folder, sc.get("flip_image") or "")
+            if sc.get("flip_image") and os.path.isfile(src) and os.path.abspath(folder) != os.path.abspath(out_dir):
+                shutil.copyfile(os.path.join(folder, sc["flip_image"]), os.path.join(out_dir, sc["flip_image"]))
     addon = _bootstrap.enable_addon()
     write_results(out_dir, result, _mod(addon, "core.trade_measures"), _mod(addon, "compare.report"))
     print(f"merged {len(parts)} parts into {out_dir}: trade.json, trade.md, trade.png")
@@ -614,6 +769,7 @@ def _eevee_rows(engines, renderer, scene, studio_tag, methods, builds, o, progre
             "first_render_s": t["first_s"], "peak_mib": None,
             "triangles": run.triangle_count(m.ob, depsgraph), "triangles_source": "evaluated mesh",
             "angle_deg": {"median": None, "p95": None, "max": None}, "silhouette_px": None,
+            "flip": None, "flip_p95": None,
         })
     return rows, (f"EEVEE ({engines.eevee_id()}): the bump rows of {label} only -- its first render compiles the "
                   "shaders (tens of seconds each here), so it is left out of --quick and of the other scenes; "
@@ -645,12 +801,23 @@ def _f(x, fmt):
     return "—" if x is None else format(x, fmt)
 
 
+def _noise_sentence(sc) -> str:
+    noise = sc.get("flip_reference_noise")
+    if not noise:
+        return ""
+    return (f"ꟻLIP reference: {sc['flip_reference']} at {sc['flip_reference_samples']} samples; its own noise "
+            f"(seed 1 against seed 0): mean {noise['flip']:.4f}, p95 {noise['flip_p95']:.3f}. "
+            f"Error maps: {sc['flip_image']}.")
+
+
 def markdown(result) -> str:
     img = result["image"]
     lines = [
         "# The trade: every method side by side",
         "",
-        f"Blender {result['blender']}, {img['engine']}, {img['width']}×{img['height']}, {img['samples']} samples; "
+        f"Blender {result['blender']}, {img['engine']}, a {result['crop'][2]}×{result['crop'][3]} window at "
+        f"({result['crop'][0]}, {result['crop'][1]}) of the {img['width']}×{img['height']} frame (border render: the "
+        f"adaptive twin's plan and Cycles' dicing follow the whole frame), {img['samples']} samples; "
         f"{result['machine']}. Renders interleaved round-robin over the methods of a scene, median of "
         f"{result['repeat']} after a warm-up pass. Bump teapots at {result['bump_resolution']} segments, Cycles' "
         f"adaptive displacement diced from a {result['cycles_base_resolution']}-segment base. "
@@ -659,25 +826,33 @@ def markdown(result) -> str:
         "Angles: between the rendered shading normal and the float64 exact normal of p + d·n at each teapot "
         "pixel. silhouette px: pixels whose coverage differs from the reference (the finest uniform twin). "
         "peak MiB: Cycles' reported peak render memory (the render's Memory metadata, whole MiB). "
-        "prep s: build + (first render − median render). * on the Pareto front of time and p95.",
+        "prep s: build + (first render − median render). * on the Pareto front of time and p95. "
+        f"ꟻLIP: {result['flip']['mode']}-ꟻLIP (flip-evaluator, 67 pixels per degree) of each method's last timed "
+        f"render ({result['flip']['input']}) against the finest analytic twin at {result['flip']['reference_samples']} "
+        "samples; mean and p95 over the window's pixels (0 = identical, 1 = most different). The reference's own "
+        "noise (the same render with another seed) is given per scene: differences below it are not measured. "
+        "Cycles rows' triangles: estimated by Cycles' dicing rule (each edge of the base mesh split to the dicing "
+        "rate at its depth in the whole frame).",
     ]
     for sc in result["scenes"]:
         rows = [r for r in result["rows"] if r["pattern"] == sc["pattern"] and r["amplitude"] == sc["amplitude"]]
         lines += ["", f"## {sc['pattern'].title()}, amplitude {sc['amplitude']:g}", "",
                   f"Reference silhouette: {sc['reference']}. The pattern's node groups took {sc['groups_s']:.1f} s to "
-                  "build once (reused by every method, so not in their prep s).", "",
-                  "| method | engine | render s | prep s | peak MiB | triangles | median° | p95° | max° | silhouette px |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
+                  "build once (reused by every method, so not in their prep s). " + _noise_sentence(sc), "",
+                  "| method | engine | render s | prep s | peak MiB | triangles | median° | p95° | max° | silhouette px "
+                  "| ꟻLIP | ꟻLIP p95 |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             a = r["angle_deg"]
-            tri = f"{r['triangles']:,}" + (" (base)" if r["method"].startswith("cycles_") else "")
+            tri = f"{r['triangles']:,}" + (" (rule)" if r["method"].startswith("cycles_") else "")
             star = " *" if r.get("pareto_time") else ""
             lines.append(f"| {r['method']}{star} | {r['engine']} | {_f(r['render_s'], '.2f')} | {_f(r['prep_s'], '.2f')} | "
                          f"{_f(r['peak_mib'], '.0f')} | {tri} | {_f(a['median'], '.3f')} | {_f(a['p95'], '.2f')} | "
-                         f"{_f(a['max'], '.1f')} | {_f(r['silhouette_px'], ',')} |")
+                         f"{_f(a['max'], '.1f')} | {_f(r['silhouette_px'], ',')} | {_f(r.get('flip'), '.4f')} | "
+                         f"{_f(r.get('flip_p95'), '.3f')} |")
         missing = [u for u in result["unavailable"] if u["pattern"] == sc["pattern"] and u["amplitude"] == sc["amplitude"]]
         for u in missing:
-            lines.append(f"| {u['method']} | — | not available in this build ({u['reason']}) | | | | | | | |")
+            lines.append(f"| {u['method']} | — | not available in this build ({u['reason']}) | | | | | | | | | |")
     lines += ["", result["eevee_note"] or (
         "EEVEE: not in this run (--quick leaves it out: its first render compiles the shaders, tens of seconds "
         "per material here). The full run, or --eevee, adds the bump rows on EEVEE for the first scene.")]
@@ -691,8 +866,8 @@ def markdown(result) -> str:
             lines.append(f"| {r['pattern'].title()} | {r['none_s']:.2f} | {r['analytic_s']:.2f} | {r['bump_node_s']:.2f} | "
                          f"{r['analytic_overhead_pct']:+.0f}% | {r['bump_node_overhead_pct']:+.0f}% | "
                          f"{_f(r['ratio_to_bump_node'], '.2f')} |")
-    lines += ["", "Cycles' adaptive displacement: triangles are the base mesh's; Cycles dices at render time and "
-              "reports no diced count. Its dicing time is inside its render s (every render re-syncs the scene).", ""]
+    lines += ["", "Cycles' adaptive displacement: triangles estimated by its dicing rule (it reports no diced count). "
+              "Its dicing time is inside its render s (every render re-syncs the scene).", ""]
     return "\n".join(lines)
 
 

@@ -61,3 +61,17 @@ def is_adaptive(ob) -> bool:
         return bool(mod.use_adaptive_subdivision)
     scene_ok = all(s.cycles.feature_set == "EXPERIMENTAL" for s in ob.users_scene)
     return bool(ob.cycles.use_adaptive_subdivision) and scene_ok
+
+
+# Cycles' "Displacement and Bump" on adaptively diced geometry bump-maps on the undisplaced
+# normal from 5.0 on (Blender's fix #144727); before, the bump adds the displacement's slope a
+# second time over the diced surface's own.
+DISPLACEMENT_AND_BUMP_ADAPTIVE = (5, 0, 0)
+DISPLACEMENT_AND_BUMP_BEFORE_5 = ("Blender before 5.0: Displacement and Bump with adaptive subdivision "
+                                  "double-counts the displacement (bumps over the diced surface's own slope; "
+                                  "fixed in 5.0, #144727)")
+
+
+def displacement_and_bump_adaptive() -> bool:
+    """Whether Cycles' Displacement and Bump is right on adaptively diced geometry here."""
+    return bpy.app.version >= DISPLACEMENT_AND_BUMP_ADAPTIVE
