@@ -48,13 +48,14 @@ QUICK_TWINS = (16, 64, 256)
 # run at 16 % of the pixels and half the samples, to finish in a few minutes on 2 busy cores.
 # The frame users render (1920x1080: the adaptive twin's plan and Cycles' dicing follow it) and a
 # crop window of it rendered at full resolution (Cycles' border render), as fractions of the
-# frame (x, y from the top-left, width, height): the pot's right side, its body, spout and the
-# silhouette against the background, 480x270 px at 1080p (what the time affords).
-CROP_FRACTION = (0.5625, 0.3, 0.25, 0.25)
+# frame (x, y from the top-left, width, height): the body's right silhouette against the
+# background and where the spout joins it, 256x144 px at 1080p.  What the time affords: at
+# 480x270 one bump render took 22 s on the 2 shared cores (load 13), at 256x144 about 4x less.
+CROP_FRACTION = (0.6, 0.36, 2 / 15, 2 / 15)
 FULL = {"width": 1920, "height": 1080, "samples": 32, "repeat": 3, "pixel_sizes": (1.0, 0.5), "eevee": True,
         "reference_samples": 512}
 QUICK = {"width": 1920, "height": 1080, "samples": 16, "repeat": 2, "pixel_sizes": (1.0,), "eevee": False,
-         "reference_samples": 256}
+         "reference_samples": 64}
 REFERENCE_SEEDS = (0, 1)  # two references, the second's difference from the first is its own noise
 FLIP_MODE = "LDR"  # on the display-referred sRGB PNG (Standard view, 8 bits): what a user looks at
 DISPLACEMENT_BUMP = "cycles_displacement_bump_1px"
@@ -101,7 +102,7 @@ def parser():
                         "(default: the pot's right side, a quarter of the frame each way)")
     p.add_argument("--samples", type=_bootstrap.int_in(1, 4096), default=None)
     p.add_argument("--reference-samples", type=_bootstrap.int_in(1, 65536), default=None,
-                   help="samples of the two ꟻLIP reference renders (default: quick 256, full 512)")
+                   help="samples of the two ꟻLIP reference renders (default: quick 64, full 512)")
     p.add_argument("--repeat", type=_bootstrap.int_in(1, 20), default=None, help="timed renders per method (median)")
     p.add_argument("--bump-resolution", type=_bootstrap.int_in(1, 512), default=BUMP_RESOLUTION)
     p.add_argument("--cycles-base", type=_bootstrap.int_in(1, 512), default=CYCLES_BASE)

@@ -37,10 +37,11 @@ AB_JOBS="${AB_JOBS:-$(n="$(nproc 2>/dev/null || echo 1)"; [ "$n" -gt 4 ] && n=4;
 AB_NUMPY_1=(4.3 4.4)
 # What the tests and scripts import besides bpy (hypothesis: the parser fuzz tests;
 # matplotlib: scripts/trade.py's plot): module names, each its own pip name unless AB_PIP_FOR says.
-AB_EXTRA_MODULES=(numpy pytest hypothesis matplotlib openjd.cli)
+AB_EXTRA_MODULES=(numpy pytest hypothesis matplotlib openjd.cli flip_evaluator)
 # The pip requirement of a module whose name is not its pip name (openjd.cli: the render-farm
-# templates' runner, tests/blender/test_farm.py).
-declare -A AB_PIP_FOR=([openjd.cli]=openjd-cli)
+# templates' runner, tests/blender/test_farm.py; flip_evaluator: NVIDIA's ꟻLIP image error,
+# scripts/trade.py).
+declare -A AB_PIP_FOR=([openjd.cli]=openjd-cli [flip_evaluator]=flip-evaluator)
 
 ab_find_python() {  # ab_find_python 3.13 -> path of a python3.13 that runs, or nothing
     local want="$1" c

@@ -1,5 +1,7 @@
-"""scripts/trade.py as a user runs it (a subprocess), on a tiny frame: the three files, every
-method id, finite figures, and the uniform twins' triangles equal to the mesh's formula."""
+"""scripts/trade.py as a user runs it (a subprocess), on a tiny frame and a crop of it: the
+three files and the ꟻLIP picture, every method id, finite figures (ꟻLIP too), the frame and
+crop recorded and rendered, Cycles' Displacement and Bump on 5.0+ only, and the uniform twins'
+triangles equal to the mesh's formula."""
 
 from __future__ import annotations
 
@@ -12,13 +14,14 @@ from analytic_bump.core import mesh_topology, teapot
 
 from .test_scripts import one_line_error, run_script
 
-pytest.importorskip("bpy")
+bpy = pytest.importorskip("bpy")
 
 TWINS = (2, 3)
 EXPECTED = {"bump_node", "analytic_first_order", "analytic_exact", "analytic_first_order_patch", "analytic_exact_patch",
             *(f"twin_uniform_{n}" for n in TWINS), *(f"twin_uniform_{n}_analytic" for n in TWINS),
-            "twin_adaptive", "cycles_adaptive_1px"}
+            "twin_adaptive", "cycles_adaptive_1px", "cycles_displacement_bump_1px"}
 ALWAYS = {"bump_node", "analytic_first_order", *(f"twin_uniform_{n}" for n in TWINS), "cycles_adaptive_1px"}
+FRAME, CROP = (96, 54), (40, 9, 40, 30)  # a window of the frame: the pot's right side and some background
 
 
 def _triangles(n: int) -> int:
@@ -34,8 +37,8 @@ def _finite(x) -> bool:
 
 @pytest.mark.slow
 def test_trade_quick_on_a_tiny_frame(tmp_path):
-    r = run_script("trade.py", "--quick", "--out", str(tmp_path), "--width", "48", "--height", "36", "--samples", "1",
-                   "--repeat", "1", "--resolutions", *map(str, TWINS), "--scenes", "WAVES:0.02",
+    r = run_script("trade.py", "--quick", "--out", str(tmp_path), "--width", str(FRAME[0]), "--height", str(FRAME[1]),
+                   "--crop", *map(str, CROP), "--samples", "1", "--reference-samples", "4", "--repeat", "1", "--resolutions", *map(str, TWINS), "--scenes", "WAVES:0.02",
                    "--shading-patterns", "WAVES", "--bump-resolution", "4", "--cycles-base", "2")
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     data = json.loads((tmp_path / "trade.json").read_text())
@@ -47,6 +50,17 @@ def test_trade_quick_on_a_tiny_frame(tmp_path):
     assert measured | listed == EXPECTED and not measured & listed
     assert ALWAYS <= measured  # these need nothing beyond today's add-on
     assert all(u["reason"] for u in data["unavailable"])
+    assert data["frame"] == list(FRAME) and data["crop"] == list(CROP)
+    if bpy.app.version >= (5, 0, 0):
+        assert "cycles_displacement_bump_1px" in measured
+    else:  # before 5.0 it double-counts the displacement: said, not measured
+        reason = next(u["reason"] for u in data["unavailable"] if u["method"] == "cycles_displacement_bump_1px")
+        assert "5.0" in reason
+    scene = data["scenes"][0]
+    assert scene["flip_reference"] == f"twin_uniform_{max(TWINS)}_analytic"
+    assert (tmp_path / scene["flip_image"]).stat().st_size > 10_000
+    noise = scene["flip_reference_noise"]
+    assert 0 < noise["flip"] <= noise["flip_p95"] <= 1  # two 4-sample references differ
     for mid in EXPECTED:
         assert f"| {mid}" in md
     for row in rows:
@@ -54,12 +68,16 @@ def test_trade_quick_on_a_tiny_frame(tmp_path):
         for key in ("render_s", "prep_s", "peak_mib", "triangles", "silhouette_px"):
             assert _finite(row[key]) and row[key] >= 0, (row["method"], key, row[key])
         assert row["render_s"] > 0 and row["triangles"] > 0
+        assert _finite(row["flip"]) and _finite(row["flip_p95"]) and 0 < row["flip"] <= 1 and 0 <= row["flip_p95"] <= 1
+        assert 0 < row["teapot_px"] < CROP[2] * CROP[3]  # the data views are the crop's, not the frame's
         a = row["angle_deg"]
         assert all(_finite(a[k]) for k in ("median", "p95", "max")), row
         assert 0 <= a["median"] <= a["p95"] <= a["max"] <= 180
     by_id = {row["method"]: row for row in rows}
     for n in TWINS:
         assert by_id[f"twin_uniform_{n}"]["triangles"] == _triangles(n)
+    # Cycles' rule dices the 2-segment base (240 triangles) finer at 1 px, even in a 96 px frame
+    assert by_id["cycles_adaptive_1px"]["triangles"] > _triangles(2)
     reference = data["scenes"][0]["reference"]
     assert reference == f"twin_uniform_{max(TWINS)}" and by_id[reference]["silhouette_px"] == 0
     # a bump has no silhouette of its own: it differs from the coarse-but-displaced reference
