@@ -4,10 +4,19 @@ scene, renders interleaved, with Cycles' own adaptive displacement among them.
     python scripts/trade.py --out DIR [--quick] [options]
     blender -b --python-exit-code 1 -P scripts/trade.py -- --out DIR [--quick] [options]
 
-Writes into DIR: ``trade.md`` (the tables), ``trade.json`` (every figure: ``rows``, each with
-``method``, ``engine``, ``pattern``, ``amplitude``, ``render_s``, ``prep_s``, ``peak_mib``,
-``triangles``, ``angle_deg`` {median, p95, max}, ``silhouette_px``) and ``trade.png`` (render
-time against p95 normal error with the Pareto front; peak memory against p95 beside it).
+Writes into DIR: ``trade.md`` (the tables), ``trade.json`` (every figure: ``frame`` (the
+render's [width, height], 1920x1080 by default) and ``crop`` ([x, y, width, height] of the window
+rendered, from the frame's top-left), ``rows``, each with ``method``, ``engine``, ``pattern``,
+``amplitude``, ``render_s``, ``prep_s``, ``peak_mib``, ``triangles``, ``angle_deg`` {median,
+p95, max}, ``silhouette_px``, ``flip`` and ``flip_p95``), ``trade.png`` (render time against p95
+normal error with the Pareto front; peak memory against p95 beside it) and per scene
+``flip_<pattern>_<amplitude>.png`` (each method's ꟻLIP error map).
+
+Only the crop window is rendered (Cycles' border render), at the frame's full resolution: the
+camera spans the whole frame, so the adaptive twin's plan and Cycles' dicing are those of the
+frame.  ꟻLIP (flip-evaluator, LDR) compares each method's last timed render, as its sRGB PNG,
+with the finest analytic twin rendered at ``--reference-samples``; a second reference with
+another seed measures the reference's own noise.
 
 Per scene (pattern and amplitude) every available method gets its own object at the origin,
 built through the add-on's operators; the renders go round-robin over the methods (one warm-up
