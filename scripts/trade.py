@@ -9,7 +9,8 @@ render's [width, height], 1920x1080 by default) and ``crop`` ([x, y, width, heig
 rendered, from the frame's top-left), ``rows``, each with ``method``, ``engine``, ``pattern``,
 ``amplitude``, ``render_s``, ``prep_s``, ``peak_mib``, ``triangles``, ``angle_deg`` {median,
 p95, max}, ``silhouette_px``, ``flip`` and ``flip_p95``), ``trade.png`` (render time against p95
-normal error with the Pareto front; peak memory against p95 beside it) and per scene
+normal error with the Pareto front; peak memory against p95 beside it; render time against the
+mean ꟻLIP) and per scene
 ``flip_<pattern>_<amplitude>.png`` (each method's ꟻLIP error map).
 
 Only the crop window is rendered (Cycles' border render), at the frame's full resolution: the
@@ -888,18 +889,22 @@ def plot(path, rows, core_tm):
     import matplotlib.pyplot as plt
 
     rows = [r for r in rows if r["engine"] == "CYCLES" and r["angle_deg"]["p95"] is not None and r["render_s"]]
-    fig, axes = plt.subplots(1, 2, figsize=(15, 6.5))
+    fig, axes = plt.subplots(1, 3, figsize=(21, 6.5))
     scenes = sorted({(r["pattern"], r["amplitude"]) for r in rows})
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for ax, key, xlabel in ((axes[0], "render_s", "render time, s (median)"),
-                            (axes[1], "peak_mib", "peak render memory, MiB (Cycles)")):
+    angle = ("p95 normal error, degrees (below 0.001° drawn at 0.001°)", lambda r: max(r["angle_deg"]["p95"], 1e-3))
+    flip = ("mean ꟻLIP against the reference (below 1e-4 drawn at 1e-4)",
+            lambda r: max(r["flip"], 1e-4) if r.get("flip") is not None else None)
+    for ax, key, xlabel, (ylabel, error) in ((axes[0], "render_s", "render time, s (median)", angle),
+                                             (axes[1], "peak_mib", "peak render memory, MiB (Cycles)", angle),
+                                             (axes[2], "render_s", "render time, s (median)", flip)):
         for k, sc in enumerate(scenes):
-            pts = [r for r in rows if (r["pattern"], r["amplitude"]) == sc and r[key]]
+            pts = [r for r in rows if (r["pattern"], r["amplitude"]) == sc and r[key] and error(r) is not None]
             if not pts:
                 continue
             col = colours[k % len(colours)]
             x = [r[key] for r in pts]
-            y = [max(r["angle_deg"]["p95"], 1e-3) for r in pts]
+            y = [error(r) for r in pts]
             ax.scatter(x, y, color=col, s=22, label=f"{sc[0].title()} {sc[1]:g}", zorder=3)
             for r, xi, yi in zip(pts, x, y):
                 ax.annotate(r["method"].replace("twin_uniform_", "twin ").replace("analytic_", "a_"),
@@ -909,11 +914,12 @@ def plot(path, rows, core_tm):
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(xlabel)
-        ax.set_ylabel("p95 normal error, degrees (below 0.001° drawn at 0.001°)")
+        ax.set_ylabel(ylabel)
         ax.grid(True, which="both", alpha=0.25)
         ax.legend(fontsize=8)
-    axes[0].set_title("time against error (lines: Pareto front per scene)")
-    axes[1].set_title("memory against error")
+    axes[0].set_title("time against normal error (lines: Pareto front per scene)")
+    axes[1].set_title("memory against normal error")
+    axes[2].set_title("time against image error (ꟻLIP)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
