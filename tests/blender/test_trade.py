@@ -89,7 +89,9 @@ def test_trade_quick_on_a_tiny_frame(tmp_path):
 
 @pytest.mark.parametrize("args", [["--quick"], ["--out", "OUT", "--scenes", "NOPE:0.01"],
                                   ["--out", "OUT", "--scenes", "WAVES"], ["--out", "OUT", "--width", "3"],
-                                  ["--out", "OUT", "--pixel-sizes", "0"], ["--out", "OUT", "--bogus"]])
+                                  ["--out", "OUT", "--pixel-sizes", "0"], ["--out", "OUT", "--bogus"],
+                                  ["--out", "OUT", "--width", "96", "--height", "54", "--crop", "90", "0", "10", "10"],
+                                  ["--out", "OUT", "--crop", "0", "0", "0", "10"]])
 def test_trade_bad_arguments(args, tmp_path):
     args = [str(tmp_path / "o") if a == "OUT" else a for a in args]
     r = run_script("trade.py", *args)
