@@ -56,6 +56,8 @@ def parser():
                    help="compare on this mesh object of --blend instead of the teapot (prepared first "
                         "if it is not; needs a UV map; without twin_adaptive)")
     p.add_argument("--blend", default=None, metavar="FILE", help="the .blend file --object is in")
+    p.add_argument("--model", type=str.upper, choices=("TEAPOT", "TEACUP", "TEASPOON"), default="TEAPOT",
+                   help="the patches compared (default TEAPOT; Newell's teacup and teaspoon too)")
     return p
 
 
@@ -64,6 +66,8 @@ def object_options(args):
     when one comes without the other or the file is not a readable .blend."""
     if (args.object is None) != (args.blend is None):
         parser().error("--object and --blend go together")
+    if args.object is not None and args.model != "TEAPOT":
+        parser().error("--model and --object each say what is compared: give one")
     if args.blend is None:
         return None, ""
     path = os.path.abspath(args.blend)
@@ -135,7 +139,8 @@ def main(argv=None) -> int:
     options = addon.compare.run.Options(out_dir=out, settings=settings, resolution=args.resolution,
                                         twin_resolution=twin_resolution, size=args.size,
                                         width=args.width, height=args.height, samples=args.samples,
-                                        methods=methods, template=template)
+                                        methods=methods, template=template,
+                                        patch_set=None if args.model == "TEAPOT" else addon.core.tea_set.patch_set(args.model))
     try:
         metrics = addon.compare.run.run(options)
     except (ValueError, MemoryError) as exc:

@@ -53,7 +53,19 @@ def test_compare_writes_the_three_files(tmp_path):
     assert "median" in r.stdout
 
 
+@pytest.mark.slow
+def test_compare_runs_on_the_teacup(tmp_path):
+    r = run_script("compare.py", "--out", str(tmp_path), "--model", "teacup", "--methods", "bump,bump_node",
+                   "--resolution", "4", "--width", "128", "--height", "64", "--samples", "1")
+    assert r.returncode == 0, r.stdout + r.stderr
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["mesh"]["model"] == "TEACUP"
+    assert set(metrics["methods"]) == {"bump", "bump_node"}
+
+
 @pytest.mark.parametrize("args,status", [
+    (["--out", "OUT", "--model", "TEACUP", "--object", "Suzanne", "--blend", "x.blend"], 2),
+    (["--out", "OUT", "--model", "saucer"], 2),
     (["--out", "OUT", "--pattern", "nope"], 2),
     (["--out", "OUT", "--matrix", "1 2 3"], 2),
     (["--out", "OUT", "--amplitude", "nan"], 2),
