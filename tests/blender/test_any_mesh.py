@@ -256,6 +256,7 @@ def test_compare_names_an_object_the_file_lacks(clean_scene, tmp_path):
 def test_the_users_own_material_is_kept_when_the_bump_takes_its_slot(clean_scene, ab):
     ob = sphere.add_sphere(8)
     mine = bpy.data.materials.new("Mine")
+    ab.compat.node_tree(mine)  # a node material with its Principled BSDF, as a user's is (4.x: made so)
     ob.data.materials.append(mine)
     assert bpy.ops.analytic_bump.prepare_mesh() == {"FINISHED"}
     assert bpy.ops.analytic_bump.add_bump_material() == {"FINISHED"}
