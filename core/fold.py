@@ -73,7 +73,7 @@ def fold_report(settings: height.HeightSettings, resolution: int = RESOLUTION, s
     """Area fractions of the whole teapot (all 32 patches, each weighted by |p_u x p_v| on its
     (N+1)^2 grid) where p + h n folds or grazes, for a teapot of ``size`` (h in the same units);
     ``patch_set``: another set's patches (all of them) instead of the teapot's."""
-    ps = teapot.patch_set() if patch_set is None else patch_set
+    ps = teapot.patch_set_or_teapot(patch_set)
     ids = np.arange(len(ps))
     grid = ps.evaluate_grid(resolution, ids, second=True)
     P = ps.patches()[ids]

@@ -33,7 +33,7 @@ def exact_normals(settings: height.HeightSettings, patch, u, v, size: float = 1.
     """Exact unit normals of p + h n in object space at (patch, u, v) for a teapot of ``size``
     (the mesh scale: positions and h are in the same object units); ``patch_set``: the patches
     (a ``patch_set.PatchSet``, at most ID_PATCH of them; the teapot's by default)."""
-    ps = teapot.patch_set() if patch_set is None else patch_set
+    ps = teapot.patch_set_or_teapot(patch_set)
     d = ps.evaluate_patch_points(patch, u, v)  # pixels of any order: sorted by patch inside
     n_u, n_v = shape.teapot_point_derivatives(patch, u, v, d, patch_set=ps)  # with their limits at the poles
     if size != 1.0:  # (n, n_u, n_v do not change with the size)

@@ -246,9 +246,7 @@ def measured_summary(measured: dict | None) -> dict:
             "refined_cells": int(m.get("refined_cells", 0))}
 
 
-def _set(patch_set):
-    """``patch_set``, or the teapot's for None."""
-    return teapot.patch_set() if patch_set is None else patch_set
+_set = teapot.patch_set_or_teapot  # the plan's patches, the teapot's for None
 
 
 def collapsed_of(patches, patch_set=None) -> tuple:

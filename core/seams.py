@@ -59,7 +59,7 @@ class SeamReport:
 def seam_report(settings: height.HeightSettings, samples: int = 65, patch_set=None) -> SeamReport:
     """Largest jump of h across every shared patch edge (of the teapot, or of ``patch_set``)
     and across B's edges."""
-    ps = teapot.patch_set() if patch_set is None else patch_set
+    ps = teapot.patch_set_or_teapot(patch_set)
     t = np.linspace(0.0, 1.0, samples)
     edges = ps.shared_edges()
     if not edges:  # no two patches meet along an edge: only B's edges to report
@@ -101,7 +101,7 @@ def edge_map(edge_a: str, edge_b: str, reversed_: bool) -> str:
 
 def edge_maps(patch_set=None) -> dict[str, int]:
     """How many of the set's shared edges are of each ``edge_map`` kind."""
-    ps = teapot.patch_set() if patch_set is None else patch_set
+    ps = teapot.patch_set_or_teapot(patch_set)
     out: dict[str, int] = {}
     for _, ea, _, eb, rev in ps.shared_edges():
         kind = edge_map(ea, eb, rev)
@@ -114,7 +114,7 @@ def crease_angles(patch_set=None, samples: int = 33) -> list[tuple[int, str, int
     the two patches' normals along it: 0 where the surface is smooth across.  Where it is not (a
     crease), p + h n opens by about |h| |n_a - n_b| for any h that is not zero there, however
     well h itself joins: the displaced twin cannot close along a crease."""
-    ps = teapot.patch_set() if patch_set is None else patch_set
+    ps = teapot.patch_set_or_teapot(patch_set)
     t = np.linspace(0.0, 1.0, samples)
     out = []
     for ka, ea, kb, eb, rev in ps.shared_edges():

@@ -97,7 +97,7 @@ def teapot_point_derivatives(patch, u, v, d: dict | None = None, patch_set=None)
     any size: n does not change when p is scaled)."""
     from . import teapot
 
-    ps = teapot.patch_set() if patch_set is None else patch_set
+    ps = teapot.patch_set_or_teapot(patch_set)
     patch = np.asarray(patch)
     if d is None:
         d = ps.evaluate_points(patch, u, v)

@@ -91,6 +91,12 @@ def patch_set() -> PatchSet:
     return PatchSet("TEAPOT", _oriented(), parts=parts)
 
 
+def patch_set_or_teapot(given: PatchSet | None = None) -> PatchSet:
+    """``given``, or the teapot's (``patch_set()``) for None: every function that takes an
+    optional patch set reads it through this."""
+    return patch_set() if given is None else given
+
+
 def collapsed_edges() -> tuple[tuple[str, ...], ...]:
     """Per oriented patch, its collapsed edges ('u0', 'u1', 'v0', 'v1'); most have none."""
     return patch_set().collapsed_edges()

@@ -42,7 +42,7 @@ def triangles(topo, positions=None) -> np.ndarray:
 
 
 def _surface(settings, patch, uv, size, patch_set=None):
-    ps = teapot.patch_set() if patch_set is None else patch_set
+    ps = teapot.patch_set_or_teapot(patch_set)
     d = ps.evaluate_patch_points(patch, uv[:, 0], uv[:, 1])  # 10x evaluate_points' speed here
     pole = ps.pole_axes()[patch]
     h, hu, hv = height.evaluate(settings, uv, pole)

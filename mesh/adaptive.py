@@ -12,7 +12,7 @@ import math
 import bpy
 import numpy as np
 
-from ..core import planner
+from ..core import planner, teapot
 from . import build, checksum, memory
 
 # Mesh custom property: the plan (``Plan.to_dict()`` as JSON) the mesh was built from.
@@ -35,7 +35,7 @@ def adaptive_mesh(plan: planner.Plan, parts, size: float = 1.0, name: str = "Tea
     before anything is allocated when it would not fit in memory.  ``control_points``: as in
     ``build.teapot_mesh``, and so are ``timings`` and ``progress``.  The patches are the plan's
     (``Plan.patch_set``; the teapot's by default), recorded on the mesh as the uniform builder does."""
-    patch_set = build.patch_set_or_teapot(plan.patch_set)
+    patch_set = teapot.patch_set_or_teapot(plan.patch_set)
     parts = build.part_names(parts, patch_set)
     size = float(size)
     if not (math.isfinite(size) and size > 0.0):

@@ -94,15 +94,19 @@ def patch_set_of(mesh):
     return tea_set.imported(np.asarray(nets, dtype=np.float64).reshape(-1, 4, 4, 3), orient=False)
 
 
-def patch_set_or_teapot(patch_set=None):
-    """``patch_set``, or the teapot's (``core.teapot.patch_set``) for None."""
-    return teapot.patch_set() if patch_set is None else patch_set
+def object_patch_set(ob):
+    """The patch set of ``ob``'s mesh if the add-on built it from patches (``patch_set_of``),
+    else None (no object, not a mesh, a mesh of the user's).  ValueError for unreadable records."""
+    data = getattr(ob, "data", None)
+    if data is None or getattr(ob, "type", None) != "MESH" or data.get(PARAMETERS_KEY) is None:
+        return None
+    return patch_set_of(data)
 
 
 def part_names(parts=None, patch_set=None) -> list[str]:
     """Sorted part names from a set (or one name; None: all the patch set's parts); ValueError
     if empty or unknown.  ``patch_set``: the teapot's by default."""
-    ps = patch_set_or_teapot(patch_set)
+    ps = teapot.patch_set_or_teapot(patch_set)
     parts = set(ps.parts) if parts is None else {parts} if isinstance(parts, str) else set(parts)
     if not parts:
         raise ValueError(f"no {ps.model.lower()} parts selected")
@@ -112,7 +116,7 @@ def part_names(parts=None, patch_set=None) -> list[str]:
 
 def patch_list(parts=None, patch_set=None) -> np.ndarray:
     """Patch ids (the data's order) of a set of part names; ValueError if empty or unknown."""
-    return patch_set_or_teapot(patch_set).patch_ids(part_names(parts, patch_set))
+    return teapot.patch_set_or_teapot(patch_set).patch_ids(part_names(parts, patch_set))
 
 
 def check_resolution(resolution) -> int:
@@ -168,7 +172,7 @@ def teapot_mesh(resolution: int = 16, parts=None, size: float = 1.0, name: str =
     takes about a second.  ``patch_set``: the patches (a ``core.patch_set.PatchSet``; the
     teapot's by default), recorded on the mesh (``record_patch_set``).
     """
-    ps = patch_set_or_teapot(patch_set)
+    ps = teapot.patch_set_or_teapot(patch_set)
     resolution = check_resolution(resolution)
     parts = part_names(parts, ps)
     ids = ps.patch_ids(parts)
@@ -231,7 +235,7 @@ def vertex_arrays(resolution: int, ids, size: float = 1.0, progress=None, patch_
     and the per-grid-point (u, v) shared by all patches ('grid_uv', ((N+1)^2, 2)).  dn_du, dn_dv
     (the derivatives of the unit normal, limits at collapsed edges included) do not change with
     ``size``.  ``progress(fraction)`` after each block.  ``patch_set``: the teapot's by default."""
-    ps = patch_set_or_teapot(patch_set)
+    ps = teapot.patch_set_or_teapot(patch_set)
     ids = np.asarray(ids)
     k, n1 = len(ids), resolution + 1
     fields = tuple((key, src, size if scaled else 1.0) for key, src, scaled in POINT_FIELDS)
@@ -286,7 +290,7 @@ def point_arrays(ids, uv, size: float = 1.0, progress=None, grids=None, runs=Non
     their runs of one patch and lattices (``AdaptiveTopology.point_runs``), for
     ``teapot.evaluate_patch_points``; by default found by sorting each run's parameters.
     ``patch_set``: the teapot's by default."""
-    ps = patch_set_or_teapot(patch_set)
+    ps = teapot.patch_set_or_teapot(patch_set)
     ids = np.asarray(ids)
     uv = np.asarray(uv, dtype=np.float64)
     out = {key: np.empty((len(ids), 3), dtype=np.float32) for key, _, _ in POINT_FIELDS}
@@ -389,7 +393,7 @@ def _tile_rows(rows) -> np.ndarray:
 
 
 def _collapsed(ids, patch_set=None) -> tuple:
-    edges = patch_set_or_teapot(patch_set).collapsed_edges()
+    edges = teapot.patch_set_or_teapot(patch_set).collapsed_edges()
     return tuple(mesh_topology.single_edge(edges[int(k)]) for k in ids)
 
 
@@ -434,7 +438,7 @@ def write_control_points(mesh, face_patches, size: float = 1.0, patch_set=None) 
         return
     # Runs of equal patch ids (the teapot's faces come patch by patch): one repeat per point.
     run_patch, run_length = _runs(face_patches)
-    cps = (patch_set_or_teapot(patch_set).patches() * size).astype(np.float32)[run_patch]  # (runs, 4, 4, 3)
+    cps = (teapot.patch_set_or_teapot(patch_set).patches() * size).astype(np.float32)[run_patch]  # (runs, 4, 4, 3)
     for k, name in enumerate(CONTROL_POINTS):
         values = np.repeat(cps[:, k // 4, k % 4], run_length, axis=0).reshape(-1)
         attr = mesh.attributes.get(name)

@@ -63,13 +63,6 @@ def show_image(context, path: str) -> bool:
     return True
 
 
-def _patch_set(ob):
-    """The patches of the active object (teapot, teacup, teaspoon, imported), None for the teapot."""
-    if ob is None or ob.type != "MESH" or ob.data.get(mesh_build.PARAMETERS_KEY) is None:
-        return None
-    return mesh_build.patch_set_of(ob.data)
-
-
 class AB_OT_compare(bpy.types.Operator):
     """Render the chosen methods side by side in a new scene "AB Comparison" and measure each
     shading normal against the exact normal of p + d·n (writes compare.png, error.png,
@@ -148,7 +141,7 @@ class AB_OT_compare(bpy.types.Operator):
         return run.Options(out_dir=out_dir, settings=hs, resolution=self.resolution,
                            twin_resolution=self.twin_resolution, width=self.width, height=self.height,
                            samples=self.samples, methods=compare_scene.check_methods(sorted(self.methods)),
-                           patch_set=_patch_set(ob), **shading)
+                           patch_set=mesh_build.object_patch_set(ob), **shading)
 
     def execute(self, context):
         try:

@@ -44,12 +44,9 @@ def teapot_size(ob) -> float:
 
 
 def _patch_set(ob):
-    data = getattr(ob, "data", None)
-    if data is None or not hasattr(data, "get") or data.get(build.PARAMETERS_KEY) is None:
-        return None
     try:
-        return build.patch_set_of(data)
-    except ValueError:
+        return build.object_patch_set(ob)
+    except ValueError:  # an unreadable record: the panel shows no report rather than fail
         return None
 
 
