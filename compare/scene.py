@@ -15,18 +15,18 @@ from ..bump import twin as bump_twin
 from ..bump import twin_plan
 from ..mesh import build as mesh_build
 from ..studio import engines, stage
+from . import methods as method_table
 
-# Every method the comparison knows, in the pictures' left-to-right order; ``build`` makes the
-# teapot of each through BUILDERS (a new method -- e.g. an adaptive twin -- adds its entry to
-# METHODS, LABELS and BUILDERS).
-# The last, the camera-adaptive twin, is planned for the comparison's own camera (plan_adaptive).
-METHODS = ("bump", "bump_exact", "displacement", "displacement_analytic", "bump_node", "twin_adaptive")
+# Every method the comparison knows (compare.methods, the one table), in the pictures' left-to-right
+# order; ``build`` makes the teapot of each through BUILDERS.  The camera-adaptive twin is planned
+# for the comparison's own camera (plan_adaptive).
+METHODS = method_table.ids(method_table.COMPARE)
 ALL_METHODS = METHODS
 # On a prepared mesh of the user's (``build(template=...)``): all but the adaptive twin, which
 # plans Bézier patches.
-OBJECT_METHODS = tuple(m for m in METHODS if m != "twin_adaptive")
-LABELS = {"bump": "Analytic bump", "bump_exact": "Exact bump", "displacement": "True displacement",
-          "displacement_analytic": "Analytic twin", "bump_node": "Bump node", "twin_adaptive": "Adaptive twin"}
+RUNGS = {r.ids[method_table.COMPARE]: r for r in method_table.of(method_table.COMPARE)}
+OBJECT_METHODS = tuple(m for m, r in RUNGS.items() if r.family != method_table.TWIN or r.uniform)
+LABELS = {m: r.label for m, r in RUNGS.items()}
 COMPARE_TAG = "analytic_bump_compare"  # custom property: method name, on what the comparison adds
 SPACING = 1.15  # teapot widths between neighbours' centres
 
@@ -112,9 +112,11 @@ def _bump(scene, hs, source, opts):
     return source
 
 
-def _bump_exact(scene, hs, source, opts):
-    return _bump_teapot(scene, hs, "AB Compare · Exact Bump", "bump_exact", opts["resolution"], opts["size"],
-                        bump_material.EXACT, opts["frame"], opts["patch_set"], opts["template"])
+def _analytic(method, bump_model):
+    def make(scene, hs, source, opts):
+        return _bump_teapot(scene, hs, f"AB Compare · {LABELS[method].title()}", method, opts["resolution"],
+                            opts["size"], bump_model, opts["frame"], opts["patch_set"], opts["template"])
+    return make
 
 
 def _bump_node(scene, hs, source, opts):
@@ -156,9 +158,20 @@ def plan_adaptive(scene, objects: dict, pixel_size: float = ADAPTIVE_PIXEL_SIZE)
         no_terminator_tricks(twin, twin.data.materials[0] if twin.data.materials else None)
 
 
-BUILDERS = {"bump": _bump, "bump_exact": _bump_exact, "displacement": _twin("MESH", "displacement"),
-            "displacement_analytic": _twin("ANALYTIC", "displacement_analytic"), "bump_node": _bump_node,
-            "twin_adaptive": _adaptive_twin}
+def _builder(method, rung):
+    """How the comparison builds ``rung`` (its id ``method``): the source itself (the "bump"
+    teapot, which carries the settings), another analytic bump, the Bump node, or a twin."""
+    if rung.family == method_table.BUMP and rung.material == method_table.BUMP_NODE:
+        return _bump_node
+    if rung.family == method_table.BUMP:
+        return _bump if method == SOURCE else _analytic(method, rung.bump["bump_model"])
+    if rung.family == method_table.TWIN:
+        return _twin(rung.twin["shading"], method) if rung.uniform else _adaptive_twin
+    raise ValueError(f"the comparison cannot build {rung.key}")
+
+
+SOURCE = "bump"  # the teapot carrying the settings the others follow
+BUILDERS = {m: _builder(m, r) for m, r in RUNGS.items()}
 
 
 def build(scene, hs, resolution: int = 32, twin_resolution: int = 128, size: float = 1.0,
@@ -179,7 +192,7 @@ def build(scene, hs, resolution: int = 32, twin_resolution: int = 128, size: flo
             "patch_set": patch_set, "template": template}
     objects = {}
     for method in methods:
-        if method in ("displacement", "displacement_analytic", "twin_adaptive"):
+        if RUNGS[method].family == method_table.TWIN:
             continue  # after the source's materials exist (make_twin syncs)
         objects[method] = BUILDERS[method](scene, hs, source, opts)
     for ob in {source, *objects.values()}:

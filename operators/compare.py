@@ -22,18 +22,11 @@ from ..mesh import build as mesh_build
 from ..selection import active_mesh, teapot_of
 from ..ui import jobs, preferences
 
-_METHOD_DESCRIPTIONS = {
-    "bump": "The analytic bump, first order (the classic bump formula)",
-    "bump_exact": "The analytic bump with the exact normal of p + d·n",
-    "displacement": "True displacement (Geometry Nodes), shaded by its own mesh",
-    "displacement_analytic": "True displacement shaded with the exact normal per shading point",
-    "bump_node": "Blender's Bump node fed by the same height",
-}
 DEFAULT_METHODS = set(compare_scene.METHODS)  # as compare.run.Options and scripts/compare.py
 
 
 def _method_items():
-    return [(m, compare_scene.LABELS.get(m, m), _METHOD_DESCRIPTIONS.get(m, m)) for m in compare_scene.METHODS]
+    return [(m, rung.label, rung.description) for m, rung in compare_scene.RUNGS.items()]
 
 
 def summary_lines(metrics) -> str:

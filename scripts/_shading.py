@@ -19,21 +19,23 @@ def _teapot(bpy, resolution):
 
 
 def build_variants(addon, pattern: str, resolution: int) -> dict:
-    """Three teapots at the origin: {'none': plain porcelain, 'analytic': the bump material,
-    'bump_node': the Bump node on the same height group}."""
+    """A teapot at the origin per rung of the shading cost (compare.methods: 'none' plain
+    porcelain, 'analytic' the bump material, 'bump_node' the Bump node on the same height
+    group), by its id."""
     import bpy
 
-    m = addon.bump
-    plain = _teapot(bpy, resolution)
-    plain.data.materials.append(m.twin.plain_material())
-    analytic = _teapot(bpy, resolution)
-    if bpy.ops.analytic_bump.add_bump_material(pattern=pattern) != {"FINISHED"}:
-        raise RuntimeError(f"add_bump_material failed for {pattern}")
-    node = _teapot(bpy, resolution)
-    if bpy.ops.analytic_bump.add_bump_material(pattern=pattern) != {"FINISHED"}:
-        raise RuntimeError(f"add_bump_material failed for {pattern}")
-    use_bump_node(addon, node)
-    objects = {"none": plain, "analytic": analytic, "bump_node": node}
+    table = addon.compare.methods
+    objects = {}
+    for rung in table.of(table.SHADING):
+        ob = _teapot(bpy, resolution)
+        if rung.family == table.PLAIN:
+            ob.data.materials.append(addon.bump.twin.plain_material())
+        else:
+            if bpy.ops.analytic_bump.add_bump_material(pattern=pattern, **rung.bump) != {"FINISHED"}:
+                raise RuntimeError(f"add_bump_material failed for {pattern}")
+            if rung.material == table.BUMP_NODE:
+                use_bump_node(addon, ob)
+        objects[rung.ids[table.SHADING]] = ob
     for ob in objects.values():
         addon.compare.scene.no_terminator_tricks(ob, ob.data.materials[0])
     return objects

@@ -32,7 +32,7 @@ def test_zip_holds_the_add_on_and_nothing_else(built_zip):
     names = zipfile.ZipFile(built_zip).namelist()
     assert "blender_manifest.toml" in names and "__init__.py" in names
     assert "core/data/newell_teapot.txt" in names
-    for unwanted in ("tests/", ".ci/", "scripts/", "__pycache__", ".pyc", ".venvs/", "tools/", "docs/"):
+    for unwanted in ("tests/", ".ci/", "scripts/", "bench/", "__pycache__", ".pyc", ".venvs/", "tools/", "docs/"):
         assert not [n for n in names if unwanted in n], unwanted
 
 
@@ -55,7 +55,7 @@ def test_package_imports_are_relative():
     offenders = []
     for path in REPO.rglob("*.py"):
         rel = path.relative_to(REPO)
-        if rel.parts[0] in ("tests", "scripts", ".venvs", "tools") or "site-packages" in rel.parts:
+        if rel.parts[0] in ("tests", "scripts", "bench", ".venvs", "tools") or "site-packages" in rel.parts:
             continue
         text = path.read_text()
         if "import analytic_bump" in text or "from analytic_bump" in text or "bl_ext." in text:

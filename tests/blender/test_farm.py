@@ -6,7 +6,6 @@ missing Blender stop the job with one line and a non-zero exit."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import re
 import shutil
@@ -97,9 +96,8 @@ def test_template_passes_openjd_check(name):
 
 def test_trade_template_lists_the_full_runs_scenes():
     """The Scenes step's tasks are trade.py's full run (its FULL_SCENES) and the shading table."""
-    spec = importlib.util.spec_from_file_location("trade_script", REPO / "scripts" / "trade.py")
-    trade = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(trade)  # the module's top level imports no bpy
+    from ...bench import trade  # its top level imports no bpy
+
     full = trade.FULL_SCENES
     ranges = template_scalars(TEMPLATES / "trade.yaml", "range")
     assert ranges == [[f"{p}:{a:g}" for p, a in full] + ["shading"]]
