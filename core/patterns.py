@@ -27,6 +27,7 @@ from typing import Callable
 
 from .expr import graph as g
 from .expr.graph import Node
+from .expr.ops import OPS
 from .expr.parse import ExpressionError, parse_expression, parse_parameters
 
 TAU = 2.0 * math.pi
@@ -573,14 +574,9 @@ LIBRARY: dict[str, Pattern] = {p.id: p for p in (WAVES, DIMPLES, SCALES, TILES, 
 
 # -- user expressions ----------------------------------------------------------------------
 
-_CREASE_OPS = {
-    "abs": "abs", "sign": "sign", "floor": "floor (jumps)", "fract": "fract (jumps)",
-    "min": "min", "max": "max", "lt": "comparisons",
-}
-
-
 def _expression_creases(node: Node) -> str:
-    ops = sorted({_CREASE_OPS[n.op] for n in g.topological([node]) if n.op in _CREASE_OPS})
+    creases = (OPS[n.op].crease for n in g.topological([node]) if n.op in OPS)
+    ops = sorted({c for c in creases if c is not None})
     if not ops:
         return "None from the expression itself (built from smooth operations only)."
     return ("Wherever an argument of these non-smooth operations switches branch: "

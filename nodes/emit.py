@@ -7,16 +7,11 @@ emitter serves both.  Constants do not become nodes: they are written into the d
 the input they feed.  Variables are not nodes either: they are read from ``sources``, sockets
 the caller provides (Group Input outputs, Separate XYZ outputs, ...), possibly one per stage.
 
-The graph's operators map one to one onto Math operations:
-
-    add ADD   sub SUBTRACT   mul MULTIPLY   div DIVIDE   pow POWER   min MINIMUM   max MAXIMUM
-    lt LESS_THAN   sin SINE   cos COSINE   exp EXPONENT   sqrt SQRT   abs ABSOLUTE
-    floor FLOOR   fract FRACT   sign SIGN   neg -> MULTIPLY by -1
-
-plus ``hash3`` -> Combine XYZ + White Noise Texture (3D, Value) and ``call`` -> a group node
-of the function's own group (``function_group``), and the edge cases the graph (and
-``numpy_eval``) assume are Blender's own: x/0 = 0,
-sqrt(x<0) = 0, pow(x<0, non-integer) = 0, fract(x) = x - floor(x) (also for x < 0),
+The graph's operations map one to one onto Math operations (each record's ``math`` in
+``core.expr.ops``; neg is MULTIPLY by the record's constant -1), except ``hash3`` -> Combine
+XYZ + White Noise Texture (3D, Value) and ``call`` -> a group node of the function's own group
+(``function_group``); the edge cases the graph (and ``numpy_eval``) assume are Blender's own:
+x/0 = 0, sqrt(x<0) = 0, pow(x<0, non-integer) = 0, fract(x) = x - floor(x) (also for x < 0),
 sign(0) = 0, lt(a, a) = 0.  Verified against the sources (Cycles ``svm_math``, the
 multi-function ``NOD_math_functions.hh``, GLSL ``gpu_shader_common_math.glsl``) and by tests
 in geometry nodes and Cycles.  Two differences no pattern relies on: EEVEE's POWER rounds an
@@ -31,6 +26,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..core.expr.graph import function_of, topological
+from ..core.expr.ops import OPS
 
 MATH_NODE = "ShaderNodeMath"
 VALUE_NODE = "ShaderNodeValue"
@@ -38,49 +34,11 @@ COMBINE_NODE = "ShaderNodeCombineXYZ"
 WHITE_NOISE_NODE = "ShaderNodeTexWhiteNoise"  # in shader and geometry trees alike
 GROUP_NODES = {"ShaderNodeTree": "ShaderNodeGroup", "GeometryNodeTree": "GeometryNodeGroup"}
 
-# graph op -> Math node operation
-OPERATIONS = {
-    "add": "ADD",
-    "sub": "SUBTRACT",
-    "mul": "MULTIPLY",
-    "div": "DIVIDE",
-    "pow": "POWER",
-    "min": "MINIMUM",
-    "max": "MAXIMUM",
-    "lt": "LESS_THAN",
-    "neg": "MULTIPLY",  # x * -1
-    "sin": "SINE",
-    "cos": "COSINE",
-    "exp": "EXPONENT",
-    "sqrt": "SQRT",
-    "abs": "ABSOLUTE",
-    "floor": "FLOOR",
-    "fract": "FRACT",
-    "sign": "SIGN",
-}
+# graph op -> Math node operation (the records' ``math``; the others have emitters of their own)
+OPERATIONS = {op.name: op.math for op in OPS.values() if op.math is not None}
 
 # identifiers of the Math node's first two inputs (all three are *named* "Value")
 _INPUT_IDS = ("Value", "Value_001")
-
-_LABEL_FORMATS = {
-    "add": "{0} + {1}",
-    "sub": "{0} − {1}",
-    "mul": "{0} × {1}",
-    "div": "{0} ÷ {1}",
-    "pow": "{0} ^ {1}",
-    "min": "min({0}, {1})",
-    "max": "max({0}, {1})",
-    "lt": "{0} < {1}",
-    "neg": "−{0}",
-    "sin": "sin {0}",
-    "cos": "cos {0}",
-    "exp": "exp {0}",
-    "sqrt": "√{0}",
-    "abs": "|{0}|",
-    "floor": "floor {0}",
-    "fract": "fract {0}",
-    "sign": "sign {0}",
-}
 
 _MAX_LABEL = 63  # Blender keeps 64 bytes including the terminator
 
@@ -118,7 +76,7 @@ def _operand(n) -> str:
 
 def label(n) -> str:
     """The node label: the operation with its named or constant operands, e.g. ``L11 × u``."""
-    text = _LABEL_FORMATS[n.op].format(*(_operand(a) for a in n.args))
+    text = OPS[n.op].label.format(*(_operand(a) for a in n.args))
     if len(text.encode()) > _MAX_LABEL:
         text = text.encode()[:_MAX_LABEL].decode(errors="ignore")
     return text
@@ -155,8 +113,8 @@ def _operation_values():
 
 def _math_arguments(n):
     args = list(n.args)
-    if n.op == "neg":
-        args.append(None)  # the constant -1
+    if OPS[n.op].math_constant is not None:
+        args.append(None)  # the record's constant (neg: x × −1)
     return list(zip(_INPUT_IDS, args))
 
 
@@ -182,7 +140,7 @@ def _new_math_node(tree, n, set_operation: bool):
     constants = {}
     for identifier, a in _math_arguments(n):
         if a is None:
-            constants[identifier] = -1.0
+            constants[identifier] = OPS[n.op].math_constant
         elif a.op == "const":
             constants[identifier] = a.value
     if constants:
@@ -211,7 +169,8 @@ def _set_or_link(tree, node, identifier, a, socket_of, stage, constants):
 
 
 def _white_noise(tree, n, socket_of):
-    """hash3(a, b, c): Combine XYZ -> White Noise Texture (3D) -> Value.  Two nodes."""
+    """hash3(a, b, c): Combine XYZ -> White Noise Texture (3D) -> Value.  Two nodes; returns
+    them and the output socket."""
     comb = tree.nodes.new(COMBINE_NODE)
     comb.name = f"hash3 {n.id} xyz"
     constants = {}
@@ -225,7 +184,12 @@ def _white_noise(tree, n, socket_of):
     if noise.noise_dimensions != "3D":
         noise.noise_dimensions = "3D"
     tree.links.new(comb.outputs["Vector"], noise.inputs["Vector"])
-    return comb, noise
+    return [comb, noise], noise.outputs["Value"]
+
+
+# the emitters of the operations with no Math node operation (``Op.math`` None):
+# (tree, graph node, socket_of) -> (the nodes made, the output socket)
+NODE_EMITTERS = {"hash3": _white_noise}
 
 
 def _group_call(tree, n, socket_of, function_tree):
@@ -296,10 +260,9 @@ def emit(tree, outputs: dict, sources, function_tree=None) -> Emission:
         tree.nodes.foreach_set("operation", current)
     sites: dict[tuple, object] = {}  # (function, argument ids) -> its group node
     for n in order:
-        if n.op == "hash3":
-            comb, node = _white_noise(tree, n, socket_of)
-            emission.nodes += [(n, comb), (n, node)]
-            sockets[n.id] = node.outputs["Value"]
+        if n.op in NODE_EMITTERS:
+            made, sockets[n.id] = NODE_EMITTERS[n.op](tree, n, socket_of)
+            emission.nodes += [(n, node) for node in made]
             continue
         if n.op == "call":
             fn, k = function_of(n)
@@ -331,4 +294,4 @@ def emit_graph(tree, outputs: dict, sources: dict, function_tree=None) -> dict:
     return emit(tree, outputs, sources, function_tree).sockets
 
 
-__all__ = ["OPERATIONS", "Emission", "emit", "emit_graph", "input_socket", "label", "format_number"]
+__all__ = ["OPERATIONS", "NODE_EMITTERS", "Emission", "emit", "emit_graph", "input_socket", "label", "format_number"]

@@ -25,12 +25,13 @@ import numpy as np
 
 from . import graph as g
 from .graph import Node, stage
+from .ops import OPS
 
 # ops whose derivative is identically zero (piecewise constant): nothing flows through them
-_ZERO_DERIVATIVE = frozenset({"const", "floor", "sign", "lt", "hash3"})
+_ZERO_DERIVATIVE = frozenset({"const"} | {op.name for op in OPS.values() if op.derivative is None})
 
-# ops that switch branch, with the function whose zero set is the switching surface
-NON_SMOOTH = frozenset({"floor", "fract", "abs", "sign", "min", "max", "lt"})
+# ops that switch branch (the record's ``switch`` says where)
+NON_SMOOTH = frozenset(op.name for op in OPS.values() if op.switch is not None)
 
 
 def _active(order: list[Node], names: frozenset) -> set[int]:
@@ -46,74 +47,23 @@ def _active(order: list[Node], names: frozenset) -> set[int]:
 
 
 def _local(n: Node, adj: Node, active: set[int]):
-    """Contributions (argument, piece, negated) of node ``n`` with adjoint ``adj``: the
-    argument's adjoint gains -piece if ``negated`` else +piece (signs are carried, not built
-    as neg nodes, so a - b and -a fold into the accumulation as sub)."""
-    op, args = n.op, n.args
-    if op == "add":
-        return [(args[0], adj, False), (args[1], adj, False)]
-    if op == "sub":
-        return [(args[0], adj, False), (args[1], adj, True)]
-    if op == "mul":
-        a, b = args
-        out = []
-        if a.id in active:
-            out.append((a, g.mul(adj, b), False))
-        if b.id in active:
-            out.append((b, g.mul(adj, a), False))
-        return out
-    if op == "div":
-        a, b = args
-        out = []
-        if a.id in active:
-            out.append((a, g.div(adj, b), False))
-        if b.id in active:  # -(a/b)/b, reusing the value node a/b
-            out.append((b, g.mul(adj, g.div(n, b)), True))
-        return out
-    if op == "pow":
-        a, c = args[0], args[1].value
-        if c >= 1.0 and c == int(c):
-            d = g.mul(c, g.power(a, c - 1.0))
-        else:  # c a^c / a with safe divide: 0 at a = 0 (Blender-style guard)
-            d = g.mul(c, g.div(n, a))
-        return [(a, g.mul(adj, d), False)]
-    if op in ("min", "max"):
-        a, b = args
-        # min picks a where a < b; max picks a where b < a (ties go to b, either is valid)
-        sel = g.less_than(a, b) if op == "min" else g.less_than(b, a)
-        out = []
-        if a.id in active:
-            out.append((a, g.mul(adj, sel), False))
-        if b.id in active:
-            out.append((b, g.mul(adj, g.sub(1.0, sel)), False))
-        return out
-    if op == "call":  # through the function's own derivative outputs
+    """Contributions (argument, piece, negated) of node ``n`` with adjoint ``adj`` to its
+    active arguments: the argument's adjoint gains -piece if ``negated`` else +piece (signs
+    are carried, not built as neg nodes, so a - b and -a fold into the accumulation as sub).
+    Every piece is built before any is accumulated."""
+    if n.op == "call":  # through the function's own derivative outputs
         fn, k = g.function_of(n)
         out = []
-        for j, a in enumerate(args):
+        for j, a in enumerate(n.args):
             if a.id in active:
                 index = fn.derivatives.get((k, j))
                 if index is None:
                     raise ValueError(f"{fn.label}: output {fn.names[k]!r} has no derivative "
                                      f"with respect to {fn.params[j]!r}")
-                out.append((a, g.mul(adj, g.call(fn, index, args)), False))
+                out.append((a, g.mul(adj, g.call(fn, index, n.args)), False))
         return out
-    a = args[0] if args else None
-    if op == "neg":
-        return [(a, adj, True)]
-    if op == "sin":
-        return [(a, g.mul(adj, g.cos(a)), False)]
-    if op == "cos":
-        return [(a, g.mul(adj, g.sin(a)), True)]
-    if op == "exp":
-        return [(a, g.mul(adj, n), False)]
-    if op == "sqrt":
-        return [(a, g.mul(adj, g.div(0.5, n)), False)]
-    if op == "abs":
-        return [(a, g.mul(adj, g.sign(a)), False)]
-    if op == "fract":
-        return [(a, adj, False)]
-    raise AssertionError(f"no derivative rule for {op}")  # pragma: no cover
+    rule = OPS[n.op].derivative
+    return [(a, *rule(g, n, adj, k)) for k, a in enumerate(n.args) if a.id in active]
 
 
 def _accumulate(prev, piece: Node, negated: bool):
@@ -197,18 +147,17 @@ def switching_functions(outputs, singular: bool = True) -> list[tuple[Node, tupl
     """
     out = []
     for n in g.topological(g.inline(outputs)):  # creases inside functions count too
-        if n.op in ("floor", "fract", "abs", "sign"):
+        op = OPS.get(n.op)  # None for const and var
+        if op is None:
+            continue
+        if op.switch in ("integer", "zero"):
             out.append((n, (n.args[0],)))
-        elif n.op in ("min", "max", "lt"):
+        elif op.switch == "order":
             out.append((n, n.args))
-        elif singular and n.op == "div":
-            out.append((n, (n.args[1],)))
-        elif singular and n.op == "sqrt":
-            out.append((n, (n.args[0],)))
-        elif singular and n.op == "pow":
-            c = n.args[1].value
-            if c < 0 or c != int(c):
-                out.append((n, (n.args[0],)))
+        elif singular and op.singular is not None:
+            part = op.singular(n)
+            if part is not None:
+                out.append((n, (part,)))
     return out
 
 
@@ -260,7 +209,7 @@ def switching_distance(outputs, env: dict, names, singular: bool = True) -> np.n
             if gs2 is not None:
                 gs = [a - b for a, b in zip(gs, gs2)]
         rate = np.sqrt(sum(v * v for v in gs))
-        if n.op in ("floor", "fract"):
+        if OPS[n.op].switch == "integer":
             s = s - np.floor(s + 0.5)
         with np.errstate(divide="ignore", invalid="ignore"):
             d = np.where(rate > 0, np.abs(s) / rate, np.where(s == 0, 0.0, np.inf))

@@ -5,9 +5,9 @@ the same object, so common subexpressions are shared automatically (one node in 
 one array in numpy).  Every node is created after its arguments, so sorting by ``Node.id`` is a
 topological order -- the emitters rely on that.
 
-The operator set is chosen to map one-to-one onto Blender's Math node (present in both
-ShaderNodeTree and GeometryNodeTree) with Blender's conventions for the edge cases, so that the
-three backends agree:
+The operations (one record each in ``ops``) are chosen to map one-to-one onto Blender's Math
+node (present in both ShaderNodeTree and GeometryNodeTree) with Blender's conventions for the
+edge cases, so that the three backends agree:
 
 * ``div`` by exactly zero gives 0 (Blender's ``safe_divide``);
 * ``sqrt`` of a negative number gives 0 (Blender's ``safe_sqrtf``);
@@ -19,33 +19,15 @@ No bpy here: this module is imported by tests and scripts that run without Blend
 from __future__ import annotations
 
 import math
+import sys
 import threading
 
-# op name -> arity.  'const' carries a float value, 'var' a name (an input: x, y, u, v, a
-# pattern parameter, L, t, ...).
-ARITY = {
-    "const": 0,
-    "var": 0,
-    "add": 2,
-    "sub": 2,
-    "mul": 2,
-    "div": 2,
-    "pow": 2,  # exponent must be a const node
-    "min": 2,
-    "max": 2,
-    "lt": 2,  # 1.0 if a < b else 0.0   (Math node LESS_THAN)
-    "neg": 1,
-    "sin": 1,
-    "cos": 1,
-    "exp": 1,
-    "sqrt": 1,
-    "abs": 1,
-    "floor": 1,
-    "fract": 1,  # x - floor(x)
-    "sign": 1,
-    "hash3": 3,  # Blender's White Noise Texture, 3D Value: a hash of the float bits, in [0, 1]
-    "call": None,  # output ``k`` of a Function (any number of arguments; see ``call``)
-}
+from .ops import OPS
+
+# op name -> arity (None: any): the records of ``ops`` plus the graph's own leaves and calls.
+# 'const' carries a float value, 'var' a name (an input: x, y, u, v, a pattern parameter, L,
+# t, ...), 'call' is output ``k`` of a Function (see ``call``).
+ARITY = {"const": 0, "var": 0, **{op.name: op.arity for op in OPS.values()}, "call": None}
 
 # Graph stages, used to frame the emitted node trees (q, f, pattern, gradient, ...).
 STAGES = ("input", "q", "f", "pattern", "fade", "gradient", "output")
@@ -193,148 +175,52 @@ def is_const(n: Node, value: float | None = None) -> bool:
 
 # -- constructors with light constant folding (keeps emitted trees small) -----------------
 
-def add(a, b) -> Node:
-    a, b = as_node(a), as_node(b)
-    if is_const(a) and is_const(b):
-        return const(a.value + b.value)
-    if is_const(a, 0.0):
-        return b
-    if is_const(b, 0.0):
-        return a
-    return Node("add", (a, b))
+def apply(op: str, *args) -> Node:
+    """The node of ``op`` (a key of ``ops.OPS``) at ``args``: simplified by the record's
+    identities, folded to a constant when every argument is one."""
+    record = OPS.get(op)
+    if record is None:
+        raise ValueError(f"unknown op {op!r}")
+    args = tuple(as_node(a) for a in args)
+    if record.simplify is not None:
+        simple = record.simplify(_graph, *args)
+        if simple is not None:
+            return simple
+    if all(a.op == "const" for a in args):
+        return const(record.fold(*(a.value for a in args)))
+    return Node(op, args)
 
 
-def sub(a, b) -> Node:
-    a, b = as_node(a), as_node(b)
-    if is_const(a) and is_const(b):
-        return const(a.value - b.value)
-    if is_const(b, 0.0):
-        return a
-    if a is b:
-        return const(0.0)
-    if a.op == "add" and b in a.args:  # (p + b) - b = p,  (b + p) - b = p
-        return a.args[1] if a.args[0] is b else a.args[0]
-    return Node("sub", (a, b))
+def _constructor(op: str, name: str, doc: str | None = None):
+    def f(*args) -> Node:
+        return apply(op, *args)
 
-
-def mul(a, b) -> Node:
-    a, b = as_node(a), as_node(b)
-    if is_const(a) and is_const(b):
-        return const(a.value * b.value)
-    if is_const(a, 0.0) or is_const(b, 0.0):
-        return const(0.0)
-    if is_const(a, 1.0):
-        return b
-    if is_const(b, 1.0):
-        return a
-    c, x = (a, b) if is_const(a) else (b, a) if is_const(b) else (None, None)
-    if c is not None and x.op == "mul":  # c1 (c2 x) = (c1 c2) x: one node, not two
-        if is_const(x.args[0]):
-            return mul(c.value * x.args[0].value, x.args[1])
-        if is_const(x.args[1]):
-            return mul(x.args[0], c.value * x.args[1].value)
-    return Node("mul", (a, b))
-
-
-def div(a, b) -> Node:
-    a, b = as_node(a), as_node(b)
-    if is_const(b, 0.0):
-        return const(0.0)  # Blender's safe divide
-    if is_const(a) and is_const(b):
-        return const(a.value / b.value)
-    if is_const(a, 0.0):
-        return const(0.0)
-    if is_const(b, 1.0):
-        return a
-    return Node("div", (a, b))
-
-
-def neg(a) -> Node:
-    a = as_node(a)
-    if is_const(a):
-        return const(-a.value)
-    if a.op == "neg":
-        return a.args[0]
-    return Node("neg", (a,))
-
-
-def power(a, b) -> Node:
-    a, b = as_node(a), as_node(b)
-    if not is_const(b):
-        raise ValueError("the exponent of ** must be a constant")
-    if b.value == 0.0:
-        return const(1.0)
-    if b.value == 1.0:
-        return a
-    if is_const(a):
-        return const(_fold_pow(a.value, b.value))
-    return Node("pow", (a, b))
-
-
-def _fold_pow(a: float, b: float) -> float:
-    # Blender's safe_powf: a negative base with a non-integer exponent gives 0 (Python would
-    # return a complex number); overflow raises OverflowError like the other folds.
-    if a < 0.0 and b != math.floor(b):
-        return 0.0
-    return math.pow(a, b)
-
-
-def _unary(op, fold):
-    def f(a) -> Node:
-        a = as_node(a)
-        if is_const(a):
-            return const(fold(a.value))
-        return Node(op, (a,))
-
-    f.__name__ = op
+    f.__name__ = f.__qualname__ = name
+    f.__doc__ = doc or f"``{op}`` of the arguments (see ``ops.OPS``)."
     return f
 
 
-sin = _unary("sin", math.sin)
-cos = _unary("cos", math.cos)
-exp = _unary("exp", math.exp)
-sqrt = _unary("sqrt", lambda x: math.sqrt(x) if x > 0 else 0.0)
-abs_ = _unary("abs", abs)
-floor = _unary("floor", math.floor)
-fract = _unary("fract", lambda x: x - math.floor(x))
-sign = _unary("sign", lambda x: (x > 0) - (x < 0))
-
-
-def minimum(a, b) -> Node:
-    a, b = as_node(a), as_node(b)
-    if is_const(a) and is_const(b):
-        return const(min(a.value, b.value))
-    if a is b:
-        return a
-    return Node("min", (a, b))
-
-
-def maximum(a, b) -> Node:
-    a, b = as_node(a), as_node(b)
-    if is_const(a) and is_const(b):
-        return const(max(a.value, b.value))
-    if a is b:
-        return a
-    return Node("max", (a, b))
-
-
-def less_than(a, b) -> Node:
-    a, b = as_node(a), as_node(b)
-    if is_const(a) and is_const(b):
-        return const(1.0 if a.value < b.value else 0.0)
-    return Node("lt", (a, b))
-
-
-def hash3(a, b, c) -> Node:
-    """Blender's White Noise Texture (3D, Value) at (a, b, c): a deterministic value in [0, 1]
-    hashed from the float32 bits (``white_noise``).  Meant for integer-valued lattice
-    coordinates (exact in float32 on every backend); piecewise constant, derivative 0."""
-    a, b, c = as_node(a), as_node(b), as_node(c)
-    if is_const(a) and is_const(b) and is_const(c):
-        from .white_noise import white_noise3  # local: numpy only when folding
-
-        return const(float(white_noise3(a.value, b.value, c.value)))
-    return Node("hash3", (a, b, c))
+add = _constructor("add", "add")
+sub = _constructor("sub", "sub")
+mul = _constructor("mul", "mul")
+div = _constructor("div", "div")
+neg = _constructor("neg", "neg")
+power = _constructor("pow", "power", "a ** b; the exponent b must be a constant.")
+sin = _constructor("sin", "sin")
+cos = _constructor("cos", "cos")
+exp = _constructor("exp", "exp")
+sqrt = _constructor("sqrt", "sqrt")
+abs_ = _constructor("abs", "abs_")
+floor = _constructor("floor", "floor")
+fract = _constructor("fract", "fract")
+sign = _constructor("sign", "sign")
+minimum = _constructor("min", "minimum")
+maximum = _constructor("max", "maximum")
+less_than = _constructor("lt", "less_than", "1.0 if a < b else 0.0.")
+hash3 = _constructor("hash3", "hash3", """Blender's White Noise Texture (3D, Value) at (a, b, c):
+    a deterministic value in [0, 1] hashed from the float32 bits (``white_noise``).  Meant for
+    integer-valued lattice coordinates (exact in float32 on every backend); piecewise
+    constant, derivative 0.""")
 
 
 # -- functions: a sub-graph emitted once (a node group) and called with arguments -----------
@@ -481,17 +367,10 @@ def substitute(node: Node, mapping: dict[str, Node]) -> Node:
     return memo[node.id]
 
 
-_BUILDERS = {
-    "add": add, "sub": sub, "mul": mul, "div": div, "pow": power, "min": minimum,
-    "max": maximum, "lt": less_than, "neg": neg, "sin": sin, "cos": cos, "exp": exp,
-    "sqrt": sqrt, "abs": abs_, "floor": floor, "fract": fract, "sign": sign, "hash3": hash3,
-}
-
-
 def _rebuild(n: Node, args: tuple) -> Node:
     if n.op == "call":
         return Node("call", args, name=n.name)
-    return _BUILDERS[n.op](*args)
+    return apply(n.op, *args)
 
 
 def structural_key(outputs) -> str:
@@ -510,3 +389,6 @@ def structural_key(outputs) -> str:
             lines.append(n.op + " " + " ".join(str(index[a.id]) for a in n.args))
     lines.append("out " + " ".join(str(index[o.id]) for o in outputs))
     return "\n".join(lines)
+
+
+_graph = sys.modules[__name__]  # handed to the records' simplify rules, which build nodes

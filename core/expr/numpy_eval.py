@@ -9,41 +9,11 @@ from __future__ import annotations
 import numpy as np
 
 from .graph import function_of, topological
-from .white_noise import white_noise3
+from .ops import OPS
 
-
-def _safe_div(a, b):
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(b != 0.0, a / np.where(b != 0.0, b, 1.0), 0.0)
-
-
-def _safe_pow(a, b):
-    # Blender's safe_powf: negative base with a non-integer exponent gives 0.
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        ok = (a >= 0.0) | (np.floor(b) == b)
-        return np.where(ok, np.power(np.where(ok, a, 1.0), b), 0.0)
-
-
-_OPS = {
-    "add": np.add,
-    "sub": np.subtract,
-    "mul": np.multiply,
-    "div": _safe_div,
-    "pow": _safe_pow,
-    "min": np.minimum,
-    "max": np.maximum,
-    "lt": lambda a, b: (a < b).astype(np.float64),
-    "neg": np.negative,
-    "sin": np.sin,
-    "cos": np.cos,
-    "exp": np.exp,
-    "sqrt": lambda a: np.sqrt(np.maximum(a, 0.0)),
-    "abs": np.abs,
-    "floor": np.floor,
-    "fract": lambda a: a - np.floor(a),
-    "sign": np.sign,
-    "hash3": white_noise3,
-}
+# op name -> its numpy implementation (the records' own; kept as a table for the tests that
+# round every operation to float32)
+_OPS = {op.name: op.numpy for op in OPS.values()}
 
 
 def evaluate(outputs, env: dict) -> list[np.ndarray]:

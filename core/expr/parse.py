@@ -8,8 +8,8 @@ kinds is converted; nothing is ever evaluated with eval/exec.  Allowed:
 * numbers (finite), ``+ - * /``, unary ``-``/``+``, ``%`` (floored modulo, as in Python),
   ``//`` (floor of the quotient), ``**`` with a constant exponent (a positive constant base
   with a variable exponent is also accepted: ``b ** t`` = exp(t ln b));
-* the functions in ``FUNCTIONS``: sin cos exp sqrt abs sign floor fract min max clamp mix
-  smoothstep pow mod.
+* the functions in ``FUNCTIONS``: the operations with a name (``ops.OPS``: sin cos exp sqrt
+  abs sign floor fract min max) and clamp mix smoothstep pow mod.
 
 Every rejection raises ``ExpressionError`` whose message names the problem and, where it has
 one, the column (1-based).  Size limits (text length, AST node count, nesting depth) are checked
@@ -26,6 +26,7 @@ import math
 import warnings
 
 from . import graph as g
+from .ops import OPS
 
 MAX_LENGTH = 8000  # characters of expression text
 MAX_NODES = 2000  # AST nodes
@@ -76,18 +77,18 @@ def _clamp(*args):
     return g.clamp(*args) if len(args) == 3 else g.clamp(args[0], 0.0, 1.0)
 
 
-# name -> (allowed argument counts (min, max; None = unbounded), builder, signature for messages)
+def _op_function(op):
+    """(argument counts, builder, signature) of an operation an expression calls by name."""
+    params = ", ".join("abc"[:op.arity]) + (", ..." if op.variadic else "")
+    if op.variadic:
+        return (op.arity, None), _variadic(lambda a, b: g.apply(op.name, a, b)), f"{op.function}({params})"
+    return (op.arity, op.arity), lambda *args: g.apply(op.name, *args), f"{op.function}({params})"
+
+
+# name -> (allowed argument counts (min, max; None = unbounded), builder, signature for messages):
+# the operations that have a name (``ops.OPS``), then helpers built from them
 FUNCTIONS = {
-    "sin": ((1, 1), g.sin, "sin(a)"),
-    "cos": ((1, 1), g.cos, "cos(a)"),
-    "exp": ((1, 1), g.exp, "exp(a)"),
-    "sqrt": ((1, 1), g.sqrt, "sqrt(a)"),
-    "abs": ((1, 1), g.abs_, "abs(a)"),
-    "sign": ((1, 1), g.sign, "sign(a)"),
-    "floor": ((1, 1), g.floor, "floor(a)"),
-    "fract": ((1, 1), g.fract, "fract(a)"),
-    "min": ((2, None), _variadic(g.minimum), "min(a, b, ...)"),
-    "max": ((2, None), _variadic(g.maximum), "max(a, b, ...)"),
+    **{op.function: _op_function(op) for op in OPS.values() if op.function is not None},
     "clamp": ((1, 3), _clamp, "clamp(x, lo, hi) or clamp(x)"),
     "mix": ((3, 3), g.mix, "mix(a, b, t)"),
     "smoothstep": ((3, 3), g.smoothstep, "smoothstep(e0, e1, x)"),

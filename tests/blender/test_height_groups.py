@@ -422,6 +422,18 @@ def ops_graph(g):
     }
 
 
+def test_every_operation_has_a_math_operation_or_an_emitter(ab):
+    """Each record's Math operation is one Blender has (the others have an emitter of their
+    own), and ``ops_graph`` -- the conventions checked in geometry nodes and Cycles below --
+    uses every operation that becomes a Math node."""
+    ops = importlib.import_module(ab.graph.__name__.rsplit(".", 1)[0] + ".ops").OPS
+    items = {i.identifier for i in bpy.types.ShaderNodeMath.bl_rna.properties["operation"].enum_items}
+    for name, op in ops.items():
+        assert op.math in items if op.math is not None else name in ab.emit.NODE_EMITTERS, name
+    used = {n.op for n in ab.graph.topological(list(ops_graph(ab.graph).values()))}
+    assert {name for name, op in ops.items() if op.math is not None} <= used
+
+
 def test_math_conventions_geometry_nodes(ab, clean_scene):
     """Blender's Math node (geometry nodes) agrees with numpy_eval on every op, exactly at the
     edge cases (the grid's vertices hit x = 0, y = 0, x = y and integers exactly)."""
