@@ -434,6 +434,73 @@ def _welded_cells(rates, edge_rates, collapsed, cell_patch, origin, scale, diago
     the edges between them (the few that cells can share) are searched for duplicates, and only
     the corners and edges that name them are looked up: the inner grids' vertices and edges get
     their indices by an offset per cell."""
+    tiles = _tiles(rates, edge_rates, collapsed, diagonals, quads)
+    _check_index_range(tiles)
+    verts = _weld_vertices(tiles, cell_patch, origin, scale)
+    corner_verts = _mesh_vertices(tiles, verts, "corners", tiles.count("corners"), "corners_on_loop")
+    edge_verts, corner_edges = _weld_edges(tiles, verts)
+    edge_verts, corner_edges = _edges_by_patch(edge_verts, corner_edges, verts.patch)
+    if quads:
+        loop_starts = _starts(tiles.tiled("sizes")).astype(INDEX)
+    else:  # every face a triangle
+        loop_starts = np.arange(0, 3 * int(tiles.count("sizes").sum()), 3, dtype=INDEX)
+    vp = verts.patch
+    vertex_starts = np.searchsorted(vp, np.arange(int(vp.max()) + 2))
+    return AdaptiveTopology(
+        rates=rates, edge_rates=edge_rates, collapsed=collapsed, vertex_uv=verts.uv, vertex_patch=vp.astype(INDEX),
+        corner_verts=corner_verts, corner_edges=corner_edges, edge_verts=edge_verts, loop_starts=loop_starts,
+        face_patch=np.repeat(cell_patch, tiles.count("sizes")).astype(INDEX), patch_vertex_starts=vertex_starts,
+        cell_patch=cell_patch, cell_origin=origin, cell_scale=np.array(scale), cell_inner_start=verts.inner_base,
+        **_lattices(verts.uv, vp, len(vertex_starts) - 1))
+
+
+def _starts(n: np.ndarray) -> np.ndarray:
+    """Exclusive running sum of per-cell counts: where each cell's entries start."""
+    out = np.zeros(len(n), dtype=np.int64)
+    np.cumsum(n[:-1], out=out[1:])
+    return out
+
+
+class _Tiles:
+    """Cells as tiles of their templates (``bank``; ``tid``: each cell's template): per-cell
+    lengths of a template array, and the cells' arrays one after another."""
+
+    def __init__(self, bank: list, tid: np.ndarray):
+        self.bank, self.tid = bank, tid
+        self.per_cell = [bank[t] for t in tid.tolist()]
+
+    def count(self, field: str) -> np.ndarray:
+        """Per cell: the length of its template's array ``field``."""
+        return np.array([len(getattr(t, field)) for t in self.bank], dtype=np.int64)[self.tid]
+
+    def tiled(self, field: str, per_cell_offset=None, n=None) -> np.ndarray:
+        """Each cell's template array ``field`` one after another, plus a per-cell offset
+        repeated over the cell's ``n`` rows."""
+        return _offset(np.concatenate([getattr(t, field) for t in self.per_cell]), per_cell_offset, n)
+
+    def references(self, field: str, entry_starts, index_starts) -> tuple[np.ndarray, np.ndarray]:
+        """The cells' ``LoopReferences`` ``field``: the positions they name in the tiled array
+        (each cell's from ``entry_starts``) and the loop entries they name (each cell's from
+        ``index_starts``)."""
+        refs = [getattr(t, field) for t in self.per_cell]
+        n = np.array([len(getattr(t, field).at) for t in self.bank], dtype=np.int64)[self.tid]
+        at = _offset(np.concatenate([r.at for r in refs]), entry_starts, n)
+        index = _offset(np.concatenate([r.index for r in refs]), index_starts, n)
+        return at, index
+
+
+def _offset(out: np.ndarray, per_cell_offset, n) -> np.ndarray:
+    """``out`` (cells' rows one after another, ``n`` per cell) plus a per-cell offset (int32 like
+    the templates' index arrays: half the memory traffic of int64)."""
+    if per_cell_offset is not None:
+        offset = np.repeat(np.asarray(per_cell_offset).astype(INDEX), n)
+        out += offset[:, None] if out.ndim == 2 else offset
+    return out
+
+
+def _tiles(rates, edge_rates, collapsed, diagonals, quads) -> _Tiles:
+    """The cells' templates, one per distinct (rates, edge rates, collapsed edge, diagonal); a
+    collapsed edge takes the interior rate along it, whatever its edge rate says."""
     keys = []
     for (nu, nv), er, col, dg in zip(rates.tolist(), edge_rates.tolist(), collapsed, diagonals.tolist()):
         if col is not None:
@@ -442,37 +509,35 @@ def _welded_cells(rates, edge_rates, collapsed, cell_patch, origin, scale, diago
         keys.append((nu, nv, tuple(er), col, dg, bool(quads)))
     index_of = {}
     tid = np.array([index_of.setdefault(k, len(index_of)) for k in keys])
-    bank = [_template(*k) for k in index_of]
-    per_cell = [bank[t] for t in tid.tolist()]
+    return _Tiles([_template(*k) for k in index_of], tid)
 
-    def count(field):
-        """Per cell: the length of its template's ``field``."""
-        return np.array([len(t[field]) for t in bank], dtype=np.int64)[tid]
 
-    def tiled(field, per_cell_offset=None, n=None):
-        """Each cell's template array ``field`` one after another, plus a per-cell offset
-        (int32 like the templates' index arrays: half the memory traffic of int64)."""
-        out = np.concatenate([t[field] for t in per_cell])
-        if per_cell_offset is not None:
-            offset = np.repeat(np.asarray(per_cell_offset).astype(INDEX), n)
-            out += offset[:, None] if out.ndim == 2 else offset
-        return out
-
-    def starts(n):
-        """Exclusive running sum of per-cell counts: where each cell's entries start."""
-        out = np.zeros(len(n), dtype=np.int64)
-        np.cumsum(n[:-1], out=out[1:])
-        return out
-
-    nb_c, ni_c, nc_c, nf_c = count("uv_boundary"), count("uv_inner"), count("corners"), count("sizes")
-    if int(nb_c.sum() + ni_c.sum()) > np.iinfo(INDEX).max // 4 or int(nc_c.sum()) > np.iinfo(INDEX).max:
+def _check_index_range(tiles: _Tiles) -> None:
+    vertices = int(tiles.count("uv_boundary").sum() + tiles.count("uv_inner").sum())
+    if vertices > np.iinfo(INDEX).max // 4 or int(tiles.count("corners").sum()) > np.iinfo(INDEX).max:
         raise ValueError("mesh too large for 32-bit indices")
-    # Vertices, cell by cell: its boundary loop's vertices not met in an earlier cell of its
-    # patch, then its inner grid (never shared).  Only the boundary loops (a fifth of the
-    # vertices) are welded: vertices of one patch at the same (u, v) are compared on a grid of
-    # 2^-WELD_BITS (two cells place them at origin + scale t: equal to within rounding).
-    b_start = starts(nb_c)
-    b_uv = tiled("uv_boundary") * np.repeat(scale, nb_c)[:, None] + np.repeat(origin, nb_c, axis=0)
+
+
+@dataclass(frozen=True)
+class _WeldedVertices:
+    """The mesh's vertices made from tiled cells (``_weld_vertices``)."""
+
+    uv: np.ndarray  # (V, 2)
+    patch: np.ndarray  # (V,) each vertex's patch position
+    loop_count: np.ndarray  # per cell: its boundary loop's length
+    loop_start: np.ndarray  # per cell: where its loop starts among all cells' loop vertices
+    loop_vertex: np.ndarray  # every cell's loop vertex (cell after cell) -> its mesh vertex
+    inner_base: np.ndarray  # per cell: its inner grid's first mesh vertex
+
+
+def _weld_vertices(tiles: _Tiles, cell_patch, origin, scale) -> _WeldedVertices:
+    """Vertices, cell by cell: its boundary loop's vertices not met in an earlier cell of its
+    patch, then its inner grid (never shared).  Only the boundary loops (a fifth of the
+    vertices) are welded: vertices of one patch at the same (u, v) are compared on a grid of
+    2^-WELD_BITS (two cells place them at origin + scale t: equal to within rounding)."""
+    nb_c, ni_c = tiles.count("uv_boundary"), tiles.count("uv_inner")
+    b_start = _starts(nb_c)
+    b_uv = tiles.tiled("uv_boundary") * np.repeat(scale, nb_c)[:, None] + np.repeat(origin, nb_c, axis=0)
     b_patch = np.repeat(cell_patch, nb_c)
     q = float(1 << WELD_BITS)
     key = (b_patch << (2 * WELD_BITS + 2)) | (np.rint(b_uv[:, 0] * q).astype(np.int64) << (WELD_BITS + 1)) \
@@ -481,7 +546,7 @@ def _welded_cells(rates, edge_rates, collapsed, cell_patch, origin, scale, diago
     kept = np.zeros(len(key), dtype=bool)
     kept[first] = True
     kept_c = np.add.reduceat(kept.astype(np.int64), b_start)  # every loop has 4 vertices at least
-    inner_base = np.cumsum(kept_c) + starts(ni_c)  # each cell's first inner vertex
+    inner_base = np.cumsum(kept_c) + _starts(ni_c)  # each cell's first inner vertex
     welded_before = np.cumsum(~kept) - ~kept  # welded loop vertices before each, in all cells ...
     welded_before -= np.repeat(welded_before[b_start], nb_c)  # ... and in its own cell's loop
     kept_at = np.repeat(inner_base - kept_c - b_start, nb_c) + np.arange(len(key)) - welded_before
@@ -489,55 +554,47 @@ def _welded_cells(rates, edge_rates, collapsed, cell_patch, origin, scale, diago
     V = int(inner_base[-1] + ni_c[-1])
     uv = np.empty((V, 2))
     uv[kept_at[kept]] = b_uv[kept]
-    inner_rows = np.repeat(inner_base - starts(ni_c), ni_c) + np.arange(int(ni_c.sum()))
-    uv[inner_rows] = tiled("uv_inner") * np.repeat(scale, ni_c)[:, None] + np.repeat(origin, ni_c, axis=0)
-    vp = np.repeat(cell_patch, kept_c + ni_c)
+    inner_rows = np.repeat(inner_base - _starts(ni_c), ni_c) + np.arange(int(ni_c.sum()))
+    uv[inner_rows] = tiles.tiled("uv_inner") * np.repeat(scale, ni_c)[:, None] + np.repeat(origin, ni_c, axis=0)
+    return _WeldedVertices(uv=uv, patch=np.repeat(cell_patch, kept_c + ni_c), loop_count=nb_c, loop_start=b_start,
+                           loop_vertex=b_index, inner_base=inner_base)
 
-    def vertices(field, n, width=1):
-        """The template index array ``field`` (local vertices, n rows of ``width`` per cell) in
-        mesh vertices: inner ones by offset, boundary-loop ones (the template's ``field + '_on_loop'``
-        positions in it, flat) looked up."""
-        out = tiled(field, inner_base - nb_c, n)
-        m = count(field + "_on_loop")
-        at = tiled(field + "_on_loop", starts(n * width), m)
-        out.reshape(-1)[at] = b_index[tiled(field + "_loop_vertex", b_start, m)]
-        return out
 
-    corner_verts = vertices("corners", nc_c)
-    # Edges: those not between two boundary-loop vertices (never shared) cell by cell, then
-    # the loops' edges, welded like their vertices.
-    ns_c, sh_c = count("edges_inner"), count("edges_loop")
-    inner_edges = vertices("edges_inner", ns_c, 2)
-    loop_edges = b_index[tiled("edges_loop", b_start, sh_c)]
+def _mesh_vertices(tiles: _Tiles, verts: _WeldedVertices, field: str, n, references: str, width: int = 1):
+    """The template index array ``field`` (local vertices, n rows of ``width`` per cell) in mesh
+    vertices: inner ones by offset, boundary-loop ones (the template's ``references``) looked up."""
+    out = tiles.tiled(field, verts.inner_base - verts.loop_count, n)
+    at, loop_entry = tiles.references(references, _starts(n * width), verts.loop_start)
+    out.reshape(-1)[at] = verts.loop_vertex[loop_entry]
+    return out
+
+
+def _weld_edges(tiles: _Tiles, verts: _WeldedVertices) -> tuple[np.ndarray, np.ndarray]:
+    """(edge_verts, corner_edges): the edges not between two boundary-loop vertices (never
+    shared) cell by cell, then the loops' edges, welded like their vertices."""
+    ns_c, sh_c = tiles.count("edges_inner"), tiles.count("edges_loop")
+    inner_edges = _mesh_vertices(tiles, verts, "edges_inner", ns_c, "edges_inner_on_loop", 2)
+    loop_edges = verts.loop_vertex[tiles.tiled("edges_loop", verts.loop_start, sh_c)]
     a, b = loop_edges[:, 0].astype(np.int64), loop_edges[:, 1].astype(np.int64)
-    _, first_e, inverse_e = np.unique(np.minimum(a, b) * V + np.maximum(a, b), return_index=True,
+    _, first_e, inverse_e = np.unique(np.minimum(a, b) * len(verts.uv) + np.maximum(a, b), return_index=True,
                                       return_inverse=True)
     edge_verts = np.concatenate([inner_edges, loop_edges[first_e]])
     loop_edge_index = (len(inner_edges) + inverse_e.reshape(-1)).astype(INDEX)
-    corner_edges = tiled("corner_edges", starts(ns_c), nc_c)
-    m = count("corner_on_loop_edge")
-    corner_edges[tiled("corner_on_loop_edge", starts(nc_c), m)] = \
-        loop_edge_index[tiled("corner_loop_edge", starts(sh_c), m)]
-    # Edges patch by patch (each patch's inner edges, then its welded loop edges), so that every
-    # patch's elements are one run of each array (``_split``); the loop edges are already in
-    # patch order (sorted by vertex), the inner ones in cell order.
-    # (A stable sort by patch: two sorted runs, merged.)
-    order = np.argsort(vp[edge_verts[:, 0]], kind="stable")
+    corner_edges = tiles.tiled("corner_edges", _starts(ns_c), tiles.count("corners"))
+    at, loop_edge = tiles.references("corners_on_loop_edge", _starts(tiles.count("corners")), _starts(sh_c))
+    corner_edges[at] = loop_edge_index[loop_edge]
+    return edge_verts, corner_edges
+
+
+def _edges_by_patch(edge_verts, corner_edges, vertex_patch) -> tuple[np.ndarray, np.ndarray]:
+    """Edges patch by patch (each patch's inner edges, then its welded loop edges), so that every
+    patch's elements are one run of each array (``_split``); the loop edges are already in
+    patch order (sorted by vertex), the inner ones in cell order.  (A stable sort by patch: two
+    sorted runs, merged.)"""
+    order = np.argsort(vertex_patch[edge_verts[:, 0]], kind="stable")
     new_index = np.empty(len(order), dtype=INDEX)
     new_index[order] = np.arange(len(order), dtype=INDEX)
-    edge_verts = edge_verts[order]
-    corner_edges = new_index[corner_edges]
-    if quads:
-        loop_starts = starts(tiled("sizes")).astype(INDEX)
-    else:  # every face a triangle
-        loop_starts = np.arange(0, 3 * int(nf_c.sum()), 3, dtype=INDEX)
-    vertex_starts = np.searchsorted(vp, np.arange(int(vp.max()) + 2))
-    return AdaptiveTopology(
-        rates=rates, edge_rates=edge_rates, collapsed=collapsed, vertex_uv=uv, vertex_patch=vp.astype(INDEX),
-        corner_verts=corner_verts, corner_edges=corner_edges, edge_verts=edge_verts, loop_starts=loop_starts,
-        face_patch=np.repeat(cell_patch, nf_c).astype(INDEX), patch_vertex_starts=vertex_starts,
-        cell_patch=cell_patch, cell_origin=origin, cell_scale=np.array(scale), cell_inner_start=inner_base,
-        **_lattices(uv, vp, len(vertex_starts) - 1))
+    return edge_verts[order], new_index[corner_edges]
 
 
 def _lattices(uv: np.ndarray, patch: np.ndarray, n: int) -> dict:
@@ -561,16 +618,42 @@ def _lattices(uv: np.ndarray, patch: np.ndarray, n: int) -> dict:
     return {"vertex_lattice": index, "patch_lattice": tuple(lattices)}
 
 
-@functools.lru_cache(maxsize=4096)
-def _template(nu, nv, edges, collapsed, diagonal=1, quads=True) -> dict:
+@dataclass(frozen=True)
+class LoopReferences:
+    """The entries of a template's index array (read flat, ``at``) that name one of the cell's
+    boundary-loop vertices or loop edges, and which (``index``): the entries ``build`` looks up
+    once the loops are welded."""
+
+    at: np.ndarray
+    index: np.ndarray
+
+
+@dataclass(frozen=True)
+class CellTemplate:
     """One cell's faces and edges in local indices (its boundary loop's vertices first, then its
-    inner grid's), cached (re-plans reuse most templates): uv_boundary, uv_inner, corners,
-    sizes, edges_inner (not between two boundary-loop vertices: never shared), edges_loop
-    (between two: ``build`` welds them), corner_edges (edges_inner first, then edges_loop),
-    corner_on_loop_edge and corner_loop_edge (the corners on an edges_loop edge, and which),
-    and for corners and edges_inner (flat), ``_on_loop`` and ``_loop_vertex``: where they name a
-    boundary-loop vertex, and which.  Without ``quads``, each quad is its two triangles along
-    its 0-2 diagonal."""
+    inner grid's): ``_template``."""
+
+    uv_boundary: np.ndarray  # (b, 2) the boundary loop's (u, v)
+    uv_inner: np.ndarray  # (i, 2) the inner grid's, row by row
+    corners: np.ndarray  # every face's corners' vertices, face after face
+    sizes: np.ndarray  # corners per face
+    edges_inner: np.ndarray  # (e, 2) the edges not between two boundary-loop vertices: never shared
+    edges_loop: np.ndarray  # (l, 2) the edges between two: ``build`` welds them
+    corner_edges: np.ndarray  # each corner's edge, edges_inner first, then edges_loop
+    corners_on_loop: LoopReferences  # the corners naming a boundary-loop vertex
+    edges_inner_on_loop: LoopReferences  # the edges_inner entries (flat) naming one
+    corners_on_loop_edge: LoopReferences  # the corners whose edge is an edges_loop one (which)
+
+
+def _loop_references(local: np.ndarray, nb: int) -> LoopReferences:
+    at = np.flatnonzero(local < nb)  # where a boundary-loop vertex is named
+    return LoopReferences(at, local[at].astype(INDEX))
+
+
+@functools.lru_cache(maxsize=4096)
+def _template(nu, nv, edges, collapsed, diagonal=1, quads=True) -> CellTemplate:
+    """One cell's faces and edges in local indices, cached (re-plans reuse most templates).
+    Without ``quads``, each quad is its two triangles along its 0-2 diagonal."""
     uv, tri, quad = _patch(nu, nv, dict(zip(EDGES, edges)), collapsed, diagonal)
     if not quads:
         tri = np.concatenate([quad[:, [0, 1, 2]], quad[:, [0, 2, 3]], tri])
@@ -602,17 +685,17 @@ def _template(nu, nv, edges, collapsed, diagonal=1, quads=True) -> dict:
     n_inner = len(order) - int(on_loop.sum())
     inner_edges, loop_edges = edge_verts[order[:n_inner]], edge_verts[order[n_inner:]]
     corner_on_loop_edge = np.flatnonzero(corner_edges >= n_inner)
-    out = {"uv_boundary": uv[:nb], "uv_inner": uv[nb:], "corners": corners.astype(INDEX), "sizes": sizes.astype(INDEX),
-           "edges_inner": inner_edges.astype(INDEX), "edges_loop": loop_edges.astype(INDEX),
-           "corner_edges": corner_edges.astype(INDEX), "corner_on_loop_edge": corner_on_loop_edge,
-           "corner_loop_edge": (corner_edges[corner_on_loop_edge] - n_inner).astype(INDEX)}
-    for field, local in (("corners", corners), ("edges_inner", inner_edges.reshape(-1))):
-        out[field + "_on_loop"] = np.flatnonzero(local < nb)  # where a boundary-loop vertex is named
-        out[field + "_loop_vertex"] = local[out[field + "_on_loop"]].astype(INDEX)
-    for x in out.values():
-        if isinstance(x, np.ndarray):
+    template = CellTemplate(
+        uv_boundary=uv[:nb], uv_inner=uv[nb:], corners=corners.astype(INDEX), sizes=sizes.astype(INDEX),
+        edges_inner=inner_edges.astype(INDEX), edges_loop=loop_edges.astype(INDEX),
+        corner_edges=corner_edges.astype(INDEX), corners_on_loop=_loop_references(corners, nb),
+        edges_inner_on_loop=_loop_references(inner_edges.reshape(-1), nb),
+        corners_on_loop_edge=LoopReferences(corner_on_loop_edge,
+                                            (corner_edges[corner_on_loop_edge] - n_inner).astype(INDEX)))
+    for part in vars(template).values():
+        for x in vars(part).values() if isinstance(part, LoopReferences) else (part,):
             x.setflags(write=False)
-    return out
+    return template
 
 
 def clear_caches() -> None:
