@@ -29,8 +29,9 @@ crests errs less).  A quad is stored from corner 0 and cut along corner 0 to 2: 
 (i+1, j), so they split along -u+v.  By default (``quads=False``) every quad is written as its
 two triangles along that cut.  As quads, Blender (and so Cycles) would cut them there too,
 except where the displaced quad folds (its two halves facing opposite ways), which Blender cuts
-along 1-3: where p + h n folds over itself that undoes the planned cut (the issue's scene: 4,393
-of 77,032 quads, and the twin's p99 screen error 0.321 px against 0.158 px as triangles).
+along 1-3: where p + h n folds over itself that undoes the planned cut (on the comparison camera's a-priori
+plan at 1 px: 4,393 of 77,032 quads, and the twin's p99 screen error 0.321 px against 0.158 px
+as triangles).
 ``quads=True`` keeps them (a uniform twin's as Blender triangulates it, for comparisons).
 
 Local vertex order: boundary loop, then inner grid row by row (u fastest); patches follow
@@ -183,8 +184,9 @@ def counts(rates, edge_rates, collapsed, quads: bool = False) -> tuple[int, int,
     it, as array arithmetic over the patches: each has its edge rates' boundary vertices and its
     (n_u - 1)(n_v - 1) inner grid, (n_u - 2)(n_v - 2) grid quads, and per side a strip of
     (n - 2) + m triangles (m: the side's edge rate, 0 where it is collapsed), of which ``quads``
-    pairs the midpoint ties (``_strip_quads``).  A loop over the issue's 512 cells took 15 ms, in
-    every plan and every stored plan read back."""
+    pairs the midpoint ties (``_strip_quads``).  Arrays, not a loop over the cells: a loop takes
+    15 ms for the 512 cells of the comparison camera's a-priori plan, and every plan and every
+    stored plan read back counts."""
     rates, edge_rates, collapsed = check_rates(rates, edge_rates, collapsed)
     inner = (rates[:, 0] - 1) * (rates[:, 1] - 1)
     grid_quads = (rates[:, 0] - 2) * (rates[:, 1] - 2)
@@ -713,7 +715,7 @@ def edge_rates_for(rates, shared_edges, collapsed=None) -> np.ndarray:
     along = {"u0": 1, "u1": 1, "v0": 0, "v1": 0}
     out = np.stack([rates[:, along[e]] for e in EDGES], axis=1)
     pairs = [tuple(edge[:4]) for edge in shared_edges]
-    if pairs:  # as arrays: a loop over the issue's 1,216 cell edges took 5 ms
+    if pairs:  # as arrays: a loop over the 1,216 cell edges of the comparison's plan takes 5 ms
         ka, ea, kb, eb = zip(*pairs)
         ka, kb = np.asarray(ka, dtype=np.int64), np.asarray(kb, dtype=np.int64)
         r = np.maximum(rates[ka, [along[e] for e in ea]], rates[kb, [along[e] for e in eb]])

@@ -15,8 +15,9 @@ import numpy as np
 
 from . import bump, height, shape, teapot
 
-# Tilt of the exact normal from n above which it counts as grazing: issue 7's accuracy targets
-# are stated "where the exact surface is not grazing (tilt < 60 degrees)".
+# Tilt of the exact normal from n above which it counts as grazing (p^ seen nearly edge-on); the
+# exact bump's accuracy targets hold below it (tests/blender/test_exact_bump.py, the baked errors
+# in docs/comparison.md), so the two measures meet at one threshold.
 GRAZING_TILT_DEG = 60.0
 # Smallest fractions of the teapot's area worth a warning: what a user would see.  A teapot
 # filling a 1920 x 1080 frame shows about 4e5 pixels of its surface, so 0.1% folded is some 400

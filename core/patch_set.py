@@ -290,8 +290,9 @@ def _normal(d: dict, u, v, scale) -> np.ndarray:
     """The unit normal at scattered points, limits at collapsed edges included: ``_grid_normal``'s
     arithmetic, per component, with the limit computed at the few points where p_u x p_v
     vanishes only.  Gathering every other point through boolean masks (the teapot's pole
-    patches put such points in most blocks) had cost 3-6 ms of the adaptive twin's evaluation:
-    11.7-18.5 against 8.8-11.9 ms for the issue's twin, interleaved."""
+    patches put such points in most blocks) costs 3-6 ms more of the adaptive twin's
+    evaluation: 11.7-18.5 against 8.8-11.9 ms for the comparison camera's a-priori plan at 1 px,
+    interleaved."""
     du, dv = d["dp_du"], d["dp_dv"]
     n, bad = _unit_cross(du, dv, scale)
     if bad.any():

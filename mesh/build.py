@@ -55,7 +55,7 @@ BLOCK_POINTS = 1 << 14
 # ``point_arrays`` evaluates cells' inner grids as tensor products where a cell has at least
 # GRID_CELL_POINTS of them (20 x 20) and its shape GRID_MIN_POINTS in all (a call costs ~0.3 ms);
 # the rest point by point.  Measured (numpy alone, interleaved medians): the close-up's plan
-# (1.27 M triangles, cells of ~35 x 35) 251 -> 190 ms; the issue's (165 k, cells of ~12 x 12)
+# (1.27 M triangles, cells of ~35 x 35) 251 -> 190 ms; the comparison camera's a-priori plan at 1 px (165 k, cells of ~12 x 12)
 # no faster with grids of 16 x 16 and up (29.5 against 32.2 ms: its boundary loops are a fifth
 # of its vertices and cost more point by point), so below 20 x 20 cells stay on the points' path.
 GRID_MIN_POINTS = 1 << 11

@@ -49,7 +49,7 @@ def edited_now(mesh) -> bool | None:
 
 def is_edited(mesh, now: float | None = None) -> bool | None:
     """True if the vertices moved since the build, False if not, None if the mesh has no stored
-    checksum (not built by the add-on, or before this check existed)."""
+    checksum (not built by the add-on, or built by a version that stored none)."""
     stored = mesh.get(POSITIONS_KEY)
     if not isinstance(stored, str):
         return None

@@ -34,7 +34,7 @@ def vectors(mesh, name):
 
 
 def test_sphere_at_64_segments_meets_the_target_and_beats_the_bump_node(clean_scene, ab):
-    """The issue's target at 64 x 32 away from the poles: median <= 0.25 deg, p99 <= 1 deg of the
+    """docs/any_mesh.md's target at 64 x 32 away from the poles: median <= 0.25 deg, p99 <= 1 deg of the
     true sphere's first-order bump, and closer than the Bump node on the same height.  Measured
     (5.2.4 and 4.2.23 alike): analytic median 0.033, p99 0.116 deg; Bump node 0.134, 0.54 deg
     (4.2.23: 0.48, 0.91); the pattern tilts the true normal by 6.4 deg (median), 11.2 deg (max).
@@ -47,7 +47,7 @@ def test_sphere_at_64_segments_meets_the_target_and_beats_the_bump_node(clean_sc
     a, b, t = sphere.stats(analytic), sphere.stats(node), sphere.stats(tilt)
     assert a["texels"] > 0.55 * sphere.BAKE_SIZE[0] * sphere.BAKE_SIZE[1]
     assert 5.0 <= t["median"] and t["max"] <= 12.0, t  # the pattern tilts the normal by 5-12 deg
-    assert a["median"] <= 0.25 and a["p99"] <= 1.0, a  # the issue's target
+    assert a["median"] <= 0.25 and a["p99"] <= 1.0, a  # docs/any_mesh.md's target
     assert a["median"] <= 0.06 and a["p99"] <= 0.25, a  # measured 0.033 / 0.116
     assert a["median"] < b["median"] and a["p99"] < b["p99"], (a, b)
 

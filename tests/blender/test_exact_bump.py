@@ -14,8 +14,8 @@ from .test_bump_material import (COLS, POLES, ROWS, TILE, add_atlas, add_teapot,
                                  atlas_texels)
 from . import bake  # noqa: E402
 
-MATRIX = (3.0, 1.0, -1.0, 2.0)  # issue 7's L
-GRAZING_DEG = 60.0  # issue 7: the targets hold where the exact surface's tilt is below 60 degrees
+MATRIX = (3.0, 1.0, -1.0, 2.0)  # sheared and anisotropic: docs/comparison.md's baked errors use it
+GRAZING_DEG = 60.0  # the targets hold where the exact surface's tilt is below 60 degrees (core.fold's grazing)
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +94,7 @@ def test_exact_bump_equals_the_exact_normal(clean_scene, ab, amplitude):
     for k, (median, p99) in sorted(stats.items()):
         print(f"exact bump, amplitude {amplitude}, patch {k}: median {median:.4f}, p99 {p99:.4f}")
     for k, (median, p99) in stats.items():
-        # the issue's targets; measured (5.2.4), worst patch: median 0.035 / 0.038, p99 0.215 / 0.243
+        # the targets (docs/comparison.md); measured (5.2.4), worst patch: median 0.035 / 0.038, p99 0.215 / 0.243
         # (amplitude 0.02 / 0.04) -- the interpolated mesh frame at 64 segments
         assert median <= 0.05, (k, median)
         assert p99 <= 0.5, (k, p99)
@@ -122,7 +122,7 @@ def test_analytic_twin_is_exact_at_16_segments(clean_scene, ab):
     for k, (median, p99) in sorted(stats.items()):
         print(f"analytic twin at {N}, patch {k}: median {median:.4f}, p99 {p99:.4f}")
     for k, (median, p99) in stats.items():
-        # the issue's target is 0.1 / 1 degree; measured (5.2.4): medians <= 0.0015, p99 <= 0.030
+        # the target is 0.1 / 1 degree (docs/comparison.md); measured (5.2.4): medians <= 0.0015, p99 <= 0.030
         assert median <= 0.01, (k, median)
         assert p99 <= 0.1, (k, p99)
     # live: a settings change reaches the twin's material

@@ -107,7 +107,7 @@ def test_trade_template_lists_the_full_runs_scenes():
 
 @pytest.mark.slow
 def test_render_task_writes_its_frame(tmp_path):
-    """The issue's command: one task, frame 2 of render.py's own scene (a tiny --config)."""
+    """docs/farm.md's command: one task, frame 2 of render.py's own scene (a tiny --config)."""
     config = tmp_path / "shot.json"
     config.write_text(json.dumps({"width": 64, "height": 48, "samples": 1, "resolution": 4, "pattern": "SCALES"}))
     out = tmp_path / "frames"

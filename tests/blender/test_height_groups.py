@@ -714,7 +714,7 @@ def test_set_inputs_by_name(ab, clean_scene):
     assert items["Pole Fade"].max_value == 1.0
 
 
-# -- issue 10: Blender's hash, function groups, sizes, the no-fade variant ----------------------
+# -- Blender's hash, function groups, sizes, the no-fade variant ---------------------------------
 
 def _hash_outputs(g):
     """hash3 of exact float32 inputs: the raw UV (any bits), and integer lattice corners."""
@@ -767,12 +767,12 @@ def _built_nodes(tree, seen=None):
     return count
 
 
-ROUGH_NODE_LIMIT = 300  # issue 10's target for Rough's shader group
+ROUGH_NODE_LIMIT = 300  # Rough's shader group with its octave group: six octaves fit only as one shared group
 
 
 def test_rough_groups_are_small_and_share_one_octave_group(ab, clean_scene):
     """Rough's shader group, counted with the octave group it uses (built once, instanced per
-    octave): within the issue's 300 nodes (node counts are deterministic; measured: 257 without
+    octave): within ROUGH_NODE_LIMIT nodes (node counts are deterministic; measured: 257 without
     the fade stage, 296 with it); its geometry group uses its own, value-only octave group."""
     faded = ab.hgroup.height_group(ab.height.height_graph("ROUGH", fade=True), "SHADER")
     assert _built_nodes(faded) <= ROUGH_NODE_LIMIT, _built_nodes(faded)

@@ -16,7 +16,7 @@ from .test_bump_material import COLS, POLES, ROWS, add_atlas, add_teapot  # noqa
 
 TILE = 32  # texels per atlas tile side: 32 x 1024 points, enough for medians and p99s
 MARGIN = 0.02
-L = (3.0, 1.0, -1.0, 2.0)  # the issue's matrix
+L = (3.0, 1.0, -1.0, 2.0)  # sheared and anisotropic, as in docs/comparison.md's baked errors
 WAVES = dict(pattern="WAVES", amplitude=0.01, matrix=L, waves_cross=0.6, waves_sharpness=0.3)
 
 
@@ -105,7 +105,7 @@ def test_group_agrees_with_numpy_on_every_patch(clean_scene, ab):
 
 
 def test_patch_frame_bump_at_8_segments_meets_the_targets(clean_scene, ab):
-    """The issue's target: at 8 segments, median <= 0.02 deg and p99 <= 0.2 deg on every patch
+    """The patch frame's target: at 8 segments, median <= 0.02 deg and p99 <= 0.2 deg on every patch
     away from collapsed edges, against the float64 first-order formula; no NaN, no flip."""
     ob = add_teapot(8)
     add_atlas(ob)
@@ -126,7 +126,7 @@ def test_patch_frame_bump_at_8_segments_meets_the_targets(clean_scene, ab):
         assert a.size > 1000
         worst.append((np.median(a), np.percentile(a, 99), k))
     # measured (5.2.4): the worst patch's median 0.0005 deg, p99 0.0095 deg (float32 only; the
-    # issue's targets are 0.02 and 0.2); within 0.02 of a pole 0.0038 deg at most
+    # targets are 0.02 and 0.2); within 0.02 of a pole 0.0038 deg at most
     assert max(w[0] for w in worst) <= 0.005, max(worst)
     assert max(w[1] for w in worst) <= 0.05, max(worst, key=lambda w: w[1])
     assert angles[~away].max() <= 0.05, angles[~away].max()
@@ -214,14 +214,15 @@ def test_exact_model_with_the_patch_frame_at_8_segments(clean_scene, ab):
     h, gu, gv = ab.height.evaluate(hs, np.stack([u, v], -1), pole)
     ref = ab.bump.displaced_normal(d, h, gu, gv)
     angles = ab.bump.angle_deg(got, ref)
-    # issue 7's measure: away from collapsed edges and where the exact surface is not grazing
-    # (tilt < 60 deg; at the spout's tightest bend 1 + h kappa < 0 at this amplitude: p + h n
-    # folds there and its normal turns over, which the bump's 85 deg tilt cap does not follow)
+    # the exact bump's measure (test_exact_bump.py): away from collapsed edges and where the
+    # exact surface is not grazing (tilt < 60 deg; at the spout's tightest bend 1 + h kappa < 0
+    # at this amplitude: p + h n folds there and its normal turns over, which the bump's 85 deg
+    # tilt cap does not follow)
     tilt = ab.bump.angle_deg(ref, d["normal"])
     ok = ~(np.isin(patch, POLES) & (v < 0.02)) & (tilt < 60.0)
     assert ok.mean() > 0.9  # measured 0.946 (Waves at L = (3, 1; -1, 2) tilts the small patches far)
-    # measured (5.2.4): median 0.00017 deg, p99 0.0036 deg, max 0.015 deg (issue 7's targets at
-    # 64 segments with the mesh's frame: 0.05 and 0.5)
+    # measured (5.2.4): median 0.00017 deg, p99 0.0036 deg, max 0.015 deg (the exact bump's
+    # targets at 64 segments with the mesh's frame: 0.05 and 0.5)
     assert np.median(angles[ok]) <= 0.002
     assert np.percentile(angles[ok], 99) <= 0.02
     assert angles[ok].max() <= 0.1

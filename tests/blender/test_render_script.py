@@ -66,7 +66,7 @@ def test_displacement_mode_renders_the_twin(tmp_path):
 def test_an_adaptive_twin_is_planned_for_each_frame_unless_asked_for_the_union(tmp_path):
     """An animated amplitude (30 times larger at frame 2) with an adaptive twin: by default each
     frame gets its own plan, finer at frame 2; --replan union gives both frames the one plan, as
-    fine as frame 2's (it used to keep the plan made at set-up, before the keys, for every frame)."""
+    fine as frame 2's (not the plan made at set-up, before the keys, which is too coarse for it)."""
     shot = ["--mode", "displacement", "--twin-mode", "ADAPTIVE", "--pixel-size", "1", "--frames", "1-2",
             "--pattern", "WAVES", "--scale", "6 6", "--key", "amplitude=1:0.002,2:0.06", *_TINY,
             "--width", "320", "--height", "240"]  # at 48 x 36 every cell is at the minimum rate

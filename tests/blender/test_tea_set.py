@@ -16,9 +16,10 @@ FREE_NORMALS = bpy.app.version >= (4, 5, 0)
 # size, dp_du and dp_dv 1.3e-7 / 2.0e-7 relative, corner normals 6e-6 / 1.1e-5 degrees, dn_du and
 # dn_dv 1.8e-7 / 3.0e-7; corner normals on 4.2.23 (custom normals stored compressed) 0.064 / 0.146
 # degrees.
-POSITION_RTOL = 1e-5  # of the model's size (the target)
-DERIVATIVE_RTOL = 1e-4  # of the vector's length (the target)
-CORNER_NORMAL_DEG = 0.5  # the target
+# The targets docs/tea_set.md states:
+POSITION_RTOL = 1e-5  # of the model's size
+DERIVATIVE_RTOL = 1e-4  # of the vector's length
+CORNER_NORMAL_DEG = 0.5
 # Vertices where |p_u x p_v| < this fraction of the patch's scale squared are left out of the
 # normal checks: the spoon's handle end, where p_v vanishes at seven points (the normal there is
 # a one-sided limit; tests/core/test_tea_set.py).

@@ -1,4 +1,4 @@
-"""The artist's workflow (issue 12): cheap value edits, Scale/Rotation/Shear <-> L in the
+"""The artist's workflow: cheap value edits, Scale/Rotation/Shear <-> L in the
 settings, clamping, the offset wrap, presets, menus, preferences, the panels' draw code."""
 
 from __future__ import annotations

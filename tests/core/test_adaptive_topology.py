@@ -43,7 +43,7 @@ def directed_edges(topo):
 
 
 # 5 x 5 cells: their shared corners' parameters (origin + scale t from two cells) differ by
-# rounding, which an exact weld left apart (41,995 vertices for 39,286, cracks inside patches).
+# rounding, which an exact weld would leave apart (41,995 vertices for 39,286, cracks inside patches).
 @pytest.fixture(scope="module", params=[(1, 1), (2, 4), (3, 5)], ids=["patches", "cells4", "cells5"])
 def built(request):
     seed, split = request.param
