@@ -5,7 +5,8 @@ symbolically: every adjoint is itself a graph node), so all partial derivatives 
 single pass and share their subexpressions through the graph's hash-consing.  New nodes are
 tagged with the stage "gradient".
 
-Derivative conventions (matching the Blender Math-node semantics of ``graph``):
+Derivative conventions (each operation's ``derivative`` in ``ops``, matching the Blender
+Math-node semantics of ``graph``):
 
 * floor, sign, lt: derivative 0 (they are piecewise constant); fract' = 1;
 * abs' = sign; min/max pass the adjoint to the selected argument (selection by ``lt``);
