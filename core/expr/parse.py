@@ -78,11 +78,13 @@ def _clamp(*args):
 
 
 def _op_function(op):
-    """(argument counts, builder, signature) of an operation an expression calls by name."""
-    params = ", ".join("abc"[:op.arity]) + (", ..." if op.variadic else "")
+    """(argument counts, builder, signature) of an operation an expression calls by name; a
+    variadic one takes two or more arguments, folded from the left."""
+    params = ", ".join("abcdefgh"[:op.arity]) + (", ..." if op.variadic else "")
+    signature = f"{op.function}({params})"
     if op.variadic:
-        return (op.arity, None), _variadic(lambda a, b: g.apply(op.name, a, b)), f"{op.function}({params})"
-    return (op.arity, op.arity), lambda *args: g.apply(op.name, *args), f"{op.function}({params})"
+        return (op.arity, None), _variadic(lambda a, b: g.apply(op.name, a, b)), signature
+    return (op.arity, op.arity), lambda *args: g.apply(op.name, *args), signature
 
 
 # name -> (allowed argument counts (min, max; None = unbounded), builder, signature for messages):
