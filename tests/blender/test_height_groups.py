@@ -422,6 +422,18 @@ def ops_graph(g):
     }
 
 
+def test_every_operation_has_a_math_operation_or_an_emitter(ab):
+    """Each record's Math operation is one Blender has (the others have an emitter of their
+    own), and ``ops_graph`` -- the conventions checked in geometry nodes and Cycles below --
+    uses every operation that becomes a Math node."""
+    ops = importlib.import_module(ab.graph.__name__.rsplit(".", 1)[0] + ".ops").OPS
+    items = {i.identifier for i in bpy.types.ShaderNodeMath.bl_rna.properties["operation"].enum_items}
+    for name, op in ops.items():
+        assert op.math in items if op.math is not None else name in ab.emit.NODE_EMITTERS, name
+    used = {n.op for n in ab.graph.topological(list(ops_graph(ab.graph).values()))}
+    assert {name for name, op in ops.items() if op.math is not None} <= used
+
+
 def test_math_conventions_geometry_nodes(ab, clean_scene):
     """Blender's Math node (geometry nodes) agrees with numpy_eval on every op, exactly at the
     edge cases (the grid's vertices hit x = 0, y = 0, x = y and integers exactly)."""
@@ -702,7 +714,7 @@ def test_set_inputs_by_name(ab, clean_scene):
     assert items["Pole Fade"].max_value == 1.0
 
 
-# -- issue 10: Blender's hash, function groups, sizes, the no-fade variant ----------------------
+# -- Blender's hash, function groups, sizes, the no-fade variant ---------------------------------
 
 def _hash_outputs(g):
     """hash3 of exact float32 inputs: the raw UV (any bits), and integer lattice corners."""
@@ -755,12 +767,12 @@ def _built_nodes(tree, seen=None):
     return count
 
 
-ROUGH_NODE_LIMIT = 300  # issue 10's target for Rough's shader group
+ROUGH_NODE_LIMIT = 300  # Rough's shader group with its octave group: six octaves fit only as one shared group
 
 
 def test_rough_groups_are_small_and_share_one_octave_group(ab, clean_scene):
     """Rough's shader group, counted with the octave group it uses (built once, instanced per
-    octave): within the issue's 300 nodes (node counts are deterministic; measured: 257 without
+    octave): within ROUGH_NODE_LIMIT nodes (node counts are deterministic; measured: 257 without
     the fade stage, 296 with it); its geometry group uses its own, value-only octave group."""
     faded = ab.hgroup.height_group(ab.height.height_graph("ROUGH", fade=True), "SHADER")
     assert _built_nodes(faded) <= ROUGH_NODE_LIMIT, _built_nodes(faded)
