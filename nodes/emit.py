@@ -155,12 +155,6 @@ def _link_math_node(tree, node, n, socket_of):
             tree.links.new(socket_of(a, n.stage), input_socket(node, identifier))
 
 
-def _math_node(tree, n, socket_of):
-    node = _new_math_node(tree, n, set_operation=True)
-    _link_math_node(tree, node, n, socket_of)
-    return node
-
-
 def _set_or_link(tree, node, identifier, a, socket_of, stage, constants):
     if a.op == "const":
         constants[identifier] = a.value
