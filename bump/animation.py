@@ -27,10 +27,9 @@ from ..core import mapping as core_mapping
 from ..nodes.height_group import modifier_input_target
 from ..studio import engines
 from . import material as bump_material
-from . import properties
+from . import properties, twin_record
 
 MODIFIER_NAME = "AB Displace"  # = sync.MODIFIER_NAME (not imported: sync imports this module)
-TWIN_KEY = "analytic_bump_twin"  # = twin.TWIN_KEY (not imported: twin imports sync, which imports this)
 SETTINGS = "analytic_bump"
 # offset reduced into [0, b − a), as core.height.reduce_offset, in the driver language
 _OFFSET_EXPRESSION = "t - (b - a) * floor(t / (b - a))"
@@ -283,7 +282,7 @@ def _sources_and_twins() -> dict:
     out = {}
     for ob in bpy.data.objects:
         s = ob.analytic_bump
-        if ob.get(TWIN_KEY):  # a twin, its teapot deleted or not: its settings drive nothing
+        if twin_record.is_tagged(ob):  # a twin, its teapot deleted or not: its settings drive nothing
             continue
         if s.source is None and (s.material is not None or s.bump_node_material is not None or ob in twins):
             out[ob] = twins.get(ob, [])

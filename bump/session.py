@@ -11,7 +11,7 @@ from bpy.app.handlers import persistent
 
 from ..core import adaptive_topology
 from ..mesh import checksum
-from . import animation, applied_scale, sync
+from . import animation, applied_scale, sync, twin_record
 from . import twin as bump_twin
 
 
@@ -40,7 +40,7 @@ def on_depsgraph_update_post(_scene, depsgraph) -> None:
         ob = update.id.original if isinstance(update.id, bpy.types.Object) else None
         if ob is None or not update.is_updated_geometry or ob.type != "MESH":
             continue
-        if bump_twin.is_twin(ob):
+        if twin_record.is_twin(ob):
             source = ob.analytic_bump.source
             if source is not None and sync.hand_added_displace(ob):
                 sync.sync(source)  # the teapot's settings into it, at once

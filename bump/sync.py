@@ -21,14 +21,9 @@ from . import animation, applied_scale
 from . import bump_inputs
 from . import mapping as bump_mapping
 from . import material as bump_material
-from . import properties
+from . import properties, twin_record
 
 MODIFIER_NAME = "AB Displace"
-# Object custom property that marks a displaced twin (``twin.make_twin``): what the add-on
-# recognises a twin by, its teapot deleted or not.  Not its AB Displace modifier, which Copy
-# Modifiers puts on any object (the teapot included), nor its ``source`` pointer, which a
-# deleted teapot clears.
-TWIN_KEY = "analytic_bump_twin"
 # Custom property of a managed material: the object whose settings hold it (``_own``).
 OWNER_KEY = "analytic_bump_owner"
 # The settings' material pointers ``_own`` looks after: a source's (its bump material, and the
@@ -84,10 +79,7 @@ def twins_of(ob):
     return [t for t in bpy.data.objects if t.analytic_bump.source == ob and t != ob]
 
 
-def is_twin(ob) -> bool:
-    """Whether ``ob`` is a displaced twin (its teapot there or deleted): tagged ``TWIN_KEY``, or,
-    in a file from before the tag, following a teapot (``twin.tag_untagged_twins`` tags those on load)."""
-    return ob is not None and (bool(ob.get(TWIN_KEY)) or ob.analytic_bump.source is not None)
+is_twin = twin_record.is_twin
 
 
 def twin_message(twin) -> str:

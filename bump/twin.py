@@ -10,7 +10,7 @@ from ..core import progress as core_progress
 from ..mesh import adaptive as mesh_adaptive
 from ..mesh import build as mesh_build
 from . import material as bump_material
-from . import applied_scale, mesh_twin, prepare, sync, twin_plan
+from . import applied_scale, mesh_twin, prepare, sync, twin_build, twin_plan, twin_record
 
 TWIN_SUFFIX = " · Displaced"
 # How the twin is shaded: 'MESH' with the displaced mesh's own normals, 'ANALYTIC' with the exact
@@ -22,24 +22,15 @@ TWIN_SUFFIX = " · Displaced"
 # a third of a uniform twin's memory; only the PATCH frame reads them): ``needs_control_points``.
 SHADINGS = ("MESH", "ANALYTIC")
 ANALYTIC_PREFIX = "AB Twin · "
-TWIN_KEY = sync.TWIN_KEY  # what a twin is recognised by (``sync.is_twin``)
-is_twin = sync.is_twin
-
-
-def needs_control_points(shading: str) -> bool:
-    """Whether a twin shaded ``shading`` reads the control-point face attributes."""
-    return shading == "ANALYTIC"
-
-
-def teapot_parameters(mesh) -> dict:
-    """{'parts': [...], 'size': float, 'patch_set': PatchSet} of a patch mesh made by the add-on
-    (a teapot, teacup, teaspoon or imported patches); ValueError if the mesh is not one (the
-    twin is rebuilt from the patches, not copied)."""
-    stored = mesh.get(mesh_build.PARAMETERS_KEY)  # written by mesh_build.teapot_mesh
-    if stored is not None:
-        return {"parts": list(stored["parts"]), "size": float(stored["size"]),
-                "patch_set": mesh_build.patch_set_of(mesh)}
-    raise ValueError(f"{mesh.name!r} is not a Bézier teapot made by Analytic Bump (Add › Mesh › Bézier Teapot)")
+# What a twin is and what it was built with live a floor down (``twin_record``, ``twin_build``);
+# these names are the twin's public face for the operators, the panel and scripts.
+TWIN_KEY = twin_record.TWIN_KEY
+is_twin = twin_record.is_twin
+is_orphan = twin_record.is_orphan
+orphan_message = twin_record.orphan_message
+needs_control_points = twin_build.needs_control_points
+shading_of = twin_build.shading_of
+teapot_parameters = twin_build.teapot_parameters
 
 
 def tag_untagged_twins() -> int:
@@ -48,26 +39,14 @@ def tag_untagged_twins() -> int:
     that ``make_twin`` named); returns how many."""
     count = 0
     for ob in bpy.data.objects:
-        if TWIN_KEY in ob or ob.library is not None or ob.type != "MESH":
+        if twin_record.is_tagged(ob) or ob.library is not None or ob.type != "MESH":
             continue
         orphan = (ob.modifiers.get(sync.MODIFIER_NAME) is not None and TWIN_SUFFIX in ob.data.name
                   and ob.data.get(mesh_build.PARAMETERS_KEY) is not None)
         if ob.analytic_bump.source is not None or orphan:
-            ob[TWIN_KEY] = True
+            twin_record.tag(ob)
             count += 1
     return count
-
-
-def is_orphan(ob) -> bool:
-    """A displaced twin whose teapot was deleted: it keeps its AB Displace modifier and its
-    material as they were (``animation.mute_orphaned_drivers``), with no settings to follow."""
-    return ob is not None and ob.analytic_bump.source is None and ob.type == "MESH" and bool(ob.get(TWIN_KEY))
-
-
-def orphan_message(ob) -> str:
-    """What the operators say when asked to work on a twin whose teapot was deleted."""
-    return (f"{ob.name!r} is the twin of a deleted teapot: with no patches or settings to follow it "
-            "is kept as it was (add the twin again from a teapot)")
 
 
 def find_twin(source):
@@ -132,32 +111,29 @@ def make_twin(source, resolution: int = 64, spacing: float = 1.3, shading: str =
     # A rebuilt twin shaded MESH keeps the user's own materials (read before its mesh goes).
     kept = user_materials(twin.data) if twin is not None and shading == "MESH" else []
     if twin is None:
-        twin = bpy.data.objects.new(source.name + TWIN_SUFFIX, mesh)
-        for coll in source.users_collection or (bpy.context.scene.collection,):
-            coll.objects.link(twin)
-        twin.matrix_world = placed
-        twin.analytic_bump.source = source
-        twin[TWIN_KEY] = True
-    else:
-        twin_plan.replace_mesh(twin, mesh)
-    if kept:  # in their slots, as they were
-        for mat in kept:
-            mesh.materials.append(mat)
-    else:
-        mesh.materials.append(plain_material() if shading == "MESH" else analytic_material(twin))
+        twin = _new_twin(source, mesh, placed)
     if shading == "MESH":
         twin.analytic_bump.material = None  # sync then leaves the twin's own material alone
+    materials = kept or [plain_material() if shading == "MESH" else analytic_material(twin)]
     if prepared:
         mesh_twin.ensure_subdivision(twin, resolution)
-    mod = twin.modifiers.get(sync.MODIFIER_NAME)
-    if mod is None:
-        mod = twin.modifiers.new(sync.MODIFIER_NAME, "NODES")
-    error = sync.sync(source)
-    if error:
-        raise ValueError(error)
-    twin_plan.record(twin, pixel_size if resolution_mode == "ADAPTIVE" else None, scene, frames)
+    if twin.modifiers.get(sync.MODIFIER_NAME) is None:
+        twin.modifiers.new(sync.MODIFIER_NAME, "NODES")
+    twin_build.install(twin, mesh, materials,
+                       twin_plan.record_for(twin, pixel_size if resolution_mode == "ADAPTIVE" else None, scene, frames))
     if progress is not None:
         progress(1.0)
+    return twin
+
+
+def _new_twin(source, mesh, placed):
+    """A new twin object of ``mesh`` at ``placed``, in ``source``'s collections, following it."""
+    twin = bpy.data.objects.new(source.name + TWIN_SUFFIX, mesh)
+    for coll in source.users_collection or (bpy.context.scene.collection,):
+        coll.objects.link(twin)
+    twin.matrix_world = placed
+    twin.analytic_bump.source = source
+    twin_record.tag(twin)
     return twin
 
 
@@ -218,7 +194,3 @@ def build_settings(twin) -> dict:
         out["resolution"] = mesh_twin.stored_resolution(twin.data)
     return out
 
-
-def shading_of(twin) -> str:
-    """'ANALYTIC' if the twin is shaded with the exact normal, else 'MESH'."""
-    return "ANALYTIC" if twin.analytic_bump.material is not None else "MESH"

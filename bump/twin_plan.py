@@ -6,7 +6,6 @@ re-planning an existing twin after the camera moved (``replan``, also for script
 from __future__ import annotations
 
 import dataclasses
-import json
 
 import bpy
 import numpy as np
@@ -16,14 +15,10 @@ from ..core import planner
 from ..mesh import adaptive as mesh_adaptive
 from ..mesh import build as mesh_build
 from ..mesh import checksum
-from . import sync
+from . import sync, twin_build, twin_record
 
 RESOLUTION_MODES = ("UNIFORM", "ADAPTIVE")
-# Object custom property of an adaptive twin: the pixel size (tolerance) it was planned for.
-PIXEL_SIZE_KEY = "analytic_bump_pixel_size"
-# Object custom property of an adaptive twin: what its plan was made from (``plan_inputs`` as
-# JSON), for ``out_of_date``.
-INPUTS_KEY = "analytic_bump_plan_inputs"
+PIXEL_SIZE_KEY = twin_record.PIXEL_SIZE_KEY  # where the record keeps an adaptive twin's tolerance
 
 
 class NoCamera(ValueError):
@@ -86,9 +81,7 @@ def plan_for(source, matrix_world, scene, pixel_size: float = 1.0, frames=None, 
     frame, each with that frame's camera, placement and height settings (any may be animated);
     ``progress(fraction)`` after each frame, as the mesh builders report (each frame costs a
     frame change: 50 ms a frame for a Rough twin of 100 k vertices).  The scene's frame is restored."""
-    from . import twin as bump_twin
-
-    params = bump_twin.teapot_parameters(source.data)
+    params = twin_build.teapot_parameters(source.data)
     ids = tuple(int(k) for k in mesh_build.patch_list(params["parts"], params["patch_set"]))
     now = planner_camera(scene), sync.height_settings(source)  # their messages before any frame changes
 
@@ -122,16 +115,13 @@ def _or_none(patch_set):
     return None if patch_set.model == "TEAPOT" else patch_set
 
 
-def record(twin, pixel_size, scene=None, frames=None) -> None:
-    """Mark a twin adaptive (planned for ``pixel_size``, in ``scene`` as it is now, over
-    ``frames`` if given: ``plan_inputs``) or, with None, uniform."""
+def record_for(twin, pixel_size, scene=None, frames=None) -> twin_record.TwinRecord:
+    """The record of a twin planned for ``pixel_size`` (in ``scene`` as it is now, over
+    ``frames`` if given: ``plan_inputs``) or, with None, of a uniform one."""
     if pixel_size is None:
-        for key in (PIXEL_SIZE_KEY, INPUTS_KEY):
-            if key in twin:
-                del twin[key]
-        return
-    twin[PIXEL_SIZE_KEY] = float(pixel_size)
-    twin[INPUTS_KEY] = json.dumps(plan_inputs(twin, scene or bpy.context.scene, frames))
+        return twin_record.TwinRecord(tagged=True)
+    return twin_record.TwinRecord(tagged=True, pixel_size=float(pixel_size),
+                                  plan_inputs=plan_inputs(twin, scene or bpy.context.scene, frames))
 
 
 def plan_inputs(twin, scene, frames=None) -> dict:
@@ -139,13 +129,11 @@ def plan_inputs(twin, scene, frames=None) -> dict:
     ``core.plan_inputs.CHANGES``): the scene camera, the frame size, the twin's placement, its
     teapot's height settings and size and parts.  For a plan over ``frames`` (kept as 'frames'),
     only what the frames cannot animate: the frame size, the teapot, and the pattern."""
-    from . import twin as bump_twin
-
     source = twin.analytic_bump.source
     r = scene.render
     out = {"frame": [*render_size(scene), float(r.pixel_aspect_x), float(r.pixel_aspect_y)]}
     try:
-        params = bump_twin.teapot_parameters(source.data)
+        params = twin_build.teapot_parameters(source.data)
         out["teapot"] = {"size": params["size"], "parts": sorted(params["parts"])}
         height = dataclasses.asdict(sync.height_settings(source))
     except ValueError:  # not a teapot's mesh any more, or settings it cannot use now
@@ -174,12 +162,7 @@ def _flat(matrix) -> list[float]:
 def recorded_inputs(twin) -> dict | None:
     """The ``plan_inputs`` recorded when ``twin`` was last planned, or None (a uniform twin, or
     one planned before they were recorded)."""
-    text = twin.get(INPUTS_KEY) if twin is not None else None
-    try:
-        recorded = json.loads(text) if isinstance(text, str) else None
-    except ValueError:
-        return None
-    return recorded if isinstance(recorded, dict) else None
+    return twin_record.read(twin).plan_inputs
 
 
 def recorded_frames(twin) -> list[int] | None:
@@ -196,10 +179,8 @@ def out_of_date(twin, scene, now: float | None = None, update: bool = True) -> l
     teapot was deleted).  ``update``: first bring the scene's matrices up to date, so that a
     camera or twin a script just moved counts as moved (a panel's draw passes False: Blender
     evaluated the scene before the redraw)."""
-    from . import twin as bump_twin
-
     recorded = recorded_inputs(twin)
-    if recorded is None or bump_twin.is_orphan(twin) or twin.analytic_bump.source is None:
+    if recorded is None or twin_record.is_orphan(twin) or twin.analytic_bump.source is None:
         return []
     if update:
         _update_matrices(scene)
@@ -215,45 +196,26 @@ def replan(twin, scene, frames=None, pixel_size: float | None = None, progress=N
     modifier kept), or keep its mesh where the new plan builds the same one
     (``mesh.adaptive.builds_as``); returns the plan.  ValueError (NoCamera included) with a message, the twin
     unchanged."""
-    from . import twin as bump_twin
-
     source = twin.analytic_bump.source
-    if bump_twin.is_orphan(twin):
-        raise ValueError(bump_twin.orphan_message(twin))
+    if twin_record.is_orphan(twin):
+        raise ValueError(twin_record.orphan_message(twin))
     if source is None or twin.type != "MESH":
         raise ValueError(f"{twin.name!r} is not a displaced twin")
-    pixel_size = float(pixel_size if pixel_size is not None else twin.get(PIXEL_SIZE_KEY, 1.0))
-    params = bump_twin.teapot_parameters(source.data)
+    recorded = twin_record.read(twin).pixel_size
+    pixel_size = float(pixel_size if pixel_size is not None else (1.0 if recorded is None else recorded))
+    params = twin_build.teapot_parameters(source.data)
     plan = plan_for(source, lambda: twin.matrix_world, scene, pixel_size, frames, progress)
-    control_points = bump_twin.needs_control_points(bump_twin.shading_of(twin))
+    control_points = twin_build.needs_control_points(twin_build.shading_of(twin))
     if mesh_adaptive.builds_as(twin.data, plan, params["parts"], params["size"], control_points):
         # The same mesh (a still camera, frame after frame): kept, and nothing pushed, so that
         # the twin is not evaluated again (3.4 M triangles of Rough: 1.2 s rebuilt, 0.5 s evaluated).
         mesh_adaptive.store_plan(twin.data, plan)
-        record(twin, pixel_size, scene, frames)
+        twin_record.write(twin, record_for(twin, pixel_size, scene, frames))
         return plan
     mesh = mesh_adaptive.adaptive_mesh(plan, params["parts"], params["size"], name=twin.data.name,
                                        control_points=control_points)
-    for mat in twin.data.materials:
-        mesh.materials.append(mat)
-    replace_mesh(twin, mesh)
-    record(twin, pixel_size, scene, frames)
-    error = sync.sync(source)
-    if error:
-        raise ValueError(error)
+    twin_build.install(twin, mesh, list(twin.data.materials), record_for(twin, pixel_size, scene, frames))
     return plan
-
-
-def replace_mesh(ob, mesh) -> None:
-    """Give ``ob`` the new ``mesh``; the old one goes if nothing else uses it, and the new one
-    takes its name (made while the old one held it, it was given a ".001": rebuilt twins and
-    re-plans would otherwise count up in the Outliner)."""
-    old = ob.data
-    ob.data = mesh
-    if old.users == 0:
-        name = old.name
-        bpy.data.meshes.remove(old)
-        mesh.name = name
 
 
 def measured(twin) -> dict | None:
@@ -283,6 +245,7 @@ def summary(twin) -> dict | None:
     out = mesh_adaptive.stored_summary(twin.data) if twin is not None and twin.type == "MESH" else None
     if out is None:
         return None
-    out["pixel_size"] = float(twin.get(PIXEL_SIZE_KEY, out["tolerance_px"]))
+    pixel_size = twin_record.read(twin).pixel_size
+    out["pixel_size"] = float(out["tolerance_px"] if pixel_size is None else pixel_size)
     out["frames"] = recorded_frames(twin)
     return out

@@ -14,7 +14,7 @@ from bpy_extras.object_utils import AddObjectHelper, object_data_add
 from .. import icons
 from ..bump import sync
 from ..bump import twin as bump_twin
-from ..bump import twin_plan
+from ..bump import twin_build
 from ..core import bpt, tea_set, teapot
 from ..mesh import build
 from ..selection import active_mesh, teapot_of
@@ -179,7 +179,7 @@ class AB_OT_rebuild_patches(bpy.types.Operator):
         geometry_changed = float(stored["size"]) != self.size or sorted(stored["parts"]) != sorted(mesh[build.PARAMETERS_KEY]["parts"])
         for mat in old.materials:  # slot by slot, as they were
             mesh.materials.append(mat)
-        twin_plan.replace_mesh(ob, mesh)
+        twin_build.replace_mesh(ob, mesh)
         # A twin is built from its source's patches at the source's size and parts: rebuilt
         # with its own settings where those changed.
         for twin in sync.twins_of(ob) if geometry_changed else ():
