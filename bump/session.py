@@ -10,7 +10,7 @@ import bpy
 from bpy.app.handlers import persistent
 
 from ..core import adaptive_topology
-from ..mesh import checksum
+from ..mesh import checksum, memory
 from . import animation, applied_scale, sync, twin_record
 from . import twin as bump_twin
 
@@ -64,3 +64,4 @@ def unregister() -> None:
         if fn in handlers:
             handlers.remove(fn)
     reset()
+    memory.set_budget(None)  # the Preferences' budget goes with the add-on (register applies it again)

@@ -33,9 +33,9 @@ _suspended = 0
 # {object name: the structural settings of its last successful sync}: what a cancelled group
 # build goes back to
 last_structure: dict = {}
-# Set by the UI (ui.group_builds): long_work(ob) -> True when it took the sync over as a modal
-# job (groups to build first, a window to keep drawing); None or False: sync here and now.
-long_work = None
+# The handler ``set_long_work`` installs (the UI's, ui.group_builds): long_work(ob) -> True when
+# it took a structural change's sync over as a modal job; None: sync here and now.
+_long_work = None
 
 
 @contextlib.contextmanager
@@ -47,6 +47,13 @@ def suspended():
         yield
     finally:
         _suspended = max(0, _suspended - 1)  # a file loaded inside the block reset it to 0
+
+
+def set_long_work(handler) -> None:
+    """Let ``handler(ob) -> bool`` take a structural change's sync over (True: it did, as a
+    modal job with groups to build first); None removes it (the add-on disabled)."""
+    global _long_work
+    _long_work = handler
 
 
 def reset_state() -> None:
@@ -286,7 +293,7 @@ def on_setting_changed(self, context):
         return
     ob = self.id_data
     if isinstance(ob, bpy.types.Object):
-        if not is_twin(ob) and long_work is not None and long_work(ob):
+        if not is_twin(ob) and _long_work is not None and _long_work(ob):
             return
         sync(ob)
 

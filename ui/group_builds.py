@@ -62,8 +62,8 @@ def build_job(ob, needed) -> jobs.Job:
 
 
 def long_work(ob) -> bool:
-    """``sync.long_work``: take the sync over as a modal job when groups must be built and a
-    window can show it; False lets the caller sync at once."""
+    """The handler of ``sync.set_long_work``: take the sync over as a modal job when groups must
+    be built and a window can show it; False lets the caller sync at once."""
     if not jobs.interactive() or jobs.current() is not None:
         return False
     needed = missing_groups(ob)
@@ -73,8 +73,8 @@ def long_work(ob) -> bool:
 
 
 def register():
-    sync.long_work = long_work
+    sync.set_long_work(long_work)
 
 
 def unregister():
-    sync.long_work = None
+    sync.set_long_work(None)

@@ -158,6 +158,28 @@ def test_module_state_is_reset_on_unregister(clean_scene, ab, addon):
         addon.register()
 
 
+def test_module_state_of_other_modules_is_reset(clean_scene, ab, addon):
+    """The caches keyed by mesh or object name go on a file load; what registration installs
+    (the UI's long-work handler, the Preferences' memory budget) goes on unregister."""
+    more = addon_modules(addon, group_builds="ui.group_builds", memory="mesh.memory",
+                         applied_scale="bump.applied_scale")
+    ob = _teapot(pattern="SCALES")
+    more.applied_scale._verdicts[(0, "stale")] = "a mesh of the file before"
+    ab.checksum.is_edited(ob.data)
+    assert ab.checksum._cache and more.applied_scale._verdicts
+    bpy.ops.wm.read_homefile(use_empty=True)
+    assert not ab.checksum._cache and not more.applied_scale._verdicts
+    assert ab.sync._long_work is more.group_builds.long_work  # sync's one handler, set through its API
+    more.memory.set_budget(1 << 20)
+    addon.unregister()
+    try:
+        assert ab.sync._long_work is None
+        assert more.memory._budget_bytes is None
+    finally:
+        addon.register()
+    assert ab.sync._long_work is more.group_builds.long_work
+
+
 def test_a_file_with_an_orphan_twin_loads_without_driver_errors(clean_scene, ab, tmp_path, capfd):
     """An analytic twin's material holds drivers too; with its teapot deleted they are muted,
     and stay muted through a save and a load (an unmuted one divides 0 by 0 and says so)."""
