@@ -43,3 +43,14 @@ class ByteCache:
     def clear(self) -> None:
         self._entries.clear()
         self.nbytes = 0
+
+
+class EntryCache(ByteCache):
+    """A least-recently-used cache of at most ``max_entries`` entries: a ``ByteCache`` whose
+    every entry weighs one, for values of about one size."""
+
+    def __init__(self, max_entries: int):
+        super().__init__(max_entries)
+
+    def put(self, key, value, nbytes: int = 1) -> None:
+        super().put(key, value, 1)

@@ -22,12 +22,14 @@ and true displacement.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .byte_cache import EntryCache
 from .expr import graph as g
 from .expr.diff import gradient as _gradient
 from .expr.numpy_eval import evaluate as _evaluate
@@ -97,9 +99,16 @@ for _p in LIBRARY.values():
     _check_param_names(_p)
 assert {s.name for s in COMMON_SOCKETS if s.name.isidentifier()} <= _RESERVED_LABELS
 
-with g.stage("input"):  # the contract's inputs, tagged "input" however they are first used
-    for _n in INPUT_NAMES:
-        g.var(_n)
+
+
+@functools.cache
+def _input_nodes() -> tuple:
+    """The contract's inputs as graph nodes, made in the stage "input" before any graph here
+    reads them: a node keeps the stage it was first made in, and a pattern's d̃ alone
+    (``pattern_node``) reads a0 .. b1 in the stage "pattern".  Made at the first graph built,
+    not when the module is imported."""
+    with g.stage("input"):
+        return tuple(g.var(n) for n in INPUT_NAMES)
 
 
 @dataclass(frozen=True)
@@ -123,7 +132,10 @@ def _param_socket(p) -> Socket:
                   p.description, (p.name,))
 
 
-_CACHE: dict = {}
+# Built graphs per (pattern, fade): the library's patterns twice each and the expressions in
+# use fit many times over (an expression pattern is remembered up to patterns' own bound).
+GRAPH_CACHE_ENTRIES = 64
+_CACHE = EntryCache(GRAPH_CACHE_ENTRIES)
 
 
 def height_graph(pattern: Pattern | str, fade: bool = True) -> HeightGraph:
@@ -140,6 +152,7 @@ def height_graph(pattern: Pattern | str, fade: bool = True) -> HeightGraph:
     if hg is not None:
         return hg
     _check_param_names(pattern)
+    _input_nodes()
     with g.stage("input"):
         u, v = g.var("u"), g.var("v")
         L00, L01, L10, L11 = (g.var(n) for n in ("L00", "L01", "L10", "L11"))
@@ -181,7 +194,7 @@ def height_graph(pattern: Pattern | str, fade: bool = True) -> HeightGraph:
     text = g.structural_key([h, gu, gv]) + "\n" + repr(sockets)
     hg = HeightGraph(pattern, h, (gu, gv), sockets, hashlib.sha1(text.encode()).hexdigest(),
                      fade)
-    _CACHE[(pattern, fade)] = hg
+    _CACHE.put((pattern, fade), hg)
     return hg
 
 
@@ -197,17 +210,15 @@ def settings_graph(settings: "HeightSettings") -> HeightGraph:
     return height_graph(settings.pattern_obj(), fade=uses_fade(settings.pole_fade))
 
 
-_PATTERN_NODES: dict = {}
+PATTERN_CACHE_ENTRIES = 64  # per pattern: d̃ alone and its gradient (as GRAPH_CACHE_ENTRIES)
 
 
+@functools.lru_cache(maxsize=PATTERN_CACHE_ENTRIES)
 def pattern_node(pattern: Pattern) -> g.Node:
     """d̃ alone, as a graph in the inputs x, y, a0, a1, b0, b1 and the pattern parameters."""
-    node = _PATTERN_NODES.get(pattern)
-    if node is None:
-        params = {p.name: g.var(p.name) for p in pattern.params}
-        node = pattern.build(g.var("x"), g.var("y"), params)
-        _PATTERN_NODES[pattern] = node
-    return node
+    _input_nodes()
+    params = {p.name: g.var(p.name) for p in pattern.params}
+    return pattern.build(g.var("x"), g.var("y"), params)
 
 
 # -- settings --------------------------------------------------------------------------------
@@ -430,14 +441,9 @@ def evaluate(settings: HeightSettings, uv, pole_axis=None):
     return h, gu, gv
 
 
-_PATTERN_GRADIENTS: dict = {}
-
-
+@functools.lru_cache(maxsize=PATTERN_CACHE_ENTRIES)
 def _pattern_gradient(pattern: Pattern) -> tuple:
-    grad = _PATTERN_GRADIENTS.get(pattern)
-    if grad is None:
-        grad = _PATTERN_GRADIENTS[pattern] = _gradient(pattern_node(pattern), ("x", "y"))
-    return grad
+    return _gradient(pattern_node(pattern), ("x", "y"))
 
 
 def periodicity_jump(pattern_or_settings, samples: int = 257) -> dict:

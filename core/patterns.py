@@ -220,17 +220,15 @@ def _scale_row_body(U, V, j, R, R2, edge):
     return (p12 * p34) / (p12 * (t3 + t4) + p34 * (t1 + t2))  # 1/(1/t1+1/t2+1/t3+1/t4)
 
 
-_FUNCTIONS_MADE: dict = {}
+FUNCTION_CACHE_ENTRIES = 16  # the graph Functions the patterns call, each made once (three)
 
 
+@lru_cache(maxsize=FUNCTION_CACHE_ENTRIES)
 def _made(label, params, body, differentiable, names):
     """A graph Function made once (lazily: diff imports graph, patterns imports both)."""
-    fn = _FUNCTIONS_MADE.get(label)
-    if fn is None:
-        from .expr.diff import function
+    from .expr.diff import function
 
-        fn = _FUNCTIONS_MADE[label] = function(label, params, body, differentiable, names)
-    return fn
+    return function(label, params, body, differentiable, names)
 
 
 def _scale_row():
@@ -516,17 +514,14 @@ def _perlin(X: Node, Y: Node, n: Node, salt: Node, gradient: bool = False):
         return value, scale * lerp(ax, bx, sy), scale * (lerp(ay, by, sy) + dsy * (b - a))
 
 
+@lru_cache(maxsize=1)
 def _octave():
     # one octave as a function: emitted once as its own node group (value and exact gradient
     # in X, Y) and instanced per octave, instead of six inlined copies
-    fn = _FUNCTIONS_MADE.get("Rough Octave")
-    if fn is None:
-        params = ("X", "Y", "n", "salt")
-        outputs = _perlin(*(g.var(p) for p in params), gradient=True)
-        fn = _FUNCTIONS_MADE["Rough Octave"] = g.define_function(
-            "Rough Octave", params, outputs, ("Noise", "dNoise/dX", "dNoise/dY"),
-            {(0, 0): 1, (0, 1): 2})
-    return fn
+    params = ("X", "Y", "n", "salt")
+    outputs = _perlin(*(g.var(p) for p in params), gradient=True)
+    return g.define_function("Rough Octave", params, outputs, ("Noise", "dNoise/dX", "dNoise/dY"),
+                             {(0, 0): 1, (0, 1): 2})
 
 
 def _rough(X, Y, p):
