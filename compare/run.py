@@ -27,6 +27,7 @@ import numpy as np
 from ..bump import prepare as bump_prepare
 from ..bump import twin_plan
 from ..core import fold, height, normal_error, seams
+from ..core import options as core_options
 from ..studio import engines, stage
 from . import poster, report as metrics_report, scene as compare_scene, views
 
@@ -38,12 +39,13 @@ FILES = ("compare.png", "error.png", "metrics.json")
 class Options:
     out_dir: str
     settings: height.HeightSettings = field(default_factory=height.HeightSettings)
-    resolution: int = 32  # segments per patch edge of the two bump teapots
-    twin_resolution: int = 128  # ... and of the displaced twin
+    # segments per patch edge of the two bump teapots and of the displaced twin; the picture
+    resolution: int = core_options.COMPARISON["resolution"].default
+    twin_resolution: int = core_options.COMPARISON["twin_resolution"].default
     size: float = 1.0
-    width: int = 1536  # six teapots side by side, 256 px each
-    height: int = 320
-    samples: int = 32
+    width: int = core_options.COMPARISON["width"].default
+    height: int = core_options.COMPARISON["height"].default
+    samples: int = core_options.COMPARISON["samples"].default
     error_max_deg: float = 10.0  # top of the heat map's scale
     methods: tuple = compare_scene.METHODS  # which teapots (compare.scene.METHODS ids)
     # The "bump" teapot's bump model ('FIRST_ORDER' | 'EXACT'), and the frame of both bump

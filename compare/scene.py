@@ -13,6 +13,7 @@ from ..bump import mesh_twin
 from ..bump import properties, sync
 from ..bump import twin as bump_twin
 from ..bump import twin_plan
+from ..core import options as core_options
 from ..mesh import build as mesh_build
 from ..studio import engines, stage
 
@@ -161,7 +162,8 @@ BUILDERS = {"bump": _bump, "bump_exact": _bump_exact, "displacement": _twin("MES
             "twin_adaptive": _adaptive_twin}
 
 
-def build(scene, hs, resolution: int = 32, twin_resolution: int = 128, size: float = 1.0,
+def build(scene, hs, resolution: int = core_options.COMPARISON["resolution"].default,
+          twin_resolution: int = core_options.COMPARISON["twin_resolution"].default, size: float = 1.0,
           methods=METHODS, bump_model: str = bump_material.FIRST_ORDER, frame: str = bump_material.FRAME_MESH,
           patch_set=None, template=None) -> dict:
     """Add a teapot per method (``METHODS`` order) for the height settings ``hs`` to ``scene``;

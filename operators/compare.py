@@ -17,7 +17,7 @@ from ..bump import sync
 from ..bump import twin as bump_twin
 from ..compare import report, run
 from ..compare import scene as compare_scene
-from ..core import height
+from ..core import height, options
 from ..mesh import build as mesh_build
 from ..selection import active_mesh, teapot_of
 from ..ui import jobs, preferences
@@ -63,6 +63,12 @@ def show_image(context, path: str) -> bool:
     return True
 
 
+def _comparison(name) -> dict:
+    """An IntProperty's default and range from ``core.options.COMPARISON``."""
+    option = options.COMPARISON[name]
+    return {"default": int(option.default), "min": int(option.min), "max": int(option.max)}
+
+
 class AB_OT_compare(bpy.types.Operator):
     """Render the chosen methods side by side in a new scene "AB Comparison" and measure each
     shading normal against the exact normal of p + d·n (writes compare.png, error.png,
@@ -77,16 +83,16 @@ class AB_OT_compare(bpy.types.Operator):
         description="Where compare.png, error.png and metrics.json go (empty: the Preferences' folder, else "
                     "next to the .blend file, or the temporary folder for an unsaved file)")
     resolution: bpy.props.IntProperty(
-        name="Bump Resolution", default=32, min=1, max=256,
+        name="Bump Resolution", **_comparison("resolution"),
         description="Segments per patch edge of the bump teapots (their tangent frame is interpolated)")
     twin_resolution: bpy.props.IntProperty(
-        name="Twin Resolution", default=128, min=1, max=256,
+        name="Twin Resolution", **_comparison("twin_resolution"),
         description="Segments per patch edge of the displaced twin (its triangles grow with the square)")
-    width: bpy.props.IntProperty(name="Width", default=1536, min=64, max=8192,
+    width: bpy.props.IntProperty(name="Width", **_comparison("width"),
                                  description="Width of compare.png and error.png in pixels")
-    height: bpy.props.IntProperty(name="Height", default=320, min=32, max=8192,
+    height: bpy.props.IntProperty(name="Height", **_comparison("height"),
                                   description="Height of compare.png and error.png in pixels")
-    samples: bpy.props.IntProperty(name="Samples", default=32, min=1, max=4096,
+    samples: bpy.props.IntProperty(name="Samples", **_comparison("samples"),
                                    description="Cycles samples of the picture (the data views use their own)")
     methods: bpy.props.EnumProperty(
         name="Methods", items=_method_items(), options={"ENUM_FLAG"}, default=DEFAULT_METHODS,

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import os
 import pkgutil
 import subprocess
@@ -252,3 +253,17 @@ def warn_ignored(prog, given, ignored, why) -> None:
     """One warning line on stderr for each flag in ``given`` that ``ignored`` lists."""
     for dest in sorted(given & set(ignored)):
         sys.stderr.write(f"{prog}: warning: --{dest.replace('_', '-')} is ignored {why}\n")
+
+
+def source_options():
+    """The add-on's ``core.options`` (bpy-free) from this checkout, for what a script needs
+    before the add-on is enabled: its flags, their ranges and defaults.  Loaded by its path
+    under a private package name, apart from the installed add-on ``enable_addon`` gives."""
+    name = "_analytic_bump_source"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, os.path.join(REPO, "__init__.py"),
+                                                      submodule_search_locations=[REPO])
+        package = importlib.util.module_from_spec(spec)
+        sys.modules[name] = package
+        spec.loader.exec_module(package)
+    return importlib.import_module(f"{name}.core.options")

@@ -15,40 +15,20 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import _bootstrap  # noqa: E402  (sibling module; works under blender -P and python)
 
-PATTERNS = ("WAVES", "DIMPLES", "SCALES", "TILES", "SCRATCHES", "ROUGH", "EXPRESSION")
-
-
-def floats(count):
-    def parse(text):
-        parts = [p for p in text.replace(",", " ").split() if p]
-        if len(parts) != count:
-            raise _bootstrap.argparse.ArgumentTypeError(f"expected {count} numbers, got {text!r}")
-        return tuple(_bootstrap.finite_float(p) for p in parts)
-
-    return parse
-
 
 def parser():
+    options = _bootstrap.source_options()  # the add-on's flags, ranges and defaults
     p = _bootstrap.ArgumentParser(prog="compare.py", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", required=True, help="output folder (created)")
-    p.add_argument("--pattern", type=str.upper, choices=PATTERNS, default="SCALES", help="height pattern (default SCALES)")
-    p.add_argument("--expression", default="", help="d̃(x, y) for --pattern EXPRESSION")
-    p.add_argument("--expression-params", default="", help="its named parameters, e.g. 'k=3, a=0.5'")
-    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                   help="a pattern parameter (repeatable), e.g. --param rows=6")
-    p.add_argument("--amplitude", type=_bootstrap.finite_float, default=None, help="height amplitude in object units")
-    p.add_argument("--matrix", type=floats(4), default=None, metavar="'m0 m1 m2 m3'", help="pattern matrix L, row-major")
-    p.add_argument("--offset", type=floats(2), default=None, metavar="'t0 t1'", help="pattern offset t")
-    p.add_argument("--period-min", type=floats(2), default=None, metavar="'a c'")
-    p.add_argument("--period-max", type=floats(2), default=None, metavar="'b d'")
-    p.add_argument("--pole-fade", type=_bootstrap.finite_float, default=None, help="fade width at collapsed edges (0 = off)")
-    p.add_argument("--resolution", type=_bootstrap.int_in(1, 256), default=32, help="segments per patch edge of the bump teapots")
-    p.add_argument("--twin-resolution", type=_bootstrap.int_in(1, 256), default=None,
-                   help="... of the displaced twin (default 128; with --object segments per face edge, default 8)")
+    options.add_height_flags(p, pattern_default=options.DEFAULT_PATTERN)
+    options.add_comparison_flag(p, "resolution", help="segments per patch edge of the bump teapots")
+    twin = options.COMPARISON["twin_resolution"].default
+    options.add_comparison_flag(p, "twin_resolution", default=0,  # 0: the default for what is compared
+                                help=f"... of the displaced twin (default {twin}; with --object segments per "
+                                     f"face edge, default {options.OBJECT_TWIN_RESOLUTION})")
     p.add_argument("--size", type=_bootstrap.positive_float, default=1.0, help="teapot scale")
-    p.add_argument("--width", type=_bootstrap.int_in(64, 8192), default=1536)
-    p.add_argument("--height", type=_bootstrap.int_in(32, 8192), default=320)
-    p.add_argument("--samples", type=_bootstrap.int_in(1, 4096), default=32)
+    for name in ("width", "height", "samples"):
+        options.add_comparison_flag(p, name)
     p.add_argument("--methods", default=None, metavar="a,b,c",
                    help="which teapots, comma-separated, from bump, bump_exact, displacement, "
                         "displacement_analytic, bump_node, twin_adaptive (default: all)")
@@ -78,26 +58,16 @@ def object_options(args):
     return path, args.object
 
 
-def height_settings(args, core_height):
-    kw = {"pattern": args.pattern}
-    for name in ("amplitude", "matrix", "offset", "period_min", "period_max", "pole_fade"):
-        value = getattr(args, name)
-        if value is not None:
-            kw[name] = value
-    if args.pattern == "EXPRESSION":
-        if not args.expression.strip():
-            raise _bootstrap.ScriptError("--pattern EXPRESSION needs --expression")
-        kw["expression"] = args.expression
-    params = {}
-    for item in args.param:
-        name, sep, value = item.partition("=")
-        if not sep:
-            raise _bootstrap.ScriptError(f"--param expects NAME=VALUE, got {item!r}")
-        try:
-            params[name.strip()] = _bootstrap.finite_float(value)
-        except _bootstrap.argparse.ArgumentTypeError as exc:
-            raise _bootstrap.ScriptError(f"--param {name.strip()}: {exc}") from None
-    kw["params"] = params
+def height_settings(args, options, parse_parameters):
+    """HeightSettings keywords from the flags (``options.height_keywords``), the expression's
+    parameters parsed."""
+    try:
+        kw = options.height_keywords(args)
+    except ValueError as exc:
+        raise _bootstrap.ScriptError(str(exc)) from None
+    text = kw.pop("expression_params", "")
+    if text.strip():
+        kw["expression_params"] = parse_parameters(text)
     return kw
 
 
@@ -110,10 +80,8 @@ def main(argv=None) -> int:
     import bpy
 
     core_height = addon.core.height
-    kw = height_settings(args, core_height)
     try:
-        if args.pattern == "EXPRESSION" and args.expression_params.strip():
-            kw["expression_params"] = addon.core.expr.parse.parse_parameters(args.expression_params)
+        kw = height_settings(args, addon.core.options, addon.core.expr.parse.parse_parameters)
         settings = core_height.HeightSettings(**kw)
         settings.validate()
         settings.pattern_obj()
@@ -135,7 +103,9 @@ def main(argv=None) -> int:
             bpy.ops.wm.open_mainfile(filepath=blend, load_ui=False)
         except RuntimeError as exc:
             raise _bootstrap.ScriptError(f"--blend {args.blend}: {str(exc).strip().splitlines()[-1]}") from None
-    twin_resolution = args.twin_resolution or (8 if template else 128)
+    options = addon.core.options
+    twin_resolution = args.twin_resolution or (options.OBJECT_TWIN_RESOLUTION if template
+                                                else options.COMPARISON["twin_resolution"].default)
     options = addon.compare.run.Options(out_dir=out, settings=settings, resolution=args.resolution,
                                         twin_resolution=twin_resolution, size=args.size,
                                         width=args.width, height=args.height, samples=args.samples,

@@ -34,20 +34,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import _bootstrap  # noqa: E402  (sibling module; works under blender -P and python)
 
-PATTERNS = ("WAVES", "DIMPLES", "SCALES", "TILES", "SCRATCHES", "ROUGH", "EXPRESSION")
 MODES = ("bump", "bump_exact", "displacement", "displacement_analytic", "compare", "bake")
 ENGINES = ("cycles", "eevee")
 _VECTOR_FLAGS = {"scale": 2, "matrix": 4, "offset": 2, "period_min": 2, "period_max": 2}
-
-
-def floats(count):
-    def parse(text):
-        parts = [p for p in str(text).replace(",", " ").split() if p]
-        if len(parts) != count:
-            raise _bootstrap.argparse.ArgumentTypeError(f"expected {count} numbers, got {text!r}")
-        return tuple(_bootstrap.finite_float(p) for p in parts)
-
-    return parse
 
 
 def frame_range(text):
@@ -95,22 +84,7 @@ def parser():
     p.add_argument("--samples", type=b.int_in(1, 4096), default=32, help="render samples (default 32)")
     p.add_argument("--width", type=b.int_in(16, 8192), default=640, help="image width in pixels")
     p.add_argument("--height", type=b.int_in(16, 8192), default=480, help="image height in pixels")
-    p.add_argument("--pattern", type=str.upper, choices=PATTERNS, default=None,
-                   help="height pattern (default: none, plain porcelain; SCALES for the other modes)")
-    p.add_argument("--expression", default=None, help="d̃(x, y) for --pattern EXPRESSION")
-    p.add_argument("--expression-params", default=None, help="its named parameters, e.g. 'k=3, a=0.5'")
-    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                   help="a pattern parameter (repeatable), e.g. --param rows=6")
-    p.add_argument("--amplitude", type=b.finite_float, default=None, help="height amplitude (object units)")
-    p.add_argument("--scale", type=floats(2), default=None, metavar="'su sv'", help="pattern Scale (u, v)")
-    p.add_argument("--rotation", type=b.finite_float, default=None, help="pattern Rotation in degrees")
-    p.add_argument("--shear", type=b.finite_float, default=None, help="pattern Shear")
-    p.add_argument("--matrix", type=floats(4), default=None, metavar="'m0 m1 m2 m3'",
-                   help="raw pattern matrix L, row-major (instead of scale/rotation/shear)")
-    p.add_argument("--offset", type=floats(2), default=None, metavar="'t0 t1'", help="pattern offset t")
-    p.add_argument("--period-min", type=floats(2), default=None, metavar="'a c'")
-    p.add_argument("--period-max", type=floats(2), default=None, metavar="'b d'")
-    p.add_argument("--pole-fade", type=b.finite_float, default=None, help="fade width at collapsed edges (0 = off)")
+    b.source_options().add_height_flags(p, mapping=True)  # the add-on's flags for the height settings
     p.add_argument("--twin-mode", type=str.upper, choices=("UNIFORM", "ADAPTIVE"), default="UNIFORM",
                    help="displacement modes: a uniform twin at --twin-resolution, or one planned for the camera")
     p.add_argument("--pixel-size", type=b.positive_float, default=1.0,
@@ -202,31 +176,19 @@ def parse(argv):
 def apply_settings(args, ob, addon):
     """The flags into ``ob.analytic_bump`` (via the operator's properties, as the panel does)."""
     s = ob.analytic_bump
-    kw = {"pattern": args.pattern}
-    for name in ("amplitude", "offset", "period_min", "period_max", "pole_fade"):
-        if getattr(args, name) is not None:
-            kw[name] = getattr(args, name)
-    if args.matrix is not None:
-        kw["matrix"] = args.matrix
-    if args.pattern == "EXPRESSION":
-        if not (args.expression or "").strip():
-            raise _bootstrap.ScriptError("--pattern EXPRESSION needs --expression")
-        kw["expression"] = args.expression
-        kw["expression_params"] = args.expression_params or ""
+    try:
+        kw = addon.core.options.height_keywords(args)
+    except ValueError as exc:
+        raise _bootstrap.ScriptError(str(exc)) from None
     props = addon.bump.properties
-    for item in args.param:
-        name, sep, value = item.partition("=")
-        prop = props.param_property_name(args.pattern, name.strip())
-        if not sep or not hasattr(s, prop):
-            raise _bootstrap.ScriptError(f"--param {item!r}: {args.pattern.title()} has no parameter "
-                                         f"{name.strip()!r}")
-        try:
-            number = _bootstrap.finite_float(value)
-        except _bootstrap.argparse.ArgumentTypeError as exc:
-            raise _bootstrap.ScriptError(f"--param {name.strip()}: {exc}") from None
+    for name, number in kw.pop("params").items():
+        prop = props.param_property_name(args.pattern, name)
+        if not hasattr(s, prop):
+            given = f"{name}={number:g}"
+            raise _bootstrap.ScriptError(f"--param {given!r}: {args.pattern.title()} has no parameter {name!r}")
         if s.bl_rna.properties[prop].type == "INT":
             if number != int(number):
-                raise _bootstrap.ScriptError(f"--param {name.strip()}: expected a whole number, got {value!r}")
+                raise _bootstrap.ScriptError(f"--param {name}: expected a whole number, got {number:g}")
             number = int(number)
         kw[prop] = number
     if args.mode == "bump_exact":

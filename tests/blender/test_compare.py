@@ -190,3 +190,27 @@ def test_error_poster_shows_the_angles_on_its_scale(clean_scene, addon, tmp_path
     bar = img[top + h + int(round(0.28 * h * 0.35))]
     np.testing.assert_allclose(bar[int(0.21 * w)], heatmap.ANCHORS[0], atol=0.06)
     np.testing.assert_allclose(bar[int(0.79 * w)], heatmap.ANCHORS[-1], atol=0.06)
+
+
+def test_the_comparison_defaults_are_read_from_one_place(addon, ab):
+    """The operator's numbers, compare.run.Options and scripts/compare.py's flags: each default
+    and range from core.options.COMPARISON."""
+    import runpy
+    import sys
+
+    from .conftest import REPO
+
+    table = importlib.import_module(f"{addon.__name__}.core.options").COMPARISON
+    rna = bpy.ops.analytic_bump.compare.get_rna_type().properties
+    defaults = ab.run.Options(out_dir="x")
+    sys.path.insert(0, str(REPO / "scripts"))
+    try:
+        script = runpy.run_path(str(REPO / "scripts" / "compare.py"))  # not __main__: defines only
+    finally:
+        sys.path.remove(str(REPO / "scripts"))
+    flags = script["parser"]().parse_args(["--out", "x"])
+    for name, option in table.items():
+        assert (rna[name].default, rna[name].hard_min, rna[name].hard_max) == (option.default, option.min, option.max)
+        assert getattr(defaults, name) == option.default
+        if name != "twin_resolution":  # the script's 0: 128, or 8 for a mesh of the user's
+            assert getattr(flags, name) == option.default

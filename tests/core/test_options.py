@@ -59,3 +59,49 @@ def test_the_teapot_size_is_positive_and_bounded(size):
     with pytest.raises(ValueError, match="Size"):
         options.check_size(size)
     assert options.check_size(1e-6) == 1e-6
+
+
+# -- the scripts' flags: declared and mapped onto the height settings here, once ----------------
+
+def _height_flags(*argv, **kw):
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    options.add_height_flags(parser, **kw)
+    return options.height_keywords(parser.parse_args(list(argv)))
+
+
+def test_the_height_flags_map_onto_the_settings():
+    from analytic_bump.core import patterns
+
+    assert options.PATTERN_IDS == (*patterns.LIBRARY, "EXPRESSION")
+    kw = _height_flags("--pattern", "scales", "--amplitude", "0.02", "--matrix", "1,0 0 2", "--offset", "0.5 0",
+                       "--period-min", "0 0", "--period-max", "1 1", "--pole-fade", "0", "--param", "rows = 6")
+    assert kw == {"pattern": "SCALES", "amplitude": 0.02, "matrix": (1.0, 0.0, 0.0, 2.0), "offset": (0.5, 0.0),
+                  "period_min": (0.0, 0.0), "period_max": (1.0, 1.0), "pole_fade": 0.0, "params": {"rows": 6.0}}
+    height.HeightSettings(**kw).validate()
+    assert _height_flags() == {"pattern": None, "params": {}}  # nothing given: nothing set
+    assert _height_flags(pattern_default="SCALES")["pattern"] == "SCALES"
+    kw = _height_flags("--pattern", "EXPRESSION", "--expression", "k*x", "--expression-params", "k=2")
+    assert kw["expression"] == "k*x" and kw["expression_params"] == "k=2"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (("--pattern", "EXPRESSION"), "--pattern EXPRESSION needs --expression"),
+    (("--pattern", "EXPRESSION", "--expression", "  "), "--pattern EXPRESSION needs --expression"),
+    (("--param", "rows"), "--param expects NAME=VALUE, got 'rows'"),
+    (("--param", "rows=nan"), "--param rows: expected a finite number, got 'nan'"),
+    (("--param", "rows=six"), "--param rows: expected a number, got 'six'"),
+])
+def test_the_height_flags_refuse_with_one_line(argv, message):
+    with pytest.raises(ValueError) as exc:
+        _height_flags(*argv)
+    assert str(exc.value) == message
+
+
+def test_the_comparison_defaults_are_in_their_ranges():
+    # what the operator, compare.run.Options and scripts/compare.py default to
+    assert {o.name: o.default for o in options.COMPARISON_OPTIONS} == {
+        "resolution": 32, "twin_resolution": 128, "width": 1536, "height": 320, "samples": 32}
+    for option in options.COMPARISON_OPTIONS:
+        assert option.check(option.default) == option.default
