@@ -302,3 +302,24 @@ def test_an_open_seam_shows_as_a_crack_of_the_predicted_width(clean_scene, ab):
     assert all((ka in bottom) != (kb in bottom) for ka, kb, _ in open_edges), open_edges
     # sin(2 pi 4 x) and its mirror image: the gap reaches 2 amplitude (sampled at N + 1 points)
     assert max(g for _, _, g in open_edges) >= 1.8 * amplitude, open_edges
+
+
+def test_the_twin_record_reads_a_file_saved_with_its_custom_properties(clean_scene, addon, tmp_path):
+    """A twin saved as the add-on stores it (three custom properties of the object, under
+    these names) loads with its record: tagged, its tolerance and its plan inputs."""
+    import json
+
+    record = addon_modules(addon, twin_record="bump.twin_record").twin_record
+    ob, twin = teapot_with_twin(resolution=4, twin_resolution=4, pattern="WAVES")
+    assert record.read(twin) == record.TwinRecord(tagged=True)  # uniform: no tolerance, no plan
+    twin["analytic_bump_pixel_size"] = 0.5
+    twin["analytic_bump_plan_inputs"] = json.dumps({"frames": [1, 3]})
+    name, teapot = twin.name, ob.name
+    path = str(tmp_path / "twin.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    twin = bpy.data.objects[name]
+    assert record.read(twin) == record.TwinRecord(tagged=True, pixel_size=0.5, plan_inputs={"frames": [1, 3]})
+    assert record.is_twin(twin) and not record.is_twin(bpy.data.objects[teapot])
+    record.write(twin, record.TwinRecord(tagged=True))  # uniform again: the adaptive keys go
+    assert "analytic_bump_pixel_size" not in twin and "analytic_bump_plan_inputs" not in twin
