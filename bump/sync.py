@@ -21,14 +21,9 @@ from . import animation, applied_scale
 from . import bump_inputs
 from . import mapping as bump_mapping
 from . import material as bump_material
-from . import properties
+from . import properties, twin_record
 
 MODIFIER_NAME = "AB Displace"
-# Object custom property that marks a displaced twin (``twin.make_twin``): what the add-on
-# recognises a twin by, its teapot deleted or not.  Not its AB Displace modifier, which Copy
-# Modifiers puts on any object (the teapot included), nor its ``source`` pointer, which a
-# deleted teapot clears.
-TWIN_KEY = "analytic_bump_twin"
 # Custom property of a managed material: the object whose settings hold it (``_own``).
 OWNER_KEY = "analytic_bump_owner"
 # The settings' material pointers ``_own`` looks after: a source's (its bump material, and the
@@ -38,9 +33,9 @@ _suspended = 0
 # {object name: the structural settings of its last successful sync}: what a cancelled group
 # build goes back to
 last_structure: dict = {}
-# Set by the UI (ui.group_builds): long_work(ob) -> True when it took the sync over as a modal
-# job (groups to build first, a window to keep drawing); None or False: sync here and now.
-long_work = None
+# The handler ``set_long_work`` installs (the UI's, ui.group_builds): long_work(ob) -> True when
+# it took a structural change's sync over as a modal job; None: sync here and now.
+_long_work = None
 
 
 @contextlib.contextmanager
@@ -52,6 +47,13 @@ def suspended():
         yield
     finally:
         _suspended = max(0, _suspended - 1)  # a file loaded inside the block reset it to 0
+
+
+def set_long_work(handler) -> None:
+    """Let ``handler(ob) -> bool`` take a structural change's sync over (True: it did, as a
+    modal job with groups to build first); None removes it (the add-on disabled)."""
+    global _long_work
+    _long_work = handler
 
 
 def reset_state() -> None:
@@ -84,10 +86,7 @@ def twins_of(ob):
     return [t for t in bpy.data.objects if t.analytic_bump.source == ob and t != ob]
 
 
-def is_twin(ob) -> bool:
-    """Whether ``ob`` is a displaced twin (its teapot there or deleted): tagged ``TWIN_KEY``, or,
-    in a file from before the tag, following a teapot (``twin.tag_untagged_twins`` tags those on load)."""
-    return ob is not None and (bool(ob.get(TWIN_KEY)) or ob.analytic_bump.source is not None)
+is_twin = twin_record.is_twin
 
 
 def twin_message(twin) -> str:
@@ -294,7 +293,7 @@ def on_setting_changed(self, context):
         return
     ob = self.id_data
     if isinstance(ob, bpy.types.Object):
-        if not is_twin(ob) and long_work is not None and long_work(ob):
+        if not is_twin(ob) and _long_work is not None and _long_work(ob):
             return
         sync(ob)
 
