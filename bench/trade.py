@@ -39,12 +39,19 @@ import math
 import os
 import platform
 import shutil
-import statistics
+import sys
 import tempfile
 import time
 
-import _bootstrap  # scripts/ (on the path: bench/__init__.py)
-import _shading
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/, and scripts/ for _bootstrap
+
+import _bootstrap  # noqa: E402
+import cycles_dicing  # noqa: E402
+import harness  # noqa: E402
+import render_stats  # noqa: E402
+import shading_cost  # noqa: E402
+import trade_measures  # noqa: E402
 
 PATTERNS = ("WAVES", "DIMPLES", "SCALES", "TILES", "SCRATCHES", "ROUGH")
 FULL_SCENES = tuple((p, a) for p in ("WAVES", "SCALES", "ROUGH") for a in (0.001, 0.01, 0.05))
@@ -229,7 +236,7 @@ def plan_methods(o, addon=None) -> list[Method]:
 
     addon = addon or _bootstrap.enable_addon()
     table = _mod(addon, "compare.methods")
-    adaptive = _mod(addon, "studio.adaptive")
+    adaptive = cycles_dicing
     bump_op, twin_op = bpy.ops.analytic_bump.add_bump_material, bpy.ops.analytic_bump.add_displaced_twin
     rungs = table.of(table.TRADE)
     methods = []
@@ -290,7 +297,7 @@ def build_method(addon, m: Method, scene, pattern, amplitude, o) -> float:
         ob = _teapot(o["bump_resolution"])
         _bump_material(pattern, amplitude, **m.extra)
         if m.rung.material == _mod(addon, "compare.methods").BUMP_NODE:
-            _shading.use_bump_node(addon, ob)
+            shading_cost.use_bump_node(addon, ob)
         m.ob = m.owner = ob
     elif m.family == "twin":
         source = _teapot(4)  # carries the settings; the twin is rebuilt from the patches
@@ -301,17 +308,14 @@ def build_method(addon, m: Method, scene, pattern, amplitude, o) -> float:
         source.hide_render = True
         m.ob, m.owner = _mod(addon, "bump.twin").find_twin(source), source
     else:  # Cycles' own displacement of the same height, diced at render time
-        material, sync = _mod(addon, "bump.material"), _mod(addon, "bump.sync")
-        adaptive = _mod(addon, "studio.adaptive")
+        adaptive = cycles_dicing
         ob = _teapot(o["cycles_base"])
         _bump_material(pattern, amplitude)
-        mat = material.new_material(f"AB Trade · {ob.name} (Cycles displacement)", material.DISPLACEMENT)
-        ob.analytic_bump.material = mat
-        ob.data.materials[0] = mat
-        error = sync.sync(ob)
-        if error:
-            raise _bootstrap.ScriptError(error)
-        mat.displacement_method = m.displacement_method
+        try:
+            adaptive.displacement_material(addon, ob, f"AB Trade · {ob.name} (Cycles displacement)",
+                                           m.displacement_method)
+        except ValueError as exc:
+            raise _bootstrap.ScriptError(str(exc)) from None
         adaptive.use_adaptive_subdivision(scene, ob, m.pixel_size)
         # 4.2-4.5 have one dicing rate per scene: set this method's before each of its renders
         m.before_render = lambda ob=ob, px=m.pixel_size: adaptive.use_adaptive_subdivision(scene, ob, px)
@@ -333,24 +337,8 @@ def warm_groups(addon, scene, pattern, amplitude, keep_tag) -> float:
     if bpy.ops.analytic_bump.add_displaced_twin(resolution=1, spacing=0.0) != {"FINISHED"}:
         raise _bootstrap.ScriptError("add_displaced_twin failed")
     seconds = time.perf_counter() - t0
-    clear_scene(scene, keep_tag)
+    harness.clear_scene(scene, keep_tag)
     return seconds
-
-
-def clear_scene(scene, keep_tag):
-    """Remove every object but the studio's (camera, light), then the meshes and materials left
-    without users (node groups stay: they are reused by content hash)."""
-    import bpy
-
-    for ob in list(scene.objects):
-        if not ob.get(keep_tag):
-            bpy.data.objects.remove(ob)
-    for mesh in list(bpy.data.meshes):
-        if mesh.users == 0:
-            bpy.data.meshes.remove(mesh)
-    for mat in list(bpy.data.materials):
-        if mat.users == 0:
-            bpy.data.materials.remove(mat)
 
 
 # ---------------------------------------------------------------- rendering and measuring
@@ -360,20 +348,13 @@ class Renderer:
     """Renders one object alone (the others hidden) and reads back what the render reports."""
 
     def __init__(self, addon, scene, folder):
-        self.scene, self.path = scene, os.path.join(folder, "timing.png")
-        self.stage, self.stats, self.views = _mod(addon, "studio.stage"), _mod(addon, "studio.render_stats"), _mod(addon, "compare.views")
+        self.addon, self.scene, self.path = addon, scene, os.path.join(folder, "timing.png")
+        self.stage, self.stats, self.views = _mod(addon, "studio.stage"), render_stats, _mod(addon, "compare.views")
         self.stats.enable(scene)
 
     def render(self, objects: list, ob, before=None, keep=None) -> tuple[float, dict]:
         """Seconds and stats of a render of ``ob`` alone; ``keep``: a path to copy the picture to."""
-        others = [o for o in objects if o is not ob]
-        with self.views.hide_render(others):
-            ob.hide_render = False
-            if before is not None:
-                before()
-            t0 = time.perf_counter()
-            self.stage.render_still(self.scene, self.path)
-            seconds = time.perf_counter() - t0
+        seconds = harness.render_alone(self.addon, self.scene, objects, ob, self.path, before)["wall"]
         if keep is not None:
             shutil.copyfile(self.path, keep)
         return seconds, self.stats.read(self.path)
@@ -384,29 +365,25 @@ def _all_objects(scene, studio_tag):
 
 
 def time_methods(methods, renderer, scene, studio_tag, repeat, progress, label, engine="CYCLES", keep_dir=None) -> dict:
-    """Round-robin renders: a warm-up pass, then ``repeat`` passes; {id: {first_s, times, stats}}
-    (and ``picture``: the last render's copy in ``keep_dir``, when given)."""
+    """Round-robin renders (bench/harness.py): a warm-up pass, then ``repeat`` passes; {id:
+    {first_s, times, stats}} (and ``picture``: the last render's copy in ``keep_dir``, when given)."""
     objects = _all_objects(scene, studio_tag)
-    out = {m.id: {"first_s": None, "times": [], "stats": []} for m in methods}
-    for rep in range(repeat + 1):
-        for m in methods:
-            what = "first render" if rep == 0 else f"render {rep}/{repeat}"
-            progress(f"{label} · {m.id}{' (EEVEE)' if engine != 'CYCLES' else ''} · {what}")
-            keep = os.path.join(keep_dir, f"{m.id}.png") if keep_dir is not None and rep == repeat else None
-            seconds, stats = renderer.render(objects, m.ob, m.before_render, keep=keep)
-            if keep is not None:
-                out[m.id]["picture"] = keep
-            if rep == 0:
-                out[m.id]["first_s"] = seconds
-            else:
-                out[m.id]["times"].append(seconds)
-                out[m.id]["stats"].append(stats)
+    by_id = {m.id: m for m in methods}
+
+    def measure(mid, rep):
+        m = by_id[mid]
+        progress(f"{label} · {mid}{' (EEVEE)' if engine != 'CYCLES' else ''} · "
+                 f"{harness.pass_name(rep, repeat, 'first render', 'render')}")
+        keep = os.path.join(keep_dir, f"{mid}.png") if keep_dir is not None and rep == repeat else None
+        return renderer.render(objects, m.ob, m.before_render, keep=keep) + (keep,)
+
+    warm, timed = harness.round_robin(by_id, repeat, measure)
+    out = {}
+    for mid, passes in timed.items():
+        out[mid] = {"first_s": warm[mid][0], "times": [p[0] for p in passes], "stats": [p[1] for p in passes]}
+        if passes and passes[-1][2] is not None:
+            out[mid]["picture"] = passes[-1][2]
     return out
-
-
-def _median(values):
-    values = [v for v in values if v is not None and math.isfinite(v)]
-    return statistics.median(values) if values else None
 
 
 def _geometry_key(m: Method):
@@ -460,7 +437,7 @@ def main(argv=None) -> int:
         return merge(args.merge, out_dir)
     started = time.perf_counter()
     studio = Studio(o)
-    core_tm, report = _mod(studio.addon, "core.trade_measures"), _mod(studio.addon, "compare.report")
+    core_tm, report = trade_measures, _mod(studio.addon, "compare.report")
     if args.scene is None:
         scenes, shading = list(enumerate(o["scenes"])), bool(o["shading_patterns"])
     elif args.scene == SHADING:
@@ -502,7 +479,7 @@ class Studio:
         import bpy
 
         self.stage, self.engines = _mod(addon, "studio.stage"), _mod(addon, "studio.engines")
-        self.core_tm = _mod(addon, "core.trade_measures")
+        self.core_tm = trade_measures
         self.views = _mod(addon, "compare.views")
         bpy.ops.wm.read_homefile(use_empty=True)
         self.scene = scene = bpy.context.scene
@@ -552,7 +529,7 @@ class Studio:
         rows = []
         for m in methods:
             t = timed[m.id]
-            render_s = _median(t["times"])
+            render_s = harness.median(t["times"])
             angles, nan_px, alpha = measured[m.id]
             tris = run.triangle_count(m.ob, depsgraph)
             row = {
@@ -560,11 +537,11 @@ class Studio:
                 "render_s": render_s,
                 "prep_s": builds[m.id] + max(t["first_s"] - render_s, 0.0),
                 "build_s": builds[m.id], "first_render_s": t["first_s"],
-                "peak_mib": _median([s["peak_mib"] for s in t["stats"]]),
-                "sync_s": _median([s["sync_s"] for s in t["stats"]]),
+                "peak_mib": harness.median([s["peak_mib"] for s in t["stats"]]),
+                "sync_s": harness.median([s["sync_s"] for s in t["stats"]]),
                 "triangles": self.diced_triangles(m) if m.family == "cycles" else tris,
                 "triangles_source": f"estimated by Cycles' dicing rule from the {tris:,}-triangle base mesh in the "
-                                    f"{o['width']}x{o['height']} frame (core.trade_measures.diced_triangles; Cycles "
+                                    f"{o['width']}x{o['height']} frame (bench/trade_measures.py: diced_triangles; Cycles "
                                     "reports no diced count)" if m.family == "cycles" else "evaluated mesh",
                 "flip": flip["rows"][m.id]["mean"], "flip_p95": flip["rows"][m.id]["p95"],
                 "angle_deg": angles, "nan_pixels": nan_px,
@@ -578,7 +555,7 @@ class Studio:
             eevee_rows, eevee_note = _eevee_rows(self.engines, renderer, scene, stage.STUDIO_TAG, methods, builds, o,
                                                  progress, label, pattern, amplitude, depsgraph, run)
             rows += eevee_rows
-        clear_scene(scene, stage.STUDIO_TAG)
+        harness.clear_scene(scene, stage.STUDIO_TAG)
         return {"rows": rows, "unavailable": unavailable, "eevee_note": eevee_note,
                 "scene": {"pattern": pattern, "amplitude": amplitude,
                           "reference": reference.id if reference else None, "groups_s": groups_s,
@@ -650,8 +627,8 @@ class Studio:
             seconds, _ = renderer.render(list(objects.values()), objects[key])
             return seconds
 
-        return _shading.shading_cost(self.addon, o["shading_patterns"], o["repeat"], o["bump_resolution"],
-                                     progress, render_variant, lambda: clear_scene(scene, stage.STUDIO_TAG))
+        return shading_cost.shading_cost(self.addon, o["shading_patterns"], o["repeat"], o["bump_resolution"],
+                                     progress, render_variant, lambda: harness.clear_scene(scene, stage.STUDIO_TAG))
 
     def meta(self, o, duration) -> dict:
         import bpy
@@ -757,7 +734,7 @@ def merge(folders, out_dir) -> int:
             if sc.get("flip_image") and os.path.isfile(src) and os.path.abspath(folder) != os.path.abspath(out_dir):
                 shutil.copyfile(os.path.join(folder, sc["flip_image"]), os.path.join(out_dir, sc["flip_image"]))
     addon = _bootstrap.enable_addon()
-    write_results(out_dir, result, _mod(addon, "core.trade_measures"), _mod(addon, "compare.report"))
+    write_results(out_dir, result, trade_measures, _mod(addon, "compare.report"))
     print(f"merged {len(parts)} parts into {out_dir}: trade.json, trade.md, trade.png")
     return 0
 
@@ -777,7 +754,7 @@ def _eevee_rows(engines, renderer, scene, studio_tag, methods, builds, o, progre
     rows = []
     for m in bump:
         t = timed[m.id]
-        render_s = _median(t["times"])
+        render_s = harness.median(t["times"])
         rows.append({
             "method": m.id, "engine": "EEVEE", "pattern": pattern, "amplitude": amplitude, "render_s": render_s,
             "prep_s": builds[m.id] + max(t["first_s"] - render_s, 0.0), "build_s": builds[m.id],

@@ -4,9 +4,9 @@
 ``ANALYTIC``: Principled BSDF whose Normal is the AB Bump group fed by the mesh's exact
 tangents and normal and the AB Height group's analytic gradient.  ``BUMP_NODE``: the same
 height (the group's Height output) through Blender's own Bump node, Distance 1 -- what an
-artist would otherwise use; kept for the comparison.  ``DISPLACEMENT``: the same height through
-a Displacement node into the output's Displacement (``displacement_method='DISPLACEMENT'``):
-Cycles' own displacement, diced by ``studio.adaptive``; kept for the trade measurement.
+artist would otherwise use; kept for the comparison.  ``HEIGHT_ONLY``: the height group beside
+the BSDF, which shades with the surface's own normal -- a material that takes the height
+elsewhere (the benchmarks feed it to Cycles' own displacement: bench/cycles_dicing.py).
 
 Nodes the add-on manages are found again by name (``AB Height``, ``AB Bump`` ...), so a material
 is rebuilt in place rather than duplicated, and anything else the user added is left alone.
@@ -25,13 +25,12 @@ from ..studio import compat
 
 ANALYTIC = "ANALYTIC"
 BUMP_NODE = "BUMP_NODE"
-DISPLACEMENT = "DISPLACEMENT"  # Cycles' own displacement of the same height (studio.adaptive dices it)
-METHODS = (ANALYTIC, BUMP_NODE, DISPLACEMENT)
+HEIGHT_ONLY = "HEIGHT_ONLY"  # the height group, no bump on the BSDF's normal
+METHODS = (ANALYTIC, BUMP_NODE, HEIGHT_ONLY)
 
 HEIGHT_NODE = "AB Height"
 BUMP_NODE_NAME = "AB Bump"
 BSDF_NODE = "AB BSDF"
-DISPLACEMENT_NODE = "AB Displacement"
 OUTPUT_NODE = "AB Output"
 MESH_ATTRIBUTES = ("UVMap", "dp_du", "dp_dv", "patch_normal", "pole_axis")  # what the material reads
 METHOD_KEY = "analytic_bump_method"
@@ -237,9 +236,9 @@ def build(material, hg, method: str = ANALYTIC, frame: str = FRAME_MESH, bump_mo
     if output is None:
         output = _node(tree, "ShaderNodeOutputMaterial", OUTPUT_NODE, (550, 0), "Material Output")
     links.new(bsdf.outputs["BSDF"], output.inputs["Surface"])
-    if method == DISPLACEMENT:
-        _displacement(tree, height, bsdf, output)
-        material.displacement_method = "DISPLACEMENT"
+    if method == HEIGHT_ONLY:
+        for link in list(bsdf.inputs["Normal"].links):
+            tree.links.remove(link)
     material[METHOD_KEY] = method
     return height
 
@@ -291,21 +290,6 @@ def _remove_unused_frame_nodes(tree, frame: str, second_order: bool) -> None:
     node = tree.nodes.get(PATCH_FRAME_NODE)
     if node is not None and frame != FRAME_PATCH:
         tree.nodes.remove(node)
-
-
-def _displacement(tree, height, bsdf, output):
-    """Height -> Displacement node (object space, midlevel 0, scale 1: h in object units) ->
-    the output's Displacement; the BSDF shades with the displaced surface's own normal."""
-    def setup(node):
-        node.space = "OBJECT"
-        node.inputs["Midlevel"].default_value = 0.0
-        node.inputs["Scale"].default_value = 1.0
-
-    node = _node(tree, "ShaderNodeDisplacement", DISPLACEMENT_NODE, (300, -350), "Displacement", setup)
-    tree.links.new(height.outputs[HEIGHT], node.inputs["Height"])
-    tree.links.new(node.outputs["Displacement"], output.inputs["Displacement"])
-    for link in list(bsdf.inputs["Normal"].links):
-        tree.links.remove(link)
 
 
 def height_node(material):

@@ -15,6 +15,7 @@ the check fails, ``foreach_set`` writes them.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 
 import numpy as np
@@ -24,6 +25,19 @@ STRIDE = ctypes.sizeof(INT)  # bytes from one face's entry to the next
 # Fewer faces than this go through foreach_set: the probe costs about 20 us (25 against 8 us for
 # 100 faces), foreach_set 65 ns a face.
 FAST_MIN_FACES = 1024
+_api_only = [False]  # inside ``through_api``
+
+
+@contextlib.contextmanager
+def through_api():
+    """Within it every ``write`` goes through ``foreach_set``, the API path (restored on leaving):
+    for measuring what writing in place saves (bench/mesh_build.py)."""
+    before = _api_only[0]
+    _api_only[0] = True
+    try:
+        yield
+    finally:
+        _api_only[0] = before
 
 
 def write(polygons, starts) -> bool:
@@ -32,7 +46,7 @@ def write(polygons, starts) -> bool:
     starts = np.ascontiguousarray(starts, dtype=np.int32).reshape(-1)
     if len(starts) != len(polygons):
         raise ValueError(f"{len(starts)} face starts for {len(polygons)} faces")
-    if len(starts) >= FAST_MIN_FACES and _write_in_place(polygons, starts):
+    if not _api_only[0] and len(starts) >= FAST_MIN_FACES and _write_in_place(polygons, starts):
         return True
     polygons.foreach_set("loop_start", starts)
     return False

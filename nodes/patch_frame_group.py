@@ -10,7 +10,7 @@ operation (constants go into socket values, never into nodes).
 * "AB Patch Frame" (exact): input UV; outputs (object space) Tangent U, Tangent V, Normal,
   Normal U, Normal V (n_u, n_v: for the exact bump model).  The pole rule needs no pole axis: it
   is ``bezier.unit_normal``'s, from the derivatives (one attribute read fewer: reads are what a
-  shading point pays for here, the arithmetic is nearly free -- see ``scripts/shading_bench.py
+  shading point pays for here, the arithmetic is nearly free -- see ``bench/shading_bench.py
   --frame-cost --floor``).
 * "AB Patch Frame (First Order)": the same without Normal U/V, so without p_uu and p_vv --
   about a third fewer nodes, for the first-order model.

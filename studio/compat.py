@@ -1,6 +1,6 @@
 """Blender API differences between versions that several modules meet, each in one place
-(adaptive subdivision has its own module, ``studio.adaptive``; EEVEE's id is in
-``studio.engines``)."""
+(EEVEE's id is in ``studio.engines``; Cycles' adaptive subdivision, which only the benchmarks
+use, in bench/cycles_dicing.py)."""
 
 import bpy
 

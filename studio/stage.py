@@ -112,7 +112,7 @@ def render_still(scene, path: str) -> None:
 def use_crop(scene, border: dict) -> None:
     """Render only a window of the frame, written at its own size (Cycles' border render: the
     camera, and with it adaptive dicing, still spans the whole frame).  ``border``: fractions
-    min_x, max_x, min_y, max_y (y up), as core.trade_measures.crop_border gives them."""
+    min_x, max_x, min_y, max_y (y up), as bench/trade_measures.py's crop_border gives them."""
     r = scene.render
     r.use_border, r.use_crop_to_border = True, True
     r.border_min_x, r.border_max_x = border["min_x"], border["max_x"]

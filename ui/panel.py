@@ -16,7 +16,7 @@ from . import jobs, presets, report_cache
 
 
 # What frame='PATCH' costs over 'MESH' in render time (same scene, same run, interleaved; median
-# of the per-pass ratios): ``python scripts/shading_bench.py --frame-cost --repeat 15 --size 200
+# of the per-pass ratios): ``python bench/shading_bench.py --frame-cost --repeat 15 --size 200
 # 150`` printed 1.26-1.28x on Waves and 1.17-1.19x on Rough (first order; 1.31-1.36x / 1.19-1.21x exact), Blender
 # 5.2.4, Cycles CPU, 1 thread, teapot at 16 segments.
 PATCH_FRAME_COST = "Patch: about +25% render time (Waves), +20% (Rough)"

@@ -1,4 +1,4 @@
-"""The UV sphere measurement (tests/blender/test_any_mesh.py, scripts/sphere_table.py): a prepared
+"""The UV sphere measurement (tests/blender/test_any_mesh.py, bench/sphere_table.py): a prepared
 Blender UV sphere's baked bump normal -- the analytic bump's and the Bump node's, fed by the same
 height -- against the first-order bump of the TRUE sphere, in float64 and closed form
 (``core.mesh_frames.uv_sphere_frame``: the sphere in its own UV map's parametrisation).

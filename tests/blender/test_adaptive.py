@@ -1,4 +1,4 @@
-"""Cycles' adaptive displacement of the height (studio.adaptive + the DISPLACEMENT material):
+"""Cycles' adaptive displacement of the height (bench/cycles_dicing.py + the DISPLACEMENT material):
 it really dices at render time on this Blender version, so the silhouette follows the pattern
 between the base mesh's vertices."""
 
@@ -10,6 +10,8 @@ import pytest
 from .conftest import addon_modules
 
 bpy = pytest.importorskip("bpy")
+
+from ...bench import cycles_dicing  # noqa: E402
 
 
 def _alpha(scene, path):
@@ -32,12 +34,12 @@ def _displaced_teapot(m, scene):
     ob = bpy.context.active_object
     assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES", amplitude=0.04,
                                                    matrix=(12.0, 0.0, 0.0, 12.0)) == {"FINISHED"}
-    mat = m.material.new_material("AB Test Displacement", m.material.DISPLACEMENT)
-    ob.analytic_bump.material = mat
-    ob.data.materials[0] = mat
-    assert m.sync.sync(ob) == ""
+    mat = cycles_dicing.displacement_material(m.addon, ob, "AB Test Displacement")
     assert mat.displacement_method == "DISPLACEMENT"
-    assert mat.node_tree.nodes[m.material.DISPLACEMENT_NODE].outputs["Displacement"].is_linked
+    assert mat.node_tree.nodes[cycles_dicing.DISPLACEMENT_NODE].outputs["Displacement"].is_linked
+    assert not mat.node_tree.nodes["AB BSDF"].inputs["Normal"].is_linked  # shaded by the diced surface
+    # a re-sync rebuilds the add-on's nodes and leaves the benchmark's alone
+    assert m.sync.sync(ob) == "" and mat.node_tree.nodes[cycles_dicing.DISPLACEMENT_NODE].inputs["Height"].is_linked
     m.stage.set_output(scene, 120, 90)
     m.engines.use_cycles_cpu(scene, samples=1)
     scene.render.film_transparent = True
@@ -46,17 +48,17 @@ def _displaced_teapot(m, scene):
 
 
 def test_adaptive_subdivision_dices_the_displacement(clean_scene, addon, tmp_path):
-    m = addon_modules(addon, adaptive="studio.adaptive", stage="studio.stage", engines="studio.engines",
-                      material="bump.material", sync="bump.sync")
+    m = addon_modules(addon, stage="studio.stage", engines="studio.engines", sync="bump.sync")
+    m.addon = addon
     scene = clean_scene
     ob = _displaced_teapot(m, scene)
     base = _alpha(scene, str(tmp_path / "base.png"))  # displaced at the base vertices only
     ob.modifiers.new("after", "NODES")  # something already in the stack: the subdivision goes last
-    mod = m.adaptive.use_adaptive_subdivision(scene, ob, pixel_size=1.0)
+    mod = cycles_dicing.use_adaptive_subdivision(scene, ob, pixel_size=1.0)
     diced = _alpha(scene, str(tmp_path / "diced.png"))
     moved = int(np.count_nonzero(np.abs(diced - base) > 0.5))
     teapot = int(np.count_nonzero(base > 0.5))
-    assert ob.modifiers[-1] == mod and m.adaptive.is_adaptive(ob)
+    assert ob.modifiers[-1] == mod and cycles_dicing.is_adaptive(ob)
     # Measured (120x90, 1 sample): 104 of the 2,309 teapot pixels move on 5.2.4 and on 4.5.17;
     # without dicing (the modifier's adaptive flag off on 5.x, the feature set not EXPERIMENTAL
     # on 4.x) 0 move.
@@ -64,7 +66,6 @@ def test_adaptive_subdivision_dices_the_displacement(clean_scene, addon, tmp_pat
 
 
 def test_adaptive_subdivision_refuses_a_bad_rate(clean_scene, addon):
-    m = addon_modules(addon, adaptive="studio.adaptive")
     bpy.ops.mesh.primitive_plane_add()
     with pytest.raises(ValueError, match="positive"):
-        m.adaptive.use_adaptive_subdivision(clean_scene, bpy.context.active_object, pixel_size=0.0)
+        cycles_dicing.use_adaptive_subdivision(clean_scene, bpy.context.active_object, pixel_size=0.0)

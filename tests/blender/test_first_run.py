@@ -146,12 +146,12 @@ def test_the_adaptive_twin_panel_and_replan_from_the_teapot(clean_scene, ab):
 
 @pytest.mark.slow
 def test_the_quickstart_picture_script_renders(tmp_path):
-    """scripts/quickstart_shot.py (docs/images/quickstart.png) runs the quick start with every
+    """bench/quickstart_shot.py (docs/images/quickstart.png) runs the quick start with every
     default and renders the teapot and its twin."""
-    from .test_scripts import run_script
+    from .test_scripts import run_bench
 
     out = tmp_path / "quickstart.png"
-    r = run_script("quickstart_shot.py", "--out", str(out), "--size", "64x32", "--samples", "1")
+    r = run_bench("quickstart_shot.py", "--out", str(out), "--size", "64x32", "--samples", "1")
     assert r.returncode == 0, r.stderr
     image = bpy.data.images.load(str(out))
     assert tuple(image.size) == (64, 32)

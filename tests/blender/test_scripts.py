@@ -14,9 +14,14 @@ from ..conftest import REPO
 pytest.importorskip("bpy")
 
 
-def run_script(name, *args, timeout=600):
-    return subprocess.run([sys.executable, str(REPO / "scripts" / name), *args], capture_output=True,
+def run_script(name, *args, timeout=600, folder="scripts"):
+    return subprocess.run([sys.executable, str(REPO / folder / name), *args], capture_output=True,
                           text=True, timeout=timeout, cwd=str(REPO))
+
+
+def run_bench(name, *args, timeout=600):
+    """A script of the measurement wing (bench/), as users run it."""
+    return run_script(name, *args, timeout=timeout, folder="bench")
 
 
 def one_line_error(r):
@@ -81,11 +86,11 @@ def test_compare_bad_arguments(args, status, tmp_path):
 
 @pytest.mark.slow
 def test_gallery_renders_every_library_pattern(tmp_path):
-    """scripts/gallery.py (the README's pattern pictures), small: one picture per library
+    """bench/gallery.py (the README's pattern pictures), small: one picture per library
     pattern, each showing a lit teapot (not blank, not one flat colour)."""
     import bpy
 
-    r = run_script("gallery.py", "--out", str(tmp_path), "--size", "48x32", "--samples", "1", "--resolution", "4")
+    r = run_bench("gallery.py", "--out", str(tmp_path), "--size", "48x32", "--samples", "1", "--resolution", "4")
     assert r.returncode == 0, r.stdout + r.stderr
     names = sorted(p.name for p in tmp_path.glob("*.png"))
     assert names == sorted(f"pattern_{p}.png" for p in ("waves", "dimples", "scales", "tiles", "scratches", "rough"))
@@ -99,7 +104,7 @@ def test_gallery_renders_every_library_pattern(tmp_path):
         assert px.shape[0] == 48 * 32
         assert np.isfinite(px).all()
         assert px[:, :3].std() > 0.02, name  # a teapot against the background, not a blank
-    bad = run_script("gallery.py", "--out", str(tmp_path), "--size", "8x8")
+    bad = run_bench("gallery.py", "--out", str(tmp_path), "--size", "8x8")
     assert bad.returncode == 2 and "error" in one_line_error(bad)
 
 
@@ -128,13 +133,13 @@ def test_adaptive_bad_arguments(args):
 
 @pytest.mark.slow
 def test_panel_picture_draws_what_the_panels_draw(addon, tmp_path):
-    """scripts/panel_picture.py (the README's panel.png), small: a PNG of the asked width, and an
+    """bench/panel_picture.py (the README's panel.png), small: a PNG of the asked width, and an
     outline whose words come from RNA: the operators' own labels, the pattern's item name (not
     its identifier), the panels Blender keeps closed drawn closed (header only)."""
     import bpy
 
     out = tmp_path / "panel.png"
-    r = run_script("panel_picture.py", "--out", str(out), "--twin", "none", "--scale", "1", "--width", "200",
+    r = run_bench("panel_picture.py", "--out", str(out), "--twin", "none", "--scale", "1", "--width", "200",
                    "--outline")
     assert r.returncode == 0, r.stdout + r.stderr
     img = bpy.data.images.load(str(out))
@@ -166,7 +171,7 @@ def test_panel_picture_draws_what_the_panels_draw(addon, tmp_path):
 
 @pytest.mark.parametrize("args,status", [(["--scale", "0"], 2), (["--twin", "maybe"], 2), (["--out", "x.jpg"], 1)])
 def test_panel_picture_bad_arguments(args, status):
-    r = run_script("panel_picture.py", *args)
+    r = run_bench("panel_picture.py", *args)
     assert r.returncode == status, r.stdout + r.stderr
     assert "error" in one_line_error(r)
 
@@ -176,7 +181,7 @@ def test_panel_picture_records_a_layout_call_it_does_not_know(tmp_path):
     placeholder, in its place, and goes on (a panel may use a call added later)."""
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("panel_picture", REPO / "scripts" / "panel_picture.py")
+    spec = importlib.util.spec_from_file_location("panel_picture", REPO / "bench" / "panel_picture.py")
     pp = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(pp)
     layout = pp.Layout("column")

@@ -355,10 +355,10 @@ def test_comparison_on_a_teacup(clean_scene, m, tmp_path):
 
 @pytest.mark.slow
 def test_tea_set_script_renders_the_three_models(tmp_path):
-    """scripts/tea_set.py (docs/tea_set.md's picture), tiny: a lit picture, not blank."""
-    from .test_scripts import one_line_error, run_script
+    """bench/tea_set.py (docs/tea_set.md's picture), tiny: a lit picture, not blank."""
+    from .test_scripts import one_line_error, run_bench
 
-    r = run_script("tea_set.py", "--out", str(tmp_path), "--size", "64x32", "--samples", "1", "--resolution", "3")
+    r = run_bench("tea_set.py", "--out", str(tmp_path), "--size", "64x32", "--samples", "1", "--resolution", "3")
     assert r.returncode == 0, r.stdout + r.stderr
     img = bpy.data.images.load(str(tmp_path / "tea_set.png"))
     try:
@@ -366,5 +366,5 @@ def test_tea_set_script_renders_the_three_models(tmp_path):
     finally:
         bpy.data.images.remove(img)
     assert px.shape[0] == 64 * 32 and np.isfinite(px).all() and px[:, :3].std() > 0.02
-    bad = run_script("tea_set.py", "--out", str(tmp_path), "--size", "8x8")
+    bad = run_bench("tea_set.py", "--out", str(tmp_path), "--size", "8x8")
     assert bad.returncode == 2 and "error" in one_line_error(bad)

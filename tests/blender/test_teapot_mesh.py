@@ -276,6 +276,9 @@ def test_face_starts_written_in_place_are_what_the_api_reads(clean_scene, addon,
     mesh.loops.add(corners)
     mesh.loops.foreach_set("vertex_index", np.arange(corners, dtype=np.int32))
     mesh.polygons.add(faces)
+    if faces >= face_offsets.FAST_MIN_FACES:
+        with face_offsets.through_api():  # the API path on demand (bench/mesh_build.py compares them)
+            assert face_offsets.write(mesh.polygons, starts) is False
     assert face_offsets.write(mesh.polygons, starts) is (faces >= face_offsets.FAST_MIN_FACES)
     got = {p: np.empty(faces, dtype=np.int32) for p in ("loop_start", "loop_total")}
     for p, out in got.items():
@@ -407,10 +410,10 @@ def test_small_mesh_is_not_refused_under_a_tight_limit(clean_scene, memory, monk
 
 
 def test_bench_script_prints_its_table():
-    """scripts/bench.py as users run it (its own process, the add-on from a built zip)."""
+    """bench/mesh_build.py as users run it (its own process, the add-on from a built zip)."""
     # N = 15 has a target (the README's table; the script says ok or SLOW against it: a test
     # never judges a timing, the benchmark's table does); N = 3 has none.
-    r = subprocess.run([sys.executable, str(REPO / "scripts" / "bench.py"), "--resolutions", "3", "15", "--repeat", "1"],
+    r = subprocess.run([sys.executable, str(REPO / "bench" / "mesh_build.py"), "--resolutions", "3", "15", "--repeat", "1"],
                        capture_output=True, text=True, timeout=300, cwd=str(REPO))
     assert r.returncode == 0, r.stdout + r.stderr
     lines = [ln.split() for ln in r.stdout.splitlines()]
@@ -424,6 +427,6 @@ def test_bench_script_prints_its_table():
     for cell in rows["15"][2:-2]:
         assert float(cell) >= 0.0
     assert any(ln.startswith("face offsets at N = 15 (") and "through foreach_set" in ln for ln in r.stdout.splitlines())
-    bad = subprocess.run([sys.executable, str(REPO / "scripts" / "bench.py"), "--resolutions", "0"],
+    bad = subprocess.run([sys.executable, str(REPO / "bench" / "mesh_build.py"), "--resolutions", "0"],
                          capture_output=True, text=True, timeout=300, cwd=str(REPO))
     assert bad.returncode == 2 and "Traceback" not in bad.stderr

@@ -1,4 +1,4 @@
-"""Reading a render's own report (studio.render_stats, bpy-free) from a PNG written by hand
+"""Reading a render's own report (bench/render_stats.py, bpy-free) from a PNG written by hand
 with the chunks Blender writes: tEXt (what Blender uses), zTXt and iTXt."""
 
 import struct
@@ -6,7 +6,7 @@ import zlib
 
 import pytest
 
-from analytic_bump.studio import render_stats
+from ...bench import render_stats
 
 
 def _chunk(kind: bytes, body: bytes) -> bytes:

@@ -1,5 +1,5 @@
 """The trade's pure measures against synthetic cases whose answer is known: the silhouette
-difference, the Pareto front, and the angle measure (core.normal_error, as scripts/trade.py
+difference, the Pareto front, and the angle measure (core.normal_error, as bench/trade.py
 uses it) on normals turned by a known angle."""
 
 import math
@@ -7,7 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from analytic_bump.core import height, normal_error, teapot, trade_measures
+from analytic_bump.core import height, normal_error, teapot
+
+from ...bench import trade_measures
 
 
 def _square(shape, top, left, size, value=1.0):
@@ -94,11 +96,11 @@ def test_angle_measure_recovers_a_known_tilt():
     got = normal_error.angle_errors(hs, world, shading, patch, u, v, backfacing)
     # measured: within 2e-6 deg of theta (finite-difference tangents, eps = 1e-6)
     assert np.abs(got - theta).max() < 1e-4
-    stats = trade_measures.angle_stats(got)
+    stats = normal_error.summary(got)
     assert stats["median"] == pytest.approx(np.median(theta), abs=1e-4)
     assert stats["p95"] == pytest.approx(np.percentile(theta, 95), abs=1e-4)
     assert stats["max"] == pytest.approx(theta.max(), abs=1e-4)
-    assert trade_measures.angle_stats([np.nan]) == {"median": None, "p95": None, "max": None}
+    assert normal_error.summary([np.nan]) == {"median": None, "p95": None, "max": None}
 
 
 def test_image_error_stats():

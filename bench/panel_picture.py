@@ -1,8 +1,8 @@
 """Draw the add-on's 3D View sidebar panels ("Analytic Bump" tab) into a picture, as the panels'
 own code draws them for a freshly added teapot with a bump material (the README's panel.png).
 
-    python scripts/panel_picture.py [--out docs/images/panel.png] [--width 320] [--scale 2] [--twin adaptive]
-    blender -b --factory-startup --python-exit-code 1 -P scripts/panel_picture.py -- --out docs/images/panel.png
+    python bench/panel_picture.py [--out docs/images/panel.png] [--width 320] [--scale 2] [--twin adaptive]
+    blender -b --factory-startup --python-exit-code 1 -P bench/panel_picture.py -- --out docs/images/panel.png
 
 Headless Blender has no window, so nothing can be screenshot.  Instead the scene is built with the
 add-on's own operators (installed from its zip, as the other scripts do), and each registered
@@ -33,7 +33,8 @@ import math
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/, and scripts/ for _bootstrap
 
 import _bootstrap  # noqa: E402
 
@@ -526,7 +527,7 @@ def addon_panels(addon):
     """The add-on's registered panels of the sidebar's Analytic Bump tab, in Blender's order
     (bl_order, then registration order)."""
     bpy = _bpy()
-    registered = list(getattr(getattr(addon, "registration", None), "_classes", ()))
+    registered = list(getattr(getattr(addon, "ui", None), "CLASSES", ()))  # the panels register in this order
     found, seen = [], set()
     stack = list(bpy.types.Panel.__subclasses__())
     while stack:

@@ -1,7 +1,7 @@
 """Benchmark: how fast the Bézier teapot mesh is built (not a test).
 
-    python scripts/bench.py [--resolutions 15 64 256] [--repeat 5]     # with the bpy module
-    blender -b --factory-startup --python-exit-code 1 -P scripts/bench.py -- [options]
+    python bench/mesh_build.py [--resolutions 15 64 256] [--repeat 5]     # with the bpy module
+    blender -b --factory-startup --python-exit-code 1 -P bench/mesh_build.py -- [options]
 
 Prints a table per resolution: the median (or ``--stat min``) over ``--repeat`` runs, after one
 warm-up run, of the build's steps as ``mesh.build.teapot_mesh`` times them -- evaluation (Bézier
@@ -22,9 +22,11 @@ import statistics
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/, and scripts/ for _bootstrap
 
-import _bootstrap  # noqa: E402  (sibling module; works under blender -P and python)
+import _bootstrap  # noqa: E402
+import harness  # noqa: E402
 
 # The issue's targets on a 2-core machine, through the operator (ms).
 TARGETS_MS = {15: 15.0, 64: 120.0, 256: 2000.0}
@@ -32,7 +34,7 @@ STEPS = ("evaluation", "topology", "attributes", "normals")
 
 
 def parser():
-    p = _bootstrap.ArgumentParser(prog="bench.py", description="Time the Bézier teapot mesh build.")
+    p = _bootstrap.ArgumentParser(prog="mesh_build.py", description="Time the Bézier teapot mesh build.")
     p.add_argument("--resolutions", type=_bootstrap.int_in(1, 512), nargs="+", default=[15, 64, 256],
                    help="segments per patch edge (default 15 64 256)")
     p.add_argument("--repeat", type=_bootstrap.int_in(1, 1000), default=5,
@@ -120,18 +122,17 @@ def main(argv=None) -> int:
 
 def face_offsets_gain(build, face_offsets, resolution, repeat, stat) -> dict:
     """(topology step, build) in ms, per way of writing the faces' starts: 'in place' (the
-    module's fast path) and 'api' (every face through foreach_set: the fast path's threshold
-    set above any mesh), builds interleaved."""
-    fast_min = face_offsets.FAST_MIN_FACES
-    runs = {"in place": [], "api": []}
-    try:
-        for _ in range(repeat):
-            for way, threshold in (("in place", fast_min), ("api", 1 << 62)):
-                face_offsets.FAST_MIN_FACES = threshold
+    module's fast path) and 'api' (every face through foreach_set: ``face_offsets.through_api``),
+    builds interleaved (``harness.round_robin``)."""
+    def measure(way, rep):
+        if way == "api":
+            with face_offsets.through_api():
                 r = time_build(build, resolution)
-                runs[way].append((r["topology"], r["build"]))
-    finally:
-        face_offsets.FAST_MIN_FACES = fast_min
+        else:
+            r = time_build(build, resolution)
+        return r["topology"], r["build"]
+
+    runs = harness.round_robin(("in place", "api"), repeat, measure, warm_up=False)[1]
     return {way: tuple(1e3 * stat(r[i] for r in rs) for i in (0, 1)) for way, rs in runs.items()}
 
 

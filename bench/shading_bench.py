@@ -1,9 +1,9 @@
 """What the analytic bump costs to shade and to build, per library pattern (a benchmark, not a
 test).
 
-    python scripts/shading_bench.py [--census] [--build] [--overhead] [options]
-    python scripts/shading_bench.py --model-cost | --frame-cost [--floor] | --frame-accuracy [options]
-    blender -b --factory-startup --python-exit-code 1 -P scripts/shading_bench.py -- [options]
+    python bench/shading_bench.py [--census] [--build] [--overhead] [options]
+    python bench/shading_bench.py --model-cost | --frame-cost [--floor] | --frame-accuracy [options]
+    blender -b --factory-startup --python-exit-code 1 -P bench/shading_bench.py -- [options]
 
 With no mode flag, --census, --build and --overhead run, in that order:
 
@@ -17,7 +17,7 @@ With no mode flag, --census, --build and --overhead run, in that order:
 * ``--overhead``: the shading overhead of the issue's table: Cycles CPU, ``--size`` pixels,
   ``--samples`` samples, a teapot at ``--resolution`` segments with no bump, with the analytic
   bump (the material ``analytic_bump.add_bump_material`` makes) and with Blender's Bump node on
-  the same height group, rendered round-robin (``_shading.shading_cost``: a warm-up pass, then
+  the same height group, rendered round-robin (``shading_cost.shading_cost``: a warm-up pass, then
   ``--repeat`` passes; medians), overhead over no bump and the ratio analytic / Bump node.
 
 Render-time comparisons of the bump's options (each variant a teapot at the origin rendered
@@ -54,10 +54,13 @@ import statistics
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/, and scripts/ for _bootstrap
 
-import _bootstrap  # noqa: E402  (sibling modules; work under blender -P and python)
-import _shading  # noqa: E402
+import _bootstrap  # noqa: E402
+import harness  # noqa: E402
+import render_stats  # noqa: E402
+import shading_cost  # noqa: E402
 
 PATTERNS = ("WAVES", "DIMPLES", "SCALES", "TILES", "SCRATCHES", "ROUGH")
 # The issue's targets (issue 10): ratio of overheads, first build, Rough's shader group.
@@ -308,7 +311,7 @@ def print_build(rows, load) -> None:
               f"| {r['geometry_cpu']:.3f} | {r['displace_cpu']:.3f} | {r['total_cpu']:.3f} | {r['total']:.3f} | {ok} |")
 
 
-# ---------------------------------------------------------------- timing harness
+# ---------------------------------------------------------------- timing (bench/harness.py)
 
 MEASURES = ("cpu", "wall", "sync", "trace")
 
@@ -325,7 +328,7 @@ def studio_scene(addon, size, samples: int, threads: int = 0, **camera):
     engines.use_cycles_cpu(scene, samples=samples)
     engines.use_standard_view(scene)
     stage.set_output(scene, *size)
-    _mod(addon, "studio.render_stats").enable(scene)
+    render_stats.enable(scene)
     if threads:
         scene.render.threads_mode = "FIXED"
         scene.render.threads = threads
@@ -345,52 +348,27 @@ def frame_path() -> str:
 
 
 def time_render(addon, scene, objects, key, path) -> dict:
-    """Seconds of rendering ``objects[key]`` alone (the others hidden meanwhile): ``cpu`` the
+    """Seconds of rendering ``objects[key]`` alone (``harness.render_alone``): ``cpu`` the
     process's CPU time (all threads: the steadiest measure on a shared machine), ``wall`` the
     render call's wall clock, ``sync`` and ``trace`` Cycles' own scene sync and path tracing
     (from the image's metadata; nan if it has none or reports 0, below its 0.01 s resolution,
     so that ratios of tiny renders are nan, not a division by zero)."""
-    others = [ob for k, ob in objects.items() if k != key]
-    with _mod(addon, "compare.views").hide_render(others):
-        objects[key].hide_render = False
-        c0, t0 = time.process_time(), time.perf_counter()
-        _mod(addon, "studio.stage").render_still(scene, path)
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    figures = _mod(addon, "studio.render_stats").read(path)
+    seconds = harness.render_alone(addon, scene, list(objects.values()), objects[key], path)
+    figures = render_stats.read(path)
     nan = float("nan")
-    return {"cpu": cpu, "wall": wall, "sync": figures["sync_s"] or nan, "trace": figures["engine_render_s"] or nan}
+    return {**seconds, "sync": figures["sync_s"] or nan, "trace": figures["engine_render_s"] or nan}
 
 
 def interleaved(keys, repeat: int, measure, progress, label: str) -> dict:
-    """{key: [measure(key) of each timed pass]}: every key once per pass, round-robin, the order
-    reversed every other pass (so that no variant always follows the same one), one warm-up
-    pass (not kept) and then ``repeat`` timed passes."""
-    keys = tuple(keys)
-    times = {k: [] for k in keys}
-    for rep in range(repeat + 1):
-        for key in (keys if rep % 2 == 0 else keys[::-1]):
-            figures = measure(key)
-            if rep:
-                times[key].append(figures)
-        progress(f"{label} · {'warm-up' if rep == 0 else f'pass {rep}/{repeat}'}")
-    return times
+    """{key: [measure(key) of each timed pass]}: ``harness.round_robin`` with the order reversed
+    every other pass (so that no variant always follows the same one), the warm-up left out."""
+    return harness.round_robin(keys, repeat, lambda key, rep: measure(key), alternate=True,
+                               after_pass=lambda rep: progress(f"{label} · {harness.pass_name(rep, repeat)}"))[1]
 
 
 def medians(times: dict) -> dict:
     """{key: {measure: median seconds}} of ``interleaved``'s passes of ``time_render``."""
     return {k: {m: statistics.median(t[m] for t in v) for m in MEASURES} for k, v in times.items()}
-
-
-def clear(scene) -> None:
-    """Remove the scene's meshes (the variants) and what no longer has users."""
-    import bpy
-
-    for ob in [o for o in scene.objects if o.type == "MESH"]:
-        bpy.data.objects.remove(ob)
-    for mesh in [m for m in bpy.data.meshes if m.users == 0]:
-        bpy.data.meshes.remove(mesh)
-    for mat in [m for m in bpy.data.materials if m.users == 0]:
-        bpy.data.materials.remove(mat)
 
 
 def teapot_variants(addon, pattern: str, resolution: int, variants: dict) -> dict:
@@ -429,7 +407,7 @@ def render_cost(addon, settings: dict, variants: dict, label: str, progress) -> 
                             lambda key: time_render(addon, scene, objects, key, path),
                             progress, f"{label} · {pattern.title()}")
         rows.append((pattern, times))
-        clear(scene)
+        harness.clear_scene(scene, _mod(addon, "studio.stage").STUDIO_TAG)
     return rows
 
 
@@ -444,7 +422,7 @@ def _setup_line(settings) -> str:
 # ---------------------------------------------------------------- shading overhead
 
 def overhead(addon, settings, progress) -> list[dict]:
-    """The shading-cost rows of ``_shading.shading_cost`` on a fresh studio scene (camera at
+    """The shading-cost rows of ``shading_cost.shading_cost`` on a fresh studio scene (camera at
     0°/18°): each variant rendered alone (others hidden), wall-clock seconds of the render call;
     the same figures from CPU time beside them."""
     scene = studio_scene(addon, settings["size"], settings["samples"], settings["threads"],
@@ -457,8 +435,8 @@ def overhead(addon, settings, progress) -> list[dict]:
         cpu.setdefault(id(objects), {}).setdefault(key, []).append(figures["cpu"])
         return figures["wall"]
 
-    rows = _shading.shading_cost(addon, settings["patterns"], settings["repeat"], settings["resolution"],
-                                 progress, render, lambda: clear(scene))
+    rows = shading_cost.shading_cost(addon, settings["patterns"], settings["repeat"], settings["resolution"],
+                                 progress, render, lambda: harness.clear_scene(scene, _mod(addon, "studio.stage").STUDIO_TAG))
     # the same figures from CPU time (all render threads of this process): less sensitive to
     # other processes on a shared machine than the wall clock
     for row, per_key in zip(rows, cpu.values()):
@@ -500,7 +478,7 @@ def model_cost(addon, settings, progress) -> list[dict]:
     variants = {"none": None,
                 "FIRST_ORDER": ({"bump_model": "FIRST_ORDER"}, None),
                 "EXACT": ({"bump_model": "EXACT"}, None),
-                "bump_node": ({"bump_model": "FIRST_ORDER"}, lambda ob: _shading.use_bump_node(addon, ob))}
+                "bump_node": ({"bump_model": "FIRST_ORDER"}, lambda ob: shading_cost.use_bump_node(addon, ob))}
     return [{"pattern": pattern, "median": medians(times)}
             for pattern, times in render_cost(addon, settings, variants, "bump model cost", progress)]
 

@@ -3,7 +3,7 @@ pushes socket values) against a full re-sync (group lookup with its fingerprint,
 a teapot with a bump material and a displaced twin.  Interleaved, median of --repeat each; then
 a full re-sync of the teapot with two more twins (one shaded ANALYTIC), measured after them.
 
-    python scripts/edit_bench.py [--pattern ROUGH] [--repeat 30]
+    python bench/edit_bench.py [--pattern ROUGH] [--repeat 30]
 """
 
 import os
@@ -11,9 +11,11 @@ import statistics
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/, and scripts/ for _bootstrap
 
 import _bootstrap  # noqa: E402
+import harness  # noqa: E402
 
 TARGET_MS = 10.0  # issue 12: a slider step on Rough costs at most 10 ms
 
@@ -43,15 +45,16 @@ def main(argv=None) -> int:
     bpy.context.view_layer.objects.active = ob
     print(f"set-up (first group builds included): {time.perf_counter() - t0:.2f} s")
     s = ob.analytic_bump
-    cost = {"slider step (value path)": [], "full re-sync (old path)": []}
-    for i in range(args.repeat):
-        value = 0.005 + 0.0001 * i
+    def edit(kind, rep):
         t = time.perf_counter()
-        s.amplitude = value  # the RNA update runs the edit path, as a slider does
-        cost["slider step (value path)"].append(time.perf_counter() - t)
-        t = time.perf_counter()
-        sync.sync(ob)
-        cost["full re-sync (old path)"].append(time.perf_counter() - t)
+        if kind == "slider step (value path)":
+            s.amplitude = 0.005 + 0.0001 * (rep - 1)  # the RNA update runs the edit path, as a slider does
+        else:
+            sync.sync(ob)
+        return time.perf_counter() - t
+
+    cost = harness.round_robin(("slider step (value path)", "full re-sync (old path)"), args.repeat, edit,
+                               warm_up=False)[1]
     # A full re-sync with three twins (one shaded ANALYTIC), as the comparison's teapot has them:
     # each node group is checked once a sync however many materials and twins ask for it.
     addon.bump.twin.make_twin(ob, 16, new=True, shading="ANALYTIC")
@@ -85,19 +88,20 @@ def _save_cost(bpy, ob, repeat):
     s = ob.analytic_bump
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = 1, 250
-    times = {"still": [], "animated": []}
-    for _ in range(repeat):
-        for kind in ("still", "animated"):
-            if kind == "animated":
-                for frame, amp, rot in ((1, 0.002, 0.0), (250, 0.01, 1.0)):
-                    s.amplitude, s.rotation = amp, rot
-                    s.keyframe_insert("amplitude", frame=frame)
-                    s.keyframe_insert("rotation", frame=frame)
-            else:
-                ob.animation_data_clear()
-            t = time.perf_counter()
-            bpy.ops.wm.save_as_mainfile(filepath=path, copy=True)
-            times[kind].append(time.perf_counter() - t)
+
+    def save(kind, rep):
+        if kind == "animated":
+            for frame, amp, rot in ((1, 0.002, 0.0), (250, 0.01, 1.0)):
+                s.amplitude, s.rotation = amp, rot
+                s.keyframe_insert("amplitude", frame=frame)
+                s.keyframe_insert("rotation", frame=frame)
+        else:
+            ob.animation_data_clear()
+        t = time.perf_counter()
+        bpy.ops.wm.save_as_mainfile(filepath=path, copy=True)
+        return time.perf_counter() - t
+
+    times = harness.round_robin(("still", "animated"), repeat, save, warm_up=False)[1]
     return {k: 1000 * statistics.median(v) for k, v in times.items()}
 
 

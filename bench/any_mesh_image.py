@@ -1,14 +1,15 @@
 """Suzanne with the analytic bump beside Blender's Bump node on the same height (docs/any_mesh.md's
 picture): Add › Monkey, Prepare Mesh, Add Bump Material -- the steps a user takes.
 
-    python scripts/any_mesh_image.py --out docs/images/suzanne.png [--size 480x240] [--samples 16]
-    blender -b --factory-startup --python-exit-code 1 -P scripts/any_mesh_image.py -- --out suzanne.png
+    python bench/any_mesh_image.py --out docs/images/suzanne.png [--size 480x240] [--samples 16]
+    blender -b --factory-startup --python-exit-code 1 -P bench/any_mesh_image.py -- --out suzanne.png
 """
 
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/, and scripts/ for _bootstrap
 
 import _bootstrap  # noqa: E402
 from gallery import photograph, picture_scene, size  # noqa: E402  (the pictures' scripts share these)

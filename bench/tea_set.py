@@ -1,15 +1,16 @@
 """Render Newell's tea set -- teapot, teacup, teaspoon -- side by side with the analytic bump
 (docs/tea_set.md's picture), each added with Add › Mesh › Bézier Patches.
 
-    python scripts/tea_set.py --out docs/images [--size 480x200] [--samples 16]
-    blender -b --python-exit-code 1 -P scripts/tea_set.py -- --out docs/images
+    python bench/tea_set.py --out docs/images [--size 480x200] [--samples 16]
+    blender -b --python-exit-code 1 -P bench/tea_set.py -- --out docs/images
 """
 
 import math
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/, and scripts/ for _bootstrap
 
 import _bootstrap  # noqa: E402
 from gallery import photograph, picture_scene, size  # noqa: E402

@@ -1,8 +1,8 @@
 """Render the quick start's result: the teapot with Add Bump Material and its Add Displaced Twin,
 every default, side by side (the README's picture of what the first minutes give).
 
-    python scripts/quickstart_shot.py --out docs/images/quickstart.png [--size 480x240] [--samples 16]
-    blender -b --python-exit-code 1 -P scripts/quickstart_shot.py -- --out docs/images/quickstart.png
+    python bench/quickstart_shot.py --out docs/images/quickstart.png [--size 480x240] [--samples 16]
+    blender -b --python-exit-code 1 -P bench/quickstart_shot.py -- --out docs/images/quickstart.png
 
 Headless Blender draws no user interface, so the sidebar itself cannot be pictured from a
 script; this renders what its three buttons make instead, so the picture stays true to the
@@ -12,7 +12,8 @@ defaults.
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/, and scripts/ for _bootstrap
 
 import _bootstrap  # noqa: E402
 from gallery import photograph, picture_scene, size  # noqa: E402

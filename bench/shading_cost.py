@@ -1,5 +1,5 @@
-"""The shading cost of the bump, per height pattern (shared by scripts/trade.py; usable by any
-script): render time with no bump, with the analytic bump and with Blender's Bump node on the
+"""The shading cost of the bump, per height pattern (shared by bench/trade.py and
+bench/shading_bench.py): render time with no bump, with the analytic bump and with Blender's Bump node on the
 same height, the same teapot, camera and light, interleaved (round-robin, medians).
 
 API: ``shading_cost(addon, patterns, repeat, resolution, progress, render, clear) -> list[dict]``
@@ -11,6 +11,8 @@ bump) and ``ratio_to_bump_node`` (analytic overhead / Bump-node overhead).
 from __future__ import annotations
 
 import statistics
+
+import harness  # bench/ (on the path: each benchmark puts it there)
 
 
 def _teapot(bpy, resolution):
@@ -55,21 +57,19 @@ def use_bump_node(addon, ob):
 
 
 def shading_cost(addon, patterns, repeat: int, resolution: int, progress, render, clear) -> list[dict]:
-    """Per pattern, the three variants rendered round-robin ``repeat`` times after one warm-up
-    pass; ``render(objects, key) -> seconds`` renders ``objects[key]`` alone, ``clear()``
-    removes what a pattern added, ``progress(message)`` reports."""
+    """Per pattern, the three variants rendered round-robin (``harness.round_robin``) ``repeat``
+    times after one warm-up pass; ``render(objects, key) -> seconds`` renders ``objects[key]``
+    alone, ``clear()`` removes what a pattern added, ``progress(message)`` reports."""
     rows = []
     for pattern in patterns:
         progress(f"shading cost · {pattern.title()}: building")
         objects = build_variants(addon, pattern, resolution)
-        times = {k: [] for k in objects}
-        for rep in range(repeat + 1):
-            for key in objects:
-                progress(f"shading cost · {pattern.title()} · {key} · {'warm-up' if rep == 0 else f'render {rep}/{repeat}'}")
-                seconds = render(objects, key)
-                if rep:
-                    times[key].append(seconds)
-        med = {k: statistics.median(v) for k, v in times.items()}
+
+        def measure(key, rep, objects=objects, pattern=pattern):
+            progress(f"shading cost · {pattern.title()} · {key} · {harness.pass_name(rep, repeat, timed_as='render')}")
+            return render(objects, key)
+
+        med = {k: statistics.median(v) for k, v in harness.round_robin(objects, repeat, measure)[1].items()}
         over = {k: 100.0 * (med[k] - med["none"]) / med["none"] for k in ("analytic", "bump_node")}
         rows.append({
             "pattern": pattern, "none_s": med["none"], "analytic_s": med["analytic"], "bump_node_s": med["bump_node"],

@@ -2,8 +2,8 @@
 Blender's Bump node's on the same height -- against the first-order bump of the TRUE sphere
 (float64, closed form), per resolution, away from the poles (tests/blender/sphere.py).
 
-    python scripts/sphere_table.py                  # with the bpy module
-    blender -b --factory-startup --python-exit-code 1 -P scripts/sphere_table.py -- --segments 32 64 128
+    python bench/sphere_table.py                  # with the bpy module
+    blender -b --factory-startup --python-exit-code 1 -P bench/sphere_table.py -- --segments 32 64 128
 
 Prints a Markdown table: segments x {analytic median / p99, Bump node median / p99} in degrees.
 """
@@ -11,9 +11,10 @@ Prints a Markdown table: segments x {analytic median / p99, Bump node median / p
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/, and scripts/ for _bootstrap
 
-import _bootstrap  # noqa: E402  (sibling module; works under blender -P and python)
+import _bootstrap  # noqa: E402
 
 
 def parser():

@@ -1,12 +1,11 @@
-"""The pure measures of the speed-for-accuracy trade (scripts/trade.py): silhouette difference
-against a reference coverage, the Pareto front of (cost, error) points, and a row's angle
-statistics.  numpy only; the renders that feed them are made elsewhere."""
+"""The pure measures of the speed-for-accuracy trade (bench/trade.py): silhouette difference
+against a reference coverage, the Pareto front of (cost, error) points, image-error statistics,
+the crop window as a border and Cycles' dicing rule.  numpy only; the renders that feed them are
+made elsewhere, the angle statistics are the add-on's (core.normal_error.summary)."""
 
 from __future__ import annotations
 
 import numpy as np
-
-from . import normal_error
 
 COVERED = 0.5  # a pixel is covered when its coverage (alpha) exceeds this
 
@@ -42,11 +41,6 @@ def pareto_front(cost, error) -> list[int]:
             front.append(int(i))
             best = e[i]
     return front
-
-
-def angle_stats(angles) -> dict:
-    """{median, p95, max} of the finite angles in degrees (None where there are none)."""
-    return normal_error.summary(angles)
 
 
 def image_error_stats(error_map) -> dict:

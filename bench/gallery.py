@@ -1,13 +1,14 @@
 """Render every library pattern on the teapot with the analytic bump (the README's pictures).
 
-    python scripts/gallery.py --out docs/images [--size 320x240] [--samples 16]
-    blender -b --python-exit-code 1 -P scripts/gallery.py -- --out docs/images
+    python bench/gallery.py --out docs/images [--size 320x240] [--samples 16]
+    blender -b --python-exit-code 1 -P bench/gallery.py -- --out docs/images
 """
 
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/, and scripts/ for _bootstrap
 
 import _bootstrap  # noqa: E402
 

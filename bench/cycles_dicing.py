@@ -10,9 +10,11 @@ Displacement output then moves the diced vertices.
 * 5.0 on: no feature set; the modifier's own ``use_adaptive_subdivision``, ``adaptive_space``
   ('PIXEL') and ``adaptive_pixel_size``.
 Baking turns adaptive subdivision off (Cycles' own rule), so it is tested by rendering.
+What Cycles dices is the height through a Displacement node (``displacement_material``).
 """
 
 import bpy
+import harness
 
 MODIFIER_NAME = "AB Adaptive Subdivision"
 MODIFIER_ON_MODIFIER = (5, 0, 0)  # first Blender with adaptive subdivision on the modifier
@@ -75,3 +77,34 @@ DISPLACEMENT_AND_BUMP_BEFORE_5 = ("Blender before 5.0: Displacement and Bump wit
 def displacement_and_bump_adaptive() -> bool:
     """Whether Cycles' Displacement and Bump is right on adaptively diced geometry here."""
     return bpy.app.version >= DISPLACEMENT_AND_BUMP_ADAPTIVE
+
+
+DISPLACEMENT_NODE = "Bench Displacement"
+
+
+def displacement_material(addon, ob, name: str, displacement_method: str = "DISPLACEMENT"):
+    """A new material of ``ob`` (its bump settings, first slot) shading Cycles' own displacement
+    of the same height: the add-on's HEIGHT_ONLY material (the height group, the BSDF with the
+    surface's own normal) and a Displacement node (object space, midlevel 0, scale 1: h in
+    object units) into the output's Displacement.  The add-on keeps the height in sync and leaves
+    the node alone (it is not one of its own).  ValueError with the add-on's message if the
+    settings cannot be synced."""
+    material = harness.module(addon, "bump.material")
+    mat = material.new_material(name, material.HEIGHT_ONLY)
+    ob.analytic_bump.material = mat
+    ob.data.materials[0] = mat
+    error = harness.module(addon, "bump.sync").sync(ob)
+    if error:
+        raise ValueError(error)
+    tree = mat.node_tree
+    node = tree.nodes.new("ShaderNodeDisplacement")
+    node.name, node.label, node.location = DISPLACEMENT_NODE, "Displacement", (300, -350)
+    node.space = "OBJECT"
+    node.inputs["Midlevel"].default_value = 0.0
+    node.inputs["Scale"].default_value = 1.0
+    height = material.height_node(mat)
+    tree.links.new(height.outputs[harness.module(addon, "nodes.height_group").HEIGHT], node.inputs["Height"])
+    output = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputMaterial" and n.is_active_output)
+    tree.links.new(node.outputs["Displacement"], output.inputs["Displacement"])
+    mat.displacement_method = displacement_method
+    return mat
