@@ -475,10 +475,17 @@ def print_overhead(rows, meta, settings) -> None:
 def model_cost(addon, settings, progress) -> list[dict]:
     """Per pattern, medians of no bump, the first-order and the exact bump (mesh frame) and the
     Bump node on the same height."""
-    variants = {"none": None,
-                "FIRST_ORDER": ({"bump_model": "FIRST_ORDER"}, None),
-                "EXACT": ({"bump_model": "EXACT"}, None),
-                "bump_node": ({"bump_model": "FIRST_ORDER"}, lambda ob: shading_cost.use_bump_node(addon, ob))}
+    table = _mod(addon, "compare.methods")
+
+    def variant(key):  # a rung of the method table as teapot_variants builds it
+        rung = table.BY_KEY[key]
+        if rung.family == table.PLAIN:
+            return None
+        bump_node = rung.material == table.BUMP_NODE
+        return dict(rung.bump), (lambda ob: shading_cost.use_bump_node(addon, ob)) if bump_node else None
+
+    variants = {"none": variant("plain"), "FIRST_ORDER": variant("analytic_first_order"),
+                "EXACT": variant("analytic_exact"), "bump_node": variant("bump_node")}
     return [{"pattern": pattern, "median": medians(times)}
             for pattern, times in render_cost(addon, settings, variants, "bump model cost", progress)]
 

@@ -193,7 +193,7 @@ class Method:
     """One row of the trade: a rung of the method table (compare.methods) with its parameters."""
 
     def __init__(self, rung, mid, label, extra=None):
-        self.rung, self.id, self.family, self.label = rung, mid, rung.family, label
+        self.rung, self.id, self.family, self.label, self.engine = rung, mid, rung.family, label, rung.engine
         self.extra = dict(extra or {})  # the operator's options
         self.available, self.reason = True, ""
         self.ob = None  # the rendered object
@@ -227,9 +227,9 @@ def _offered(m: Method, op, name: str) -> None:
         m.available, m.reason = False, f"{name} has no {', '.join(missing)} in this build"
 
 
-def plan_methods(o, addon=None) -> list[Method]:
-    """The trade's rows: every rung of the method table the trade shows (compare.methods), family
-    by family, the Bump node first (the baseline of the bumps), each uniform twin rung at every
+def plan_methods(o, addon=None, engine: str = "CYCLES") -> list[Method]:
+    """The trade's rows on ``engine``: every rung of the method table the trade shows
+    (compare.methods) that this engine renders, family by family, the Bump node first (the baseline of the bumps), each uniform twin rung at every
     resolution of ``o['twins']``, each Cycles rung at its dicing rate (or every one of
     ``o['pixel_sizes']``).  ``addon``: the enabled add-on (by default the checkout's, enabled here)."""
     import bpy
@@ -238,7 +238,7 @@ def plan_methods(o, addon=None) -> list[Method]:
     table = _mod(addon, "compare.methods")
     adaptive = cycles_dicing
     bump_op, twin_op = bpy.ops.analytic_bump.add_bump_material, bpy.ops.analytic_bump.add_displaced_twin
-    rungs = table.of(table.TRADE)
+    rungs = [r for r in table.of(table.TRADE) if r.engine == engine]
     methods = []
     for r in sorted((r for r in rungs if r.family == table.BUMP), key=lambda r: r.material != table.BUMP_NODE):
         m = Method(r, r.id_for(table.TRADE), r.label, r.bump)

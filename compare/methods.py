@@ -13,7 +13,8 @@ Consumers and their ids, which are contracts of their outputs:
 * ``shading``: the shading-cost variants (no bump, analytic bump, Bump node).
 
 A new rung -- an existing one rendered by EEVEE, say -- is one more ``Rung`` with its own key,
-``engine='EEVEE'`` and its ids.  Plain data: no bpy.
+``engine='EEVEE'`` and its ids (a consumer's id names one rung per engine: the trade's rows carry
+``method`` and ``engine``).  Plain data: no bpy.
 """
 
 from __future__ import annotations
@@ -136,9 +137,10 @@ def ids(consumer: str) -> tuple:
     return tuple(r.ids[consumer] for r in of(consumer))
 
 
-def by_id(consumer: str, rung_id: str) -> Rung:
-    """The rung ``consumer`` calls ``rung_id`` (an id without parameters); KeyError if none."""
+def by_id(consumer: str, rung_id: str, engine: str = "CYCLES") -> Rung:
+    """The rung ``consumer`` calls ``rung_id`` (an id without parameters) on ``engine``; KeyError
+    if none."""
     for r in of(consumer):
-        if r.ids[consumer] == rung_id:
+        if r.ids[consumer] == rung_id and r.engine == engine:
             return r
-    raise KeyError(f"{consumer} has no method {rung_id!r}")
+    raise KeyError(f"{consumer} has no method {rung_id!r} on {engine}")

@@ -10,8 +10,8 @@ the real HOME already, the zip goes into a temporary local repository that lives
 (background Blender does not save preferences).  Add ``--factory-startup`` there so that an
 installed copy of the add-on is not loaded beside the checkout's.
 
-API: ``enable_addon() -> module``, ``bench_module(name) -> module``, ``import_bpy() -> bpy``,
-``script_args() -> list[str]``, ``run(main)``, ``ScriptError``, ``ArgumentParser`` and the argument types ``int_in``, ``finite_float``,
+API: ``enable_addon() -> module``, ``import_bpy() -> bpy``, ``script_args() -> list[str]``,
+``run(main)``, ``ScriptError``, ``ArgumentParser`` and the argument types ``int_in``, ``finite_float``,
 ``positive_float``; ``output_file``, ``output_dir``.
 
 Errors the user can fix are one line on stderr and a non-zero exit status, never a traceback:
@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
 import os
 import pkgutil
 import subprocess
@@ -118,20 +117,6 @@ def output_dir(path: str) -> str:
     except OSError as exc:
         raise ScriptError(f"cannot create {path}: {exc.strerror}") from None
     return path
-
-
-def bench_module(name: str):
-    """``bench.<name>``, a module of the measurement wing (bench/, beside scripts/), the package
-    loaded from this checkout by its path (the repository root stays off sys.path: its own
-    package names would shadow others)."""
-    if "bench" not in sys.modules:
-        folder = os.path.join(REPO, "bench")
-        spec = importlib.util.spec_from_file_location("bench", os.path.join(folder, "__init__.py"),
-                                                      submodule_search_locations=[folder])
-        package = importlib.util.module_from_spec(spec)
-        sys.modules["bench"] = package
-        spec.loader.exec_module(package)
-    return importlib.import_module(f"bench.{name}")
 
 
 _addon = None

@@ -1,4 +1,4 @@
-"""The trade benchmark (bench/trade.py: every method side by side, time, memory, error), run from
+"""The trade benchmark, bench/trade.py (every method side by side: time, memory, error), run from
 the path the docs and farm/openjd/trade.yaml name:
 
     python scripts/trade.py --out DIR [--quick] [options]
@@ -6,11 +6,7 @@ the path the docs and farm/openjd/trade.yaml name:
 """
 
 import os
-import sys
+import runpy
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
-import _bootstrap  # noqa: E402
-
-if __name__ == "__main__":
-    _bootstrap.run(_bootstrap.bench_module("trade").main)
+runpy.run_path(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "bench", "trade.py"),
+               run_name="__main__")

@@ -27,8 +27,10 @@ def test_each_consumer_names_each_rung_once(ab):
     t = ab.methods
     assert len({r.key for r in t.METHODS}) == len(t.METHODS)
     for consumer in t.CONSUMERS:
-        ids = [r.ids[consumer] for r in t.of(consumer)]
+        ids = [(r.ids[consumer], r.engine) for r in t.of(consumer)]
         assert len(set(ids)) == len(ids), consumer
+    # the comparison renders one engine: its ids alone are unique
+    assert {r.engine for r in t.of(t.COMPARE)} == {"CYCLES"}
 
 
 def test_the_comparison_reads_its_methods_in_picture_order(ab):
@@ -56,3 +58,4 @@ def test_the_trade_plans_its_rows_from_the_table(addon):
     assert by_id["cycles_adaptive_0.5px"].pixel_size == 0.5
     assert by_id["cycles_displacement_bump_1px"].displacement_method == "BOTH"
     assert all(m.available for m in methods if m.id != "cycles_displacement_bump_1px")
+    assert trade.plan_methods({"twins": (2,), "pixel_sizes": (1.0,)}, addon, engine="EEVEE") == []  # none yet
