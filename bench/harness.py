@@ -1,5 +1,5 @@
 """The benchmarks' one way to time things (bench/README.md): interleaved round-robin passes with
-medians, one object rendered alone, the scene reset between cases.
+medians, one object rendered alone, the scene reset between cases, a window of the frame rendered.
 
 Timings on a shared machine are ratios measured side by side: every variant once per pass,
 round-robin (optionally the order reversed every other pass, so that no variant always follows
@@ -80,3 +80,13 @@ def clear_scene(scene, keep_tag: str) -> None:
     for mat in list(bpy.data.materials):
         if mat.users == 0:
             bpy.data.materials.remove(mat)
+
+
+def use_crop(scene, border: dict) -> None:
+    """Render only a window of the frame, written at its own size (Cycles' border render: the
+    camera, and with it adaptive dicing, still spans the whole frame).  ``border``: fractions
+    min_x, max_x, min_y, max_y (y up), as trade_measures.crop_border gives them."""
+    r = scene.render
+    r.use_border, r.use_crop_to_border = True, True
+    r.border_min_x, r.border_max_x = border["min_x"], border["max_x"]
+    r.border_min_y, r.border_max_y = border["min_y"], border["max_y"]

@@ -484,7 +484,7 @@ class Studio:
         bpy.ops.wm.read_homefile(use_empty=True)
         self.scene = scene = bpy.context.scene
         self.stage.set_output(scene, o["width"], o["height"])
-        self.stage.use_crop(scene, self.core_tm.crop_border((o["width"], o["height"]), o["crop"]))
+        harness.use_crop(scene, self.core_tm.crop_border((o["width"], o["height"]), o["crop"]))
         self.engines.use_cycles_cpu(scene, samples=o["samples"])
         self.engines.use_standard_view(scene)
         probe = _teapot(2)

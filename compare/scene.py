@@ -138,7 +138,7 @@ def _twin(shading, method):
 
 # The adaptive twin is planned for the comparison's camera, which is placed after every teapot
 # (``frame``): it starts as a coarse uniform twin and ``plan_adaptive`` re-plans it.
-ADAPTIVE_PIXEL_SIZE = 1.0
+ADAPTIVE_PIXEL_SIZE = RUNGS["twin_adaptive"].twin["pixel_size"]  # the method table's (1 px)
 _PLACEHOLDER_RESOLUTION = 4
 
 

@@ -107,13 +107,3 @@ def render_still(scene, path: str) -> None:
     """Render the scene's camera to ``path`` (PNG)."""
     scene.render.filepath = path
     bpy.ops.render.render(write_still=True, scene=scene.name)
-
-
-def use_crop(scene, border: dict) -> None:
-    """Render only a window of the frame, written at its own size (Cycles' border render: the
-    camera, and with it adaptive dicing, still spans the whole frame).  ``border``: fractions
-    min_x, max_x, min_y, max_y (y up), as bench/trade_measures.py's crop_border gives them."""
-    r = scene.render
-    r.use_border, r.use_crop_to_border = True, True
-    r.border_min_x, r.border_max_x = border["min_x"], border["max_x"]
-    r.border_min_y, r.border_max_y = border["min_y"], border["max_y"]
