@@ -62,7 +62,8 @@ import harness  # noqa: E402
 import render_stats  # noqa: E402
 import shading_cost  # noqa: E402
 
-PATTERNS = ("WAVES", "DIMPLES", "SCALES", "TILES", "SCRATCHES", "ROUGH")
+_options = _bootstrap.source_options()
+PATTERNS = tuple(p for p in _options.PATTERN_IDS if p != _options.EXPRESSION)  # the library's patterns
 # The issue's targets (issue 10): ratio of overheads, first build, Rough's shader group.
 TARGET_RATIO = 1.0  # analytic overhead <= Bump node's, every pattern
 TARGET_RATIO_HEAVY = {"SCALES": 0.5, "ROUGH": 0.5}
