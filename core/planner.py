@@ -669,22 +669,23 @@ def _bound(A_uu, A_uv, A_vv, nu, nv):
     return (A_uu / nu ** 2 + 2 * A_uv / (nu * nv) + A_vv / nv ** 2) / 8.0
 
 
-def _rates(A, cap, tol, max_rate):
-    """Integer rates meeting geometry + min(pattern, cap) <= tol, the cheaper of resolving the
-    pattern or not (where its whole height is under the tolerance); (rates (K, 2), bound)."""
+def _rates(A, cap, tol):
+    """Real rates (K, 2) meeting geometry + min(pattern, cap) <= tol: the cheaper of resolving
+    the pattern or not (where its whole height is under the tolerance); ``tol`` per row."""
     (gu, guv, gv), (fu, fuv, fv) = A  # geometry-only and full second-derivative bounds
     nu1, nv1 = _solve(fu, fuv, fv, tol)
     slack = tol - cap
     ok = slack > 0
     nu2, nv2 = _solve(gu, guv, gv, np.where(ok, slack, 1.0))
     use2 = ok & (nu2 * nv2 < nu1 * nv1)
-    nu = np.where(use2, nu2, nu1)
-    nv = np.where(use2, nv2, nv1)
-    rates = np.stack([nu, nv], axis=1)
-    rates = np.clip(np.ceil(rates - 1e-9), adaptive_topology.MIN_RATE, max_rate).astype(np.int64)
+    return np.stack([np.where(use2, nu2, nu1), np.where(use2, nv2, nv1)], axis=1)
+
+
+def _bound_at(A, cap, rates):
+    """The a-priori bound (pixels) of integer ``rates`` (K, 2), as ``_rates`` reads ``A`` and ``cap``."""
+    (gu, guv, gv), (fu, fuv, fv) = A
     r_u, r_v = rates[:, 0].astype(np.float64), rates[:, 1].astype(np.float64)
-    bound = np.minimum(_bound(fu, fuv, fv, r_u, r_v), _bound(gu, guv, gv, r_u, r_v) + cap)
-    return rates, bound
+    return np.minimum(_bound(fu, fuv, fv, r_u, r_v), _bound(gu, guv, gv, r_u, r_v) + cap)
 
 
 def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, size: float = 1.0,
@@ -693,42 +694,98 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
          measure: bool = False, verify_triangles: int = 0, patch_set=None) -> Plan:
     """Rates for the twin of a teapot (or of ``patch_set``'s patches) of ``size`` with
     ``object_matrix`` (object to world) seen by ``camera``, so that its triangles stay within
-    ``tolerance_px`` of p + h n on screen."""
+    ``tolerance_px`` of p + h n on screen: by the a-priori bound, or (``measure``) by the
+    measured estimate, then (``verify_triangles``) verified on the twin itself."""
+    tol, patches, M, lin, split = _checked_inputs(settings, tolerance_px, offscreen_scale, object_matrix, size,
+                                                  split, patches, patch_set)
+    cell_cap = max(adaptive_topology.MIN_RATE, int(max_rate) // split)
+    s = _cell_samples(patches, split, SAMPLES, patch_set)
+    h = _displaced_bounds(settings, s, patches, split, size, patch_set)
+    view = _view(camera, s, h, lin, M, split)
+    bounds = _apriori_bounds(s, h, view, split)
+    C = len(view["visible"])
+    # Both a-priori plans in one solve: the visible cells' at the tolerance, every cell's
+    # distance-based one at the off-screen tolerance.
+    stacked = tuple(tuple(np.concatenate(p) for p in zip(*pair)) for pair in zip(bounds["vis_A"], bounds["off_A"]))
+    real = _rates(stacked,
+                  np.concatenate([bounds["vis_cap"], bounds["off_cap"]]),
+                  np.concatenate([np.full(C, tol), np.full(C, tol * offscreen_scale)]))
+    unclipped = np.ceil(real - 1e-9)
+    both = np.clip(unclipped, adaptive_topology.MIN_RATE, cell_cap).astype(np.int64)
+    rates_v, rates_o = both[:C], both[C:]
+    over_cap = unclipped.max(axis=1) > cell_cap
+    visible = view["visible"]
+    saturated = np.where(visible, over_cap[:C], over_cap[C:])
+    bound_o = _bound_at(bounds["off_A"], bounds["off_cap"], rates_o)
+    if not measure:
+        # Visible cells at least at the off-screen rates: both bounds hold there.
+        rates = np.where(visible[:, None], np.maximum(rates_v, rates_o), rates_o)
+        bound = np.where(visible, _bound_at(bounds["vis_A"], bounds["vis_cap"], rates), bound_o)
+        return _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles,
+                       diagonals(settings, rates), patch_set)
+    bound_v = _bound_at(bounds["vis_A"], bounds["vis_cap"], rates_v)
+    rates, bound, diag = _measured_plan(settings, camera, patches, split, size, lin, M, tol, offscreen_scale,
+                                        cell_cap, s, h, view, bounds, (rates_v, bound_v, diagonals(settings, rates_v)),
+                                        (rates_o, bound_o, diagonals(settings, rates_o)), patch_set)
+    out = _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles, diag,
+                  patch_set)
+    if verify_triangles:
+        out = verify(out, settings, camera, M, size, verify_triangles, max_rate=max_rate, max_triangles=max_triangles)
+    return out
+
+
+def _checked_inputs(settings, tolerance_px, offscreen_scale, object_matrix, size, split, patches, patch_set):
+    """(tolerance, patches, object matrix M, the object's linear part with its size, split),
+    each checked: a clear ValueError for what cannot be planned."""
     tol = float(tolerance_px)
     if not (math.isfinite(tol) and tol > 0):
         raise ValueError(f"the pixel size must be a positive number, got {tolerance_px!r}")
     if not (math.isfinite(offscreen_scale) and offscreen_scale >= 1):
         raise ValueError(f"the off-screen scale must be at least 1, got {offscreen_scale!r}")
     settings.validate()
-    ps = _set(patch_set)
-    patches = tuple(int(k) for k in (range(len(ps)) if patches is None else patches))
+    patches = tuple(int(k) for k in (range(len(_set(patch_set))) if patches is None else patches))
     M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
     if M.shape != (4, 4) or not np.isfinite(M).all():
         raise ValueError("the object matrix must be a finite 4 x 4 matrix")
     lin = M[:3, :3] * float(size)
     if abs(np.linalg.det(lin)) < 1e-300:
         raise ValueError("the object's transform is singular (zero scale)")
-    W = camera.world_to_camera
-    sigma = float(np.linalg.norm(W[:3, :3] @ lin, 2))  # |T| on object-space vectors (size 1 teapot)
-
     split = int(split)
     if not 1 <= split <= 16:
         raise ValueError(f"split must be between 1 and 16, got {split!r}")
-    s = _cell_samples(patches, split, SAMPLES, patch_set)
-    cell_patch, _, _ = cells(patches, split)
-    max_rate = max(adaptive_topology.MIN_RATE, int(max_rate) // split)
-    pb = pattern_bounds(settings)
-    amp = abs(float(settings.amplitude)) / float(size)
-    fade = float(settings.pole_fade)
-    # h's bounds per cell (broadcast over samples).
+    return tol, patches, M, lin, split
+
+
+def _displaced_bounds(settings, s, patches, split, size, patch_set) -> dict:
+    """Per cell (broadcast over its samples ``s``) the bounds on h and its derivatives (pole
+    fade included) and on the displaced surface's derivatives (``displaced_derivative_bounds``);
+    'h_range', the pattern's range (for leaving it to the shading), and 'turn', how far n turns
+    across a cell's coarsest triangle times max |h|."""
+    ps = _set(patch_set)
+    cell_patch = cells(patches, split)[0]
     faded = faded_height_bounds(settings, [ps.pole_axis(k) for k in np.asarray(patches)[cell_patch]], size)
     hmax = faded["h"]
     hu, hv, huu, huv, hvv = (faded[key][:, None] for key in ("u", "v", "uu", "uv", "vv"))
     Pu, Pv, Ruu, Ruv, Rvv = displaced_derivative_bounds(s, hmax, hu, hv)
-    Huu, Huv, Hvv = (np.broadcast_to(x, Pu.shape) for x in (huu, huv, hvv))
+    pb = pattern_bounds(settings)
+    # w d with the fade's 0 <= w <= 1 reaches 0 whatever d's sign.
+    lo, hi = (min(pb["lo"], 0.0), max(pb["hi"], 0.0)) if settings.pole_fade > 0 else (pb["lo"], pb["hi"])
+    amp = abs(float(settings.amplitude)) / float(size)
+    return {"hmax": hmax, "hu": hu, "hv": hv, "Pu": Pu, "Pv": Pv, "Ruu": Ruu, "Ruv": Ruv, "Rvv": Rvv,
+            "Huu": np.broadcast_to(huu, Pu.shape), "Huv": np.broadcast_to(huv, Pu.shape),
+            "Hvv": np.broadcast_to(hvv, Pu.shape), "h_range": amp * PATTERN_MARGIN * (hi - lo),
+            "turn": hmax * (s["nu"] + s["nv"]) / (adaptive_topology.MIN_RATE * split)}
 
-    # Where the samples are on screen.  The twin's points are p^ = p + h n, within ``reach``
-    # (world units) of the samples' p: the projection's factors below hold within that reach.
+
+def _view(camera, s, h, lin, M, split) -> dict:
+    """Where the samples ``s`` are for ``camera``: per sample 'in_frame' (with a margin) and the
+    projection's factors 'c1', 'c2', 'cn' (``projection_factors``, within the displacement's
+    reach) and 'c1_off' (f / distance, Cycles' off-screen rule); per cell 'visible' (a sample in
+    frame that may face the camera); 'sigma', |T| on object-space vectors."""
+    W = camera.world_to_camera
+    sigma = float(np.linalg.norm(W[:3, :3] @ lin, 2))
+    hmax = h["hmax"]
+    # The twin's points are p^ = p + h n, within ``reach`` (world units) of the samples' p.
     reach = hmax * sigma
     world = s["position"] @ lin.T + M[:3, 3]
     px, py, depth = camera.project(world)
@@ -741,142 +798,232 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
         to_cam = camera.position() - world
         dist = np.linalg.norm(to_cam, axis=-1)
         to_cam = to_cam / np.maximum(dist, 1e-300)[..., None]
-    # A sample counts as facing the camera if some tilt of the normal as large as the displaced
-    # surface's can be (plus a margin) turns it so,
-    tilt = displaced_tilt(s, hmax, hu, hv)
-    # ... and seen from the displaced point, up to reach / distance off the direction from p.
+    # A sample may face the camera if a tilt of its normal as large as the displaced surface's
+    # (plus a margin) turns it so, seen from the displaced point (up to reach / distance off).
+    tilt = displaced_tilt(s, hmax, h["hu"], h["hv"])
     parallax = np.arcsin(np.minimum(reach / np.maximum(dist, 1e-300), 1.0))
     facing = np.einsum("...i,...i->...", normal_w, to_cam) > -np.sin(np.minimum(tilt + parallax + FRONT_MARGIN,
                                                                                    np.pi / 2))
     near = max(float(camera.clip_start), 1e-9)
-    # The displacement's direction in camera space, and how long it looks on screen: facing
-    # the camera it is foreshortened to nothing, at a silhouette it shows in full.
+    # The displacement along n looks foreshortened to nothing facing the camera, in full at a
+    # silhouette: cn.
     n_cam = (s["normal"] @ lin.T) @ W[:3, :3].T
     cam = (world @ W[:3, :3].T) + W[:3, 3]
     c1, c2, cn = projection_factors(camera, cam, n_cam, reach)
-    if camera.kind == "ORTHO":
-        c1_off = c1
-    else:
-        c1_off = camera.focal_px / np.maximum(dist - reach, near)
-
+    c1_off = c1 if camera.kind == "ORTHO" else camera.focal_px / np.maximum(dist - reach, near)
     # Frame margin: the samples' own spacing on screen (a patch peeking in between samples),
-    # and how far the displacement (along n, up to max |h|) can carry a point on screen.
-    grid = np.stack([px, py], axis=-1).reshape(len(cell_patch), SAMPLES, SAMPLES, 2)
+    # and how far the displacement can carry a point on screen.
+    grid = np.stack([px, py], axis=-1).reshape(len(px), SAMPLES, SAMPLES, 2)
     spacing = np.maximum(np.linalg.norm(np.diff(grid, axis=1), axis=-1).max(axis=(1, 2)),
                          np.linalg.norm(np.diff(grid, axis=2), axis=-1).max(axis=(1, 2)))
     spacing = np.where(np.isfinite(spacing), spacing, 0.0)[:, None] + cn * hmax
     in_front = depth + reach > near
     in_frame = in_front & (px > -spacing) & (px < camera.width + spacing) & (py > -spacing) & (py < camera.height + spacing)
-    visible_sample = in_frame & facing
-    visible = visible_sample.any(axis=1)
+    return {"sigma": sigma, "in_frame": in_frame, "visible": (in_frame & facing).any(axis=1), "c1": c1, "c2": c2,
+            "cn": cn, "c1_off": c1_off}
 
-    def A(c1, c2, cn, mask, with_pattern=True):
-        """Per patch max over the masked samples of the three |X_ab| bounds."""
+
+def _apriori_bounds(s, h, view, split) -> dict:
+    """The a-priori plan's bounds per cell, in cell parameters: 'vis_A' over the in-frame
+    samples with the perspective factors and 'off_A' over all samples with the distance-based
+    one, each (geometry only, with the pattern) x (A_uu, A_uv, A_vv); 'vis_cap', 'off_cap': the
+    error of leaving the pattern to the shading."""
+    sigma = view["sigma"]
+
+    def A(c1, c2, cn, mask, with_pattern):
+        """Per cell the max over the masked samples of the three |X_ab| bounds."""
         if with_pattern:
-            parts = ((Ruu, Huu, Pu, Pu), (Ruv, Huv, Pu, Pv), (Rvv, Hvv, Pv, Pv))
+            parts = ((h["Ruu"], h["Huu"], h["Pu"], h["Pu"]), (h["Ruv"], h["Huv"], h["Pu"], h["Pv"]),
+                     (h["Rvv"], h["Hvv"], h["Pv"], h["Pv"]))
         else:
             parts = ((s["puu"], 0.0, s["pu"], s["pu"]), (s["puv"], 0.0, s["pu"], s["pv"]),
                      (s["pvv"], 0.0, s["pv"], s["pv"]))
-        out = []
-        for rest, along_n, x, y in parts:
-            val = c1 * sigma * rest + cn * along_n + c2 * sigma * sigma * x * y
-            # per cell-local parameter (1/split of the patch's): A / split^2
-            out.append(SAMPLE_MARGIN * np.where(mask, val, 0.0).max(axis=1) / split ** 2)
-        return out
+        return [SAMPLE_MARGIN * np.where(mask, c1 * sigma * rest + cn * along_n + c2 * sigma * sigma * x * y, 0.0)
+                .max(axis=1) / split ** 2 for rest, along_n, x, y in parts]
 
-    everywhere = np.ones(depth.shape, dtype=bool)
-    # Visible patches: the perspective bound over their in-frame samples, full tolerance.
-    vis_A = (A(c1, c2, cn, in_frame, False), A(c1, c2, cn, in_frame, True))
+    c1, c2, cn, c1_off, in_frame = view["c1"], view["c2"], view["cn"], view["c1_off"], view["in_frame"]
+    everywhere = np.ones(in_frame.shape, dtype=bool)
     # Not resolving the pattern: sum l_i p^_i - p^ = (sum l_i p_i - p) + sum l_i h_i (n_i - n)
     # + (sum l_i h_i - h) n.  The first is the geometry's own error (bounded apart); the last is
-    # along n, at most h's range (max - min: one-sided patterns such as Dimples have half of
-    # 2 max |h|), foreshortened by cn; the middle is at most max |h| |n_i - n|, with
-    # |n_i - n| <= |n_u| du + |n_v| dv and du, dv <= 1 / (MIN_RATE split) in a cell.
-    lo, hi = (min(pb["lo"], 0.0), max(pb["hi"], 0.0)) if fade > 0 else (pb["lo"], pb["hi"])  # w d, 0 <= w <= 1
-    h_range = amp * PATTERN_MARGIN * (hi - lo)
-    turn = hmax * (s["nu"] + s["nv"]) / (adaptive_topology.MIN_RATE * split)
-    vis_cap = SAMPLE_MARGIN * np.where(in_frame, h_range * cn + c1 * sigma * turn, 0.0).max(axis=1)
-    rates_v, bound_v = _rates(vis_A, vis_cap, tol, max_rate)
-    diag = diagonals(settings, rates_v)
-    if measure:
-        # What the displaced surface adds to the undisplaced one's second derivatives on screen,
-        # apart from the pattern's own curvature along n: the first-order terms h_a n_b, h n_ab
-        # and the displaced tangents' perspective term, bounded per sample as above.
-        extra = [SAMPLE_MARGIN * np.where(in_frame, c1 * sigma * (R - g) + c2 * sigma * sigma * (x * y - gx * gy),
-                                          0.0).max(axis=1)
-                 for R, g, x, y, gx, gy in ((Ruu, s["puu"], Pu, Pu, s["pu"], s["pu"]),
-                                            (Ruv, s["puv"], Pu, Pv, s["pu"], s["pv"]),
-                                            (Rvv, s["pvv"], Pv, Pv, s["pv"], s["pv"]))]
-        along_n = SAMPLE_MARGIN * np.where(in_frame, cn, 0.0).max(axis=1)
-        rates_v, bound_v, diag = _measured_plan(settings, camera, patches, split, size, lin, M, tol, max_rate,
-                                                vis_cap, extra, along_n, rates_v, bound_v, diag, patch_set)
-    # Every patch: the distance-based bound over all samples at the off-screen tolerance.
-    off_A = (A(c1_off, 0.0, c1_off * sigma, everywhere, False), A(c1_off, 0.0, c1_off * sigma, everywhere, True))
-    off_cap = SAMPLE_MARGIN * (c1_off * sigma * (h_range + turn)).max(axis=1)
-    rates_o, bound_o = _rates(off_A, off_cap, tol * offscreen_scale, max_rate)
-    # Visible cells: at least the off-screen rates (a-priori) where planned by the bound; the
-    # measured plan's own where measured (the bound at 4x the tolerance is looser than the
-    # measurement at 1x where the depth range is large: the close-up's 367,542 against ... triangles).
-    rates = np.where(visible[:, None], rates_v if measure else np.maximum(rates_v, rates_o), rates_o)
-    bound = np.where(visible, bound_v, bound_o)
-    saturated = np.where(visible, _rates(vis_A, vis_cap, tol, 10 ** 9)[0].max(axis=1) > max_rate,
-                         _rates(off_A, off_cap, tol * offscreen_scale, 10 ** 9)[0].max(axis=1) > max_rate)
-    # Recompute the bound for the rates finally chosen (max of both plans).
-    ru, rv = rates[:, 0].astype(float), rates[:, 1].astype(float)
-    (gu, guv, gv), (fu, fuv, fv) = vis_A
-    vis_bound = np.minimum(_bound(fu, fuv, fv, ru, rv), _bound(gu, guv, gv, ru, rv) + vis_cap)
-    bound = np.where(visible, vis_bound, bound)
-    if measure:
-        bound = np.where(visible, bound_v, bound)
-        out = _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles, diag,
-                      patch_set)
-        if verify_triangles:
-            out = verify(out, settings, camera, M, size, verify_triangles, max_rate=max_rate,
-                         max_triangles=max_triangles)
+    # along n, at most h's range, foreshortened by cn; the middle is at most 'turn'.
+    h_range, turn = h["h_range"], h["turn"]
+    return {"vis_A": (A(c1, c2, cn, in_frame, False), A(c1, c2, cn, in_frame, True)),
+            "vis_cap": SAMPLE_MARGIN * np.where(in_frame, h_range * cn + c1 * sigma * turn, 0.0).max(axis=1),
+            "off_A": (A(c1_off, 0.0, c1_off * sigma, everywhere, False), A(c1_off, 0.0, c1_off * sigma, everywhere, True)),
+            "off_cap": SAMPLE_MARGIN * (c1_off * sigma * (h_range + turn)).max(axis=1)}
+
+
+# -- the pattern's second differences, measured per cell ---------------------------------------
+
+# Steps (patch parameters) at which the pattern's second differences are measured: the cell's
+# width, halved SCALE_STEPS - 1 times (split 4: 1/4 down to 1/512 of a patch edge, the finest
+# rate).  Between two steps the curvature they imply is interpolated.
+SCALE_STEPS = 8
+# Jittered points per cell edge at which they are measured: POSITIONS_PER_WAVELENGTH a pattern
+# wavelength (estimated from its range and largest slope), at least POSITIONS_MIN; a pattern that
+# would need more than POSITIONS_MAX has features finer than the samples can be trusted with,
+# and its cells keep the a-priori bound.
+POSITIONS_PER_WAVELENGTH = 4
+POSITIONS_MIN, POSITIONS_MAX = 6, 24
+
+
+def pattern_wavelength(settings: height.HeightSettings) -> float:
+    """A pattern wavelength in patch parameters: pi (max d~ - min d~) / (largest slope of d~ along
+    u or v, through L); a sine's period exactly, a crease's neighbourhood's feature size."""
+    b = pattern_bounds(settings)
+    m00, m01, m10, m11 = (abs(float(x)) for x in settings.matrix)
+    slope = max(m00 * b["x"] + m10 * b["y"], m01 * b["x"] + m11 * b["y"])
+    return math.pi * (b["hi"] - b["lo"]) / slope if slope > 0 else math.inf
+
+
+def _second_difference_key(settings: height.HeightSettings):
+    return (_pattern_key(settings), tuple(float(x) for x in settings.matrix),
+            tuple(float(x) for x in height.reduce_offset(settings.offset, settings.period_min, settings.period_max)),
+            float(settings.pole_fade))
+
+
+def pattern_second_differences(settings: height.HeightSettings, split: int, pole_axes) -> tuple:
+    """The pattern's curvature along a triangle's edges, measured per cell at the step the
+    triangle has: h(q) - (h(q - s e / 2) + h(q + s e / 2)) / 2 at jittered points q of the cell,
+    for e along u, v and both diagonals and s from the cell's width down to SCALE_STEPS - 1
+    halvings, read as the quadratic form -s^2 / 8 e^T H e of a Hessian H (exact for a quadratic;
+    for a crease it is the gradient jump over the step, for detail finer than the step the
+    height's range: what linear interpolation across that step actually misses).  Per cell of
+    a patch (i, j) and per distinct pole axis (the fade), for unit amplitude, cached.
+
+    Returns (table (rows, SCALE_STEPS, len(RATIOS), 4): max over the cell's points of |h_ee| for
+    the edges e_u = (1/sqrt r, 0), e_v = (0, sqrt r), e_+- = (1/sqrt r, +-sqrt r), in patch
+    parameters; rows: axis index * split^2 + j split + i; the index of each of ``pole_axes``
+    in the rows; whether the points resolve the pattern (POSITIONS_MAX))."""
+    settings.validate()
+    axes = np.asarray(pole_axes, dtype=np.float64).reshape(-1, 3)
+    distinct, index = np.unique(axes, axis=0, return_inverse=True)
+    wavelength = pattern_wavelength(settings)
+    needed = POSITIONS_PER_WAVELENGTH / (int(split) * wavelength) if wavelength > 0 else math.inf
+    positions = int(min(max(POSITIONS_MIN, math.ceil(needed)), POSITIONS_MAX))
+    table = _second_differences(_second_difference_key(settings), int(split), tuple(map(tuple, distinct)),
+                                positions)
+    return table, np.asarray(index).reshape(-1), bool(needed <= POSITIONS_MAX)
+
+
+@functools.lru_cache(maxsize=8)
+def _second_differences(key, split: int, axes: tuple, positions: int):
+    (pattern, params, lo, hi), matrix, offset, fade = key
+    unit = height.HeightSettings(pattern=pattern, amplitude=1.0, matrix=matrix, offset=offset, period_min=lo,
+                                 period_max=hi, pole_fade=fade, params=dict(params))
+    S, P, K = split, positions, SCALE_STEPS
+    rng = np.random.default_rng(7)
+    # Points of every cell (i, j) of a patch: a P x P grid, each point jittered within its square.
+    a, b = np.meshgrid(np.arange(P), np.arange(P))
+    local = (np.stack([a.ravel(), b.ravel()], axis=1) + rng.random((P * P, 2))) / P
+    j, i = np.divmod(np.arange(S * S), S)
+    q = (np.stack([i, j], axis=1)[:, None, :] + local[None, :, :]).reshape(-1, 2) / S  # (S^2 P^2, 2)
+    steps = (1.0 / S) * 0.5 ** np.arange(K)
+    dirs = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, -1.0]])
+    offsets = (steps[:, None, None] / 2) * dirs[None, :, :]  # (K, 4, 2)
+    pts = np.concatenate([q[None], (q[None, None, None] + offsets[:, :, None]).reshape(-1, len(q), 2),
+                          (q[None, None, None] - offsets[:, :, None]).reshape(-1, len(q), 2)])  # (1 + 8K, N, 2)
+    out = []
+    for axis in axes:
+        h = height.evaluate(unit, pts.reshape(-1, 2), np.broadcast_to(np.asarray(axis), (pts.size // 2, 3)))[0]
+        h = h.reshape(len(pts), len(q))
+        plus, minus = h[1:1 + 4 * K].reshape(K, 4, -1), h[1 + 4 * K:].reshape(K, 4, -1)
+        D = h[0][None, None] - 0.5 * (plus + minus)  # (K, 4, N)
+        s2 = steps[:, None] ** 2
+        Huu, Hvv = -8 * D[:, 0] / s2, -8 * D[:, 1] / s2
+        Huv = -2 * (D[:, 2] - D[:, 3]) / s2
+        forms = []
+        for r in RATIOS:
+            forms.append(np.stack([np.abs(Huu / r), np.abs(Hvv * r), np.abs(Huu / r + 2 * Huv + Hvv * r),
+                                   np.abs(Huu / r - 2 * Huv + Hvv * r)], axis=-1))  # (K, N, 4)
+        f = np.stack(forms, axis=2)  # (K, N, R, 4)
+        f = np.where(np.isfinite(f), f, 0.0)
+        out.append(f.reshape(K, S * S, P * P, len(RATIOS), 4).max(axis=2).transpose(1, 0, 2, 3))
+    table = np.concatenate(out)  # (axes * S^2, K, R, 4)
+    table.setflags(write=False)
+    return table
+
+
+
+def _interpolate_steps(table, k):
+    """``table`` (C, SCALE_STEPS, R) at fractional step indices ``k`` (C, R), clamped to the
+    measured steps."""
+    k = np.clip(k, 0.0, SCALE_STEPS - 1.0)
+    k0 = np.minimum(np.floor(k).astype(np.int64), SCALE_STEPS - 2)
+    w = k - k0
+    lo = np.take_along_axis(table, k0[:, None, :], axis=1)[:, 0]
+    hi = np.take_along_axis(table, (k0 + 1)[:, None, :], axis=1)[:, 0]
+    return lo + w * (hi - lo)
+
+
+def _sampled_rates(geo, pattern, extra, along_n, aim, split, max_rate, iterations: int = 16):
+    """Per cell the integer rates of the fewest triangles whose error, estimated per edge from
+    the undisplaced surface's screen second derivatives ``geo`` ((C, R, 2) as ``_ratio_errors``),
+    the pattern's measured curvature at the edge's own step ``pattern`` ((C, SCALE_STEPS, R, 4),
+    amplitude included) foreshortened by ``along_n`` (C,) and the first-order terms ``extra``
+    ((C, R) each for u, v and the diagonals), is within ``aim`` (C,); (rates, diagonals, error).
+    For each aspect ratio and diagonal the smallest t (n_u = t sqrt r, n_v = t / sqrt r) by
+    bisection in log t, then the cheapest of the integer rates."""
+    C, R = geo.shape[:2]
+    S2 = split * split
+    r = RATIOS[None, :]
+    ext_u, ext_v, ext_d = extra
+    an = along_n[:, None]
+
+    def error(t):  # (C, R, 2) at t (C, R, 2)
+        out = np.empty_like(t)
+        for d, edge in ((0, 2), (1, 3)):
+            td = t[..., d]
+            ku, kv = np.log2(td * np.sqrt(r)), np.log2(td / np.sqrt(r))  # the edges' steps: 1/S 2^-k
+            cu = _interpolate_steps(pattern[..., 0], ku)
+            cv = _interpolate_steps(pattern[..., 1], kv)
+            cd = _interpolate_steps(pattern[..., edge], np.minimum(ku, kv))
+            worst = np.maximum(np.maximum(ext_u + an * cu, ext_v + an * cv), ext_d + an * cd)
+            out[..., d] = (geo[..., d] + worst / 8.0) / (S2 * td * td)
         return out
-    return _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles,
-                   diagonals(settings, rates), patch_set)
+
+    t_max = max_rate * np.sqrt(RATIOS.max())
+    lo = np.full((C, R, 2), math.log(0.5))
+    hi = np.full((C, R, 2), math.log(t_max))
+    target = np.asarray(aim, dtype=np.float64)[:, None, None]
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        ok = error(np.exp(mid)) <= target
+        hi = np.where(ok, mid, hi)
+        lo = np.where(ok, lo, mid)
+    t = np.exp(hi)
+    est = error(t)
+    nu = np.clip(np.ceil(t * np.sqrt(r)[..., None] - 1e-9), adaptive_topology.MIN_RATE, max_rate)
+    nv = np.clip(np.ceil(t / np.sqrt(r)[..., None] - 1e-9), adaptive_topology.MIN_RATE, max_rate)
+    flat = (nu * nv).reshape(C, -1)
+    best = flat.argmin(axis=1)
+    rows = np.arange(C)
+    rates = np.stack([nu.reshape(C, -1)[rows, best], nv.reshape(C, -1)[rows, best]], axis=1).astype(np.int64)
+    diag = np.where(best % 2 == 0, 1, -1).astype(np.int64)
+    return rates, diag, est.reshape(C, -1)[rows, best]
 
 
-def pattern_curvature_along(settings: height.HeightSettings, size: float = 1.0) -> dict:
-    """Per aspect ratio r (RATIOS) the largest |h_ee| over the pattern's Hessian samples
-    (``pattern_bounds``' 'hessian', with PATTERN_MARGIN) along a triangle's three edges
-    e_u = (1 / sqrt r, 0), e_v = (0, sqrt r), e_d = (1 / sqrt r, +-sqrt r) in patch parameters
-    (a cell of rates (t sqrt r, t / sqrt r) has edges e / (split t)); h's Hessian in (u, v) is
-    L^T (Hessian of d~) L, times amplitude / size.  Keys 'u', 'v', '+', '-': arrays over RATIOS."""
-    hxx, hxy, hyy = pattern_bounds(settings)["hessian"]
-    amp = abs(float(settings.amplitude)) / float(size) * PATTERN_MARGIN
-    m00, m01, m10, m11 = (float(x) for x in settings.matrix)
-    huu = m00 * m00 * hxx + 2 * m00 * m10 * hxy + m10 * m10 * hyy
-    huv = m00 * m01 * hxx + (m00 * m11 + m10 * m01) * hxy + m10 * m11 * hyy
-    hvv = m01 * m01 * hxx + 2 * m01 * m11 * hxy + m11 * m11 * hyy
-    out = {key: np.zeros(len(RATIOS)) for key in ("u", "v", "+", "-")}
-    if not len(hxx):
-        return out
-    for i, r in enumerate(RATIOS):
-        out["u"][i] = np.abs(huu).max() / r
-        out["v"][i] = np.abs(hvv).max() * r
-        out["+"][i] = np.abs(huu / r + 2 * huv + hvv * r).max()
-        out["-"][i] = np.abs(huu / r - 2 * huv + hvv * r).max()
-    return {key: amp * a for key, a in out.items()}
+def _measured_plan(settings, camera, patches, split, size, lin, M, tol, offscreen_scale, cell_cap, s, h, view,
+                   bounds, apriori_v, apriori_o, patch_set=None):
+    """Every cell's rates from its estimated error per triangle edge, the cheapest option that
+    meets the tolerance: (rates, estimated error px, diagonals).
 
-
-def _measured_plan(settings, camera, patches, split, size, lin, M, tol, max_rate, vis_cap, extra, along_n,
-                   rates_v, bound_v, diag_v, patch_set=None):
-    """The visible cells' rates from the estimated error per triangle edge: the undisplaced
-    surface's screen second derivatives measured at ``measured_samples``' points
-    (``screen_hessians``: exact, per sample, as vectors), plus the pattern's curvature along
-    each edge (``pattern_curvature_along``) foreshortened by ``along_n`` (the cell's largest
-    |D pi T n|), plus the ``extra`` first-order terms (bounded); per cell the fewest triangles
-    within the tolerance, and the cheaper of that and leaving the pattern to the shading (the
-    undisplaced surface within the tolerance less ``vis_cap``), or the a-priori ``rates_v``
-    where they are cheaper still.  (rates, estimated error px, diagonals)."""
+    Visible cells, at the tolerance: the undisplaced surface's screen second derivatives at
+    ``measured_samples``' points (``screen_hessians``, exact), plus the pattern's curvature
+    measured at each edge's own step (``pattern_second_differences``) foreshortened by the
+    cell's largest |D pi T n|, plus the first-order terms of the displacement (bounded); or
+    leaving the pattern to the shading (the undisplaced surface within the tolerance less
+    'vis_cap'); or the a-priori ``apriori_v``.  Other cells, at ``offscreen_scale`` times the
+    tolerance with the distance-based pixel size: the same estimate from the a-priori
+    geometry bound, or the a-priori ``apriori_o``.  Where the pattern's detail is finer than
+    its samples resolve, only the a-priori plans."""
     n = MEASURE_SAMPLES
     m = measured_samples(tuple(int(k) for k in patches), int(split), n, patch_set)
     W = camera.world_to_camera
     T = W[:3, :3] @ lin
     offset = W[:3, :3] @ M[:3, 3] + W[:3, 3]
-    C = len(rates_v)
+    visible = view["visible"]
+    C = len(visible)
     X, Guu, Guv, Gvv, depth = screen_hessians(camera, T, offset, m["g"], m["gu"], m["gv"], m["guu"], m["guv"],
                                               m["gvv"])
     grid = X.reshape(C, n, n, 2)
@@ -888,31 +1035,56 @@ def _measured_plan(settings, camera, patches, split, size, lin, M, tol, max_rate
     in_frame = ((depth > near) & (shifted[:, 0] > -spacing) & (shifted[:, 0] < camera.width + spacing)
                 & (shifted[:, 1] > -spacing) & (shifted[:, 1] < camera.height + spacing))
     geo = _ratio_errors(Guu, Guv, Gvv, C, in_frame) * SAMPLE_MARGIN  # (C, ratios, 2), 1/8 included
-    # The pattern and the first-order terms along each edge, per cell (edges as in _ratio_errors).
-    curv = pattern_curvature_along(settings, size)
-    xu, xuv, xv = extra
+
+    table, row_of_axis, trusted = pattern_second_differences(settings, split,
+                                                             _set(patch_set).pole_axes()[np.asarray(patches)])
+    rows = row_of_axis[cells(patches, split)[0]] * split * split + np.arange(C) % (split * split)
+    pattern = abs(float(settings.amplitude)) / float(size) * PATTERN_MARGIN * table[rows]
+    sigma, c1, c2, cn, c1_off = view["sigma"], view["c1"], view["c2"], view["cn"], view["c1_off"]
+    everywhere = np.ones(view["in_frame"].shape, dtype=bool)
     r = RATIOS[None, :]
-    ext_u = xu[:, None] / r
-    ext_v = xv[:, None] * r
-    ext_d = xu[:, None] / r + 2 * xuv[:, None] + xv[:, None] * r
-    an = along_n[:, None]
-    axes = np.maximum(ext_u + an * curv["u"], ext_v + an * curv["v"])
-    full = geo + np.stack([np.maximum(axes, ext_d + an * curv["+"]), np.maximum(axes, ext_d + an * curv["-"])],
-                          axis=-1) / 8.0
-    r_f, d_f, est_f = _measured_rates(full, AIM * tol, split, max_rate)
-    options = [(r_f, est_f, d_f)]
-    slack = tol - vis_cap
+
+    def first_order(c1, c2, mask):
+        """What the displacement adds to the undisplaced surface's second derivatives on
+        screen apart from the pattern's own curvature along n (h_a n_b, h n_ab and the displaced
+        tangents' perspective term, bounded per sample), along each edge: (u, v, diagonal)."""
+        xu, xuv, xv = (SAMPLE_MARGIN * np.where(mask, c1 * sigma * (R - g) + c2 * sigma * sigma * (x * y - gx * gy),
+                                                0.0).max(axis=1)
+                       for R, g, x, y, gx, gy in ((h["Ruu"], s["puu"], h["Pu"], h["Pu"], s["pu"], s["pu"]),
+                                                  (h["Ruv"], s["puv"], h["Pu"], h["Pv"], s["pu"], s["pv"]),
+                                                  (h["Rvv"], s["pvv"], h["Pv"], h["Pv"], s["pv"], s["pv"])))
+        return xu[:, None] / r, xv[:, None] * r, xu[:, None] / r + 2 * xuv[:, None] + xv[:, None] * r
+
+    never = 10 ** 9  # the rates of an option that must not be picked
+
+    def cheapest(options):
+        cost = np.stack([o[0][:, 0].astype(np.float64) * o[0][:, 1] for o in options])
+        pick = cost.argmin(axis=0)
+        return tuple(np.choose(pick[:, None] if i == 0 else pick, [o[i] for o in options]) for i in range(3))
+
+    # Visible cells.
+    along_n = SAMPLE_MARGIN * np.where(view["in_frame"], cn, 0.0).max(axis=1)
+    r_f, d_f, est_f = _sampled_rates(geo, pattern, first_order(c1, c2, view["in_frame"]), along_n,
+                                     np.full(C, AIM * tol), split, cell_cap)
+    options = [(r_f if trusted else np.full_like(r_f, never), est_f, d_f)]
+    slack = tol - bounds["vis_cap"]
     if (slack > 0).any():
-        r_g, d_g, est_g = _measured_rates(geo, np.maximum(slack, 1e-9), split, max_rate)
-        r_g = np.where((slack > 0)[:, None], r_g, 10 ** 9)  # never picked where no slack is left
-        options.append((r_g, est_g + vis_cap, d_g))
+        r_g, d_g, est_g = _measured_rates(geo, np.maximum(slack, 1e-9), split, cell_cap)
+        options.append((np.where((slack > 0)[:, None], r_g, never), est_g + bounds["vis_cap"], d_g))
+    rates_v, bound_v, diag_v = apriori_v
     options.append((rates_v, bound_v, diag_v))
-    cost = np.stack([o[0][:, 0].astype(np.float64) * o[0][:, 1] for o in options])
-    pick = cost.argmin(axis=0)
-    rates = np.choose(pick[:, None], [o[0] for o in options])
-    est = np.choose(pick, [o[1] for o in options])
-    diag = np.choose(pick, [o[2] for o in options])
-    return rates, est, diag
+    vis = cheapest(options)
+
+    # The other cells: the a-priori geometry bound as the undisplaced surface's, per ratio.
+    (gu, guv, gv), _ = bounds["off_A"]
+    gu, guv, gv = (a[:, None] * split * split for a in (gu, guv, gv))  # patch parameters
+    geo_off = np.maximum(np.maximum(gu / r, gv * r), gu / r + 2 * guv + gv * r) / 8.0
+    r_o, d_o, est_o = _sampled_rates(np.stack([geo_off, geo_off], axis=-1), pattern,
+                                     first_order(c1_off, 0.0, everywhere),
+                                     SAMPLE_MARGIN * (c1_off * sigma).max(axis=1),
+                                     np.full(C, AIM * tol * offscreen_scale), split, cell_cap)
+    off = cheapest([(r_o if trusted else np.full_like(r_o, never), est_o, d_o), apriori_o])
+    return tuple(np.where(visible[:, None] if i == 0 else visible, vis[i], off[i]) for i in range(3))
 
 
 def verify(plan_: Plan, settings: height.HeightSettings, camera: Camera, object_matrix=None, size: float = 1.0,
