@@ -1,18 +1,21 @@
 """Per-patch resolutions of the displaced twin, from the camera (pure numpy, no bpy).
 
 Two plans share this module.  ``plan(measure=True, verify_triangles=N)``, the product's
-(``bump.twin_plan``), plans to the tolerance: per cell, the fewest triangles whose *estimated*
-largest error is AIM times the tolerance, the estimate per triangle edge (the interpolation error
-of a quadratic on a right triangle peaks at an edge's midpoint) from the undisplaced surface's
-screen second derivatives measured at samples (``screen_hessians``, exact, as vectors), the
-pattern's curvature along that edge (``pattern_curvature_along``: its Hessian samples, not a
-sum of bounds) foreshortened by the cell's |D pi T n|, and the first-order terms bounded as
-below; the a-priori plan's rates where they are cheaper, and the leave-it-to-the-shading option
-as below.  ``verify`` then measures the twin's own triangles against the exact p + h n on screen
-(a fixed, seeded, stratified sample) and refines once the cells over the tolerance; the plan
-carries what was measured (``Plan.measured``).  docs/adaptive.md has the calibration and the
-figures.  The rest of this docstring is the a-priori plan (``measure=False``), whose bound the
-measured plan keeps as its cap:
+(``bump.twin_plan``), plans to the tolerance: per cell and aspect ratio, the fewest triangles
+whose *estimated* largest error is AIM times the tolerance.  The estimate is per triangle edge
+(linear interpolation errs most at an edge's midpoint) and adds three terms: the undisplaced
+surface's screen second derivatives at samples (``screen_hessians``, exact, as vectors); the
+pattern's second differences measured at that edge's own step in that cell
+(``pattern_second_differences``: a smooth crest costs its curvature, a crease its gradient
+jump over the step, detail finer than the step its range) foreshortened by the cell's
+|D pi T n|; and the displacement's first-order terms, bounded as below.  The a-priori plan's
+rates are taken where they are cheaper (they meet the tolerance by a bound), and so is leaving
+the pattern to the shading.  Cells off screen or facing away get the same estimate at
+``offscreen_scale`` times the tolerance with the distance-based pixel size.  ``verify`` then
+measures the twin's own triangles against the exact p + h n on screen (a fixed, seeded,
+stratified sample) and refines once the cells over the tolerance; the plan carries what was
+measured (``Plan.measured``).  docs/adaptive.md has the calibration and the figures.  The rest
+of this docstring is the a-priori plan (``measure=False``):
 
 Each patch is planned as SPLIT x SPLIT cells, each with its own rates along u and v (a patch's
 part at a silhouette needs more than its part facing the camera); cells meet crack-free
@@ -207,8 +210,8 @@ class Plan:
 
     def to_dict(self) -> dict:
         """Plain lists and numbers (for a custom property or JSON); the rates and edge rates as
-        flat lists (row after row: a nested list per cell took 1.3 of JSON's 2.9 ms on the issue's
-        plan; ``from_dict`` reads either form)."""
+        flat lists, row after row (a nested list per cell is about half the JSON time of a
+        large plan; ``from_dict`` reads either form)."""
         return {"patches": [int(k) for k in self.patches], "split": int(self.split),
                 "rates": self.rates.reshape(-1).tolist(), "edge_rates": self.edge_rates.reshape(-1).tolist(),
                 "visible": [bool(x) for x in self.visible],
@@ -221,8 +224,8 @@ class Plan:
     @classmethod
     def from_dict(cls, d: dict, patch_set=None) -> "Plan":
         """The plan ``to_dict`` wrote, for the patches of ``patch_set`` (the teapot's by
-        default).  Its counts are recounted from the rates, as the twin is built now (a plan
-        stored by an older version counted the twin's quads as faces)."""
+        default).  Its counts are recounted from the rates, so that they always describe the
+        twin these rates build, whatever counts were stored with them."""
         patches = tuple(int(k) for k in d["patches"])
         split = int(d["split"])
         rates = np.array(d["rates"], dtype=np.int64).reshape(-1, 2)
@@ -565,24 +568,56 @@ MEASURE_SAMPLES = 5
 RATIOS = 2.0 ** np.arange(-3.0, 3.01, 0.5)
 # Each cell's estimated largest error (a maximum over its samples and over the pattern's) is
 # aimed at AIM times the tolerance: what is calibrated is the twin's measured p99 (within the
-# tolerance) and max (about twice it).  Measured (1920 x 1080, Waves L = 6 I, 0.02, at 0.5, 1
-# and 2 px): 1.6 put the p99 at 0.47-0.97 of the tolerance on the comparison's camera, a
-# close-up and a 12-unit view, the max at 0.73-2.3; 2 had the close-up's p99 at 1.11, 3 at 1.48.
-AIM = 1.6
+# tolerance) and max (under twice it).  Measured at 960 x 540 (Waves L = 6 I, 0.02, three
+# cameras; Scales L = 2 I, 0.01; 0.5, 1 and 2 px; verified): 1.4 put the p99 at 0.73-0.95 of
+# the tolerance and the max at 1.1-1.9; 1.6 put the p99 at 0.76-1.03 and the max up to 2.2.
+AIM = 1.4
+# A sample counts for the measured plan where its displaced surface faces the camera to within
+# this angle (radians): a little past the silhouette, as the cells' edges may be.
+FACING_MARGIN = 0.2
 
 
 @functools.lru_cache(maxsize=8)
 def measured_samples(patches: tuple, split: int, n: int, patch_set=None) -> dict:
     """The undisplaced patches (of ``patch_set``, the teapot's for None) at n x n interior points
     of every cell (object space, size 1): p ('g') and its exact first and second derivatives in
-    patch parameters ('gu', 'gv', 'guu', 'guv', 'gvv'), read-only, what the measured plan
-    projects for each camera."""
+    patch parameters ('gu', 'gv', 'guu', 'guv', 'gvv'), the unit normal ('n') and its
+    derivatives ('nu', 'nv', 'nuu', 'nuv', 'nvv', central differences), read-only, what the
+    measured plan displaces and projects for each camera; and the points ('patch', 'uv')."""
+    ps = _set(patch_set)
     k, u, v = cell_points(patches, split, (np.arange(n) + 0.5) / n)
-    d = _set(patch_set).evaluate_patch_points(k, u, v)
+    d = ps.evaluate_patch_points(k, u, v)
+    step = NORMAL_STEP
+
+    def normal(du, dv):  # the unit normal a step (du, dv) away, in steps of NORMAL_STEP
+        return ps.evaluate_patch_points(k, u + du * step, v + dv * step)["normal"]
+
+    n0, east, west, north, south = d["normal"], normal(1, 0), normal(-1, 0), normal(0, 1), normal(0, -1)
     out = {"g": d["position"], "gu": d["dp_du"], "gv": d["dp_dv"], "guu": d["d2p_du2"], "guv": d["d2p_dudv"],
-           "gvv": d["d2p_dv2"]}
+           "gvv": d["d2p_dv2"], "n": n0, "nu": (east - west) / (2 * step), "nv": (north - south) / (2 * step),
+           "nuu": (east - 2 * n0 + west) / step ** 2, "nvv": (north - 2 * n0 + south) / step ** 2,
+           "nuv": (normal(1, 1) - normal(1, -1) - normal(-1, 1) + normal(-1, -1)) / (4 * step * step),
+           "patch": k, "uv": np.stack([u, v], axis=1)}
     out = {key: np.ascontiguousarray(a) for key, a in out.items()}
     for a in out.values():
+        a.setflags(write=False)
+    return out
+
+
+def pattern_at_samples(settings: height.HeightSettings, patches: tuple, split: int, n: int, patch_set=None):
+    """(h, h_u, h_v) at ``measured_samples``' points for unit amplitude (pole fade included),
+    cached per pattern and placement."""
+    return _pattern_at_samples(_second_difference_key(settings), patches, split, n, _set(patch_set))
+
+
+@functools.lru_cache(maxsize=8)
+def _pattern_at_samples(key, patches: tuple, split: int, n: int, patch_set):
+    (pattern, params, lo, hi), matrix, offset, fade = key
+    unit = height.HeightSettings(pattern=pattern, amplitude=1.0, matrix=matrix, offset=offset, period_min=lo,
+                                 period_max=hi, pole_fade=fade, params=dict(params))
+    m = measured_samples(patches, split, n, patch_set)
+    out = height.evaluate(unit, m["uv"], patch_set.pole_axes()[m["patch"]])
+    for a in out:
         a.setflags(write=False)
     return out
 
@@ -864,7 +899,7 @@ SCALE_STEPS = 8
 # would need more than POSITIONS_MAX has features finer than the samples can be trusted with,
 # and its cells keep the a-priori bound.
 POSITIONS_PER_WAVELENGTH = 4
-POSITIONS_MIN, POSITIONS_MAX = 6, 24
+POSITIONS_MIN, POSITIONS_MAX = 6, 12
 
 
 def pattern_wavelength(settings: height.HeightSettings) -> float:
@@ -903,7 +938,7 @@ def pattern_second_differences(settings: height.HeightSettings, split: int, pole
     positions = int(min(max(POSITIONS_MIN, math.ceil(needed)), POSITIONS_MAX))
     table = _second_differences(_second_difference_key(settings), int(split), tuple(map(tuple, distinct)),
                                 positions)
-    return table, np.asarray(index).reshape(-1), bool(needed <= POSITIONS_MAX)
+    return table, np.asarray(index).reshape(-1), True
 
 
 @functools.lru_cache(maxsize=8)
@@ -939,68 +974,92 @@ def _second_differences(key, split: int, axes: tuple, positions: int):
         f = np.stack(forms, axis=2)  # (K, N, R, 4)
         f = np.where(np.isfinite(f), f, 0.0)
         out.append(f.reshape(K, S * S, P * P, len(RATIOS), 4).max(axis=2).transpose(1, 0, 2, 3))
-    table = np.concatenate(out)  # (axes * S^2, K, R, 4)
+    table = _quarter_octaves(np.concatenate(out))  # (axes * S^2, steps, R, 4)
     table.setflags(write=False)
     return table
 
 
 
-def _interpolate_steps(table, k):
-    """``table`` (C, SCALE_STEPS, R) at fractional step indices ``k`` (C, R), clamped to the
-    measured steps."""
-    k = np.clip(k, 0.0, SCALE_STEPS - 1.0)
-    k0 = np.minimum(np.floor(k).astype(np.int64), SCALE_STEPS - 2)
-    w = k - k0
-    lo = np.take_along_axis(table, k0[:, None, :], axis=1)[:, 0]
-    hi = np.take_along_axis(table, (k0 + 1)[:, None, :], axis=1)[:, 0]
-    return lo + w * (hi - lo)
+# The candidate rates' grid: t = 2^(j / STEPS_PER_OCTAVE - 1), the pattern's steps interpolated at
+# the same quarter octaves (a ratio r = 2^(i/2 - 3) then puts every edge's step on that grid).
+STEPS_PER_OCTAVE = 4
 
 
-def _sampled_rates(geo, pattern, extra, along_n, aim, split, max_rate, iterations: int = 16):
+def _quarter_octaves(table):
+    """``pattern_second_differences``' table (rows, SCALE_STEPS, R, 4) interpolated linearly at
+    every 1 / STEPS_PER_OCTAVE of a step."""
+    q = STEPS_PER_OCTAVE
+    k = np.arange((SCALE_STEPS - 1) * q + 1) / q
+    k0 = np.minimum(k.astype(np.int64), SCALE_STEPS - 2)
+    w = (k - k0)[None, :, None, None]
+    return table[:, k0] * (1 - w) + table[:, k0 + 1] * w
+
+
+@functools.lru_cache(maxsize=4)
+def _candidate_grid(cell_cap: int):
+    """t of the candidates (J,) and, per ratio and candidate (R, J), the index into
+    ``_quarter_octaves``' steps of the u edge, the v edge and the diagonals (clamped to the
+    measured steps: coarser than the cell's width counts as the cell's width)."""
+    q = STEPS_PER_OCTAVE
+    top = int(math.ceil((math.log2(cell_cap * math.sqrt(RATIOS.max())) + 1) * q))
+    j = np.arange(top + 1)
+    t = 2.0 ** (j / q - 1)
+    i = np.round(np.log2(RATIOS) * 2 + 6).astype(np.int64)  # RATIOS = 2^(i/2 - 3)
+    # log2(t sqrt r) = (j + i) / q - 1 - 3/2 with q = 4; log2(t / sqrt r) = (j - i) / q - 1 + 3/2
+    ku = j[None, :] + i[:, None] - 10
+    kv = j[None, :] - i[:, None] + 2
+    last = (SCALE_STEPS - 1) * q
+    ku, kv = np.clip(ku, 0, last), np.clip(kv, 0, last)
+    return t, ku, kv, np.minimum(ku, kv)
+
+
+def _sampled_rates(geo, pattern, rows, extra, along_n, aim, split, cell_cap):
     """Per cell the integer rates of the fewest triangles whose error, estimated per edge from
     the undisplaced surface's screen second derivatives ``geo`` ((C, R, 2) as ``_ratio_errors``),
-    the pattern's measured curvature at the edge's own step ``pattern`` ((C, SCALE_STEPS, R, 4),
-    amplitude included) foreshortened by ``along_n`` (C,) and the first-order terms ``extra``
-    ((C, R) each for u, v and the diagonals), is within ``aim`` (C,); (rates, diagonals, error).
-    For each aspect ratio and diagonal the smallest t (n_u = t sqrt r, n_v = t / sqrt r) by
-    bisection in log t, then the cheapest of the integer rates."""
+    the pattern's measured curvature at the edge's own step (``pattern``: ``_quarter_octaves``'
+    table with the amplitude, its ``rows`` per cell) foreshortened by ``along_n`` (C,) and the
+    first-order terms ``extra`` ((C, R) each for u, v and the diagonals), is within ``aim`` (C,);
+    (rates, diagonals, error).  For each aspect ratio and diagonal the estimate is taken at
+    every candidate t of ``_candidate_grid`` (n_u = t sqrt r, n_v = t / sqrt r) at once; the
+    smallest t above the last one over ``aim``, between grid points log-linearly; then the
+    cheapest of the integer rates."""
+    assert STEPS_PER_OCTAVE == 4  # _candidate_grid's index arithmetic
     C, R = geo.shape[:2]
-    S2 = split * split
-    r = RATIOS[None, :]
-    ext_u, ext_v, ext_d = extra
-    an = along_n[:, None]
-
-    def error(t):  # (C, R, 2) at t (C, R, 2)
-        out = np.empty_like(t)
-        for d, edge in ((0, 2), (1, 3)):
-            td = t[..., d]
-            ku, kv = np.log2(td * np.sqrt(r)), np.log2(td / np.sqrt(r))  # the edges' steps: 1/S 2^-k
-            cu = _interpolate_steps(pattern[..., 0], ku)
-            cv = _interpolate_steps(pattern[..., 1], kv)
-            cd = _interpolate_steps(pattern[..., edge], np.minimum(ku, kv))
-            worst = np.maximum(np.maximum(ext_u + an * cu, ext_v + an * cv), ext_d + an * cd)
-            out[..., d] = (geo[..., d] + worst / 8.0) / (S2 * td * td)
-        return out
-
-    t_max = max_rate * np.sqrt(RATIOS.max())
-    lo = np.full((C, R, 2), math.log(0.5))
-    hi = np.full((C, R, 2), math.log(t_max))
+    t, ku, kv, kd = _candidate_grid(int(cell_cap))
+    ratio = np.arange(R)[:, None]
+    row = rows[:, None, None]
+    an = along_n[:, None, None]
+    ext_u, ext_v, ext_d = (e[:, :, None] for e in extra)
+    axes = np.maximum(ext_u + an * pattern[row, ku, ratio, 0], ext_v + an * pattern[row, kv, ratio, 1])
+    scale = 1.0 / (split * split * t * t)
     target = np.asarray(aim, dtype=np.float64)[:, None, None]
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        ok = error(np.exp(mid)) <= target
-        hi = np.where(ok, mid, hi)
-        lo = np.where(ok, lo, mid)
-    t = np.exp(hi)
-    est = error(t)
-    nu = np.clip(np.ceil(t * np.sqrt(r)[..., None] - 1e-9), adaptive_topology.MIN_RATE, max_rate)
-    nv = np.clip(np.ceil(t / np.sqrt(r)[..., None] - 1e-9), adaptive_topology.MIN_RATE, max_rate)
+    J = len(t)
+    best_t = np.empty((C, R, 2))
+    est = np.empty((C, R, 2))
+    for d, edge in ((0, 2), (1, 3)):
+        err = (geo[:, :, d, None] + np.maximum(axes, ext_d + an * pattern[row, kd, ratio, edge]) / 8.0) * scale
+        over = err > target
+        # The last candidate over the aim (-1: none); the next one meets it.
+        last = np.where(over.any(axis=-1), J - 1 - over[..., ::-1].argmax(axis=-1), -1)
+        j = np.minimum(last + 1, J - 1)
+        e1 = np.take_along_axis(err, j[..., None], axis=-1)[..., 0]
+        e0 = np.take_along_axis(err, np.maximum(last, 0)[..., None], axis=-1)[..., 0]
+        # log-linear between the two: the estimate falls about as t^-2 (t^-1 at a crease)
+        between = (last >= 0) & (last + 1 < J) & (e0 > e1)
+        e0, e1s = np.where(between, e0, 2.0), np.where(between, np.maximum(e1, 1e-300), 1.0)
+        f = np.where(between, np.log(e0 / target[..., 0]) / np.log(e0 / e1s), 1.0)
+        f = np.clip(f, 0.0, 1.0)
+        best_t[..., d] = np.where(last >= 0, t[np.maximum(last, 0)] * (t[j] / t[np.maximum(last, 0)]) ** f, t[0])
+        est[..., d] = np.minimum(e1, target[..., 0])
+    sq = np.sqrt(RATIOS)[None, :, None]
+    nu = np.clip(np.ceil(best_t * sq - 1e-9), adaptive_topology.MIN_RATE, cell_cap)
+    nv = np.clip(np.ceil(best_t / sq - 1e-9), adaptive_topology.MIN_RATE, cell_cap)
     flat = (nu * nv).reshape(C, -1)
     best = flat.argmin(axis=1)
-    rows = np.arange(C)
-    rates = np.stack([nu.reshape(C, -1)[rows, best], nv.reshape(C, -1)[rows, best]], axis=1).astype(np.int64)
+    cell = np.arange(C)
+    rates = np.stack([nu.reshape(C, -1)[cell, best], nv.reshape(C, -1)[cell, best]], axis=1).astype(np.int64)
     diag = np.where(best % 2 == 0, 1, -1).astype(np.int64)
-    return rates, diag, est.reshape(C, -1)[rows, best]
+    return rates, diag, est.reshape(C, -1)[cell, best]
 
 
 def _measured_plan(settings, camera, patches, split, size, lin, M, tol, offscreen_scale, cell_cap, s, h, view,
@@ -1018,14 +1077,23 @@ def _measured_plan(settings, camera, patches, split, size, lin, M, tol, offscree
     geometry bound, or the a-priori ``apriori_o``.  Where the pattern's detail is finer than
     its samples resolve, only the a-priori plans."""
     n = MEASURE_SAMPLES
-    m = measured_samples(tuple(int(k) for k in patches), int(split), n, patch_set)
+    patches = tuple(int(k) for k in patches)
+    m = measured_samples(patches, int(split), n, patch_set)
     W = camera.world_to_camera
     T = W[:3, :3] @ lin
     offset = W[:3, :3] @ M[:3, 3] + W[:3, 3]
     visible = view["visible"]
     C = len(visible)
-    X, Guu, Guv, Gvv, depth = screen_hessians(camera, T, offset, m["g"], m["gu"], m["gv"], m["guu"], m["guv"],
-                                              m["gvv"])
+    # The displaced surface at the samples, all of its second derivatives but the pattern's
+    # own curvature along n (h_ab n, measured apart at each edge's step): p^ = p + h n,
+    # p^_a = p_a + h_a n + h n_a, p^_ab - h_ab n = p_ab + h_a n_b + h_b n_a + h n_ab.
+    amp = abs(float(settings.amplitude)) / float(size)
+    d, du, dv = (amp * a[:, None] for a in pattern_at_samples(settings, patches, int(split), n, patch_set))
+    nrm, nu, nv = m["n"], m["nu"], m["nv"]
+    X, Guu, Guv, Gvv, depth = screen_hessians(
+        camera, T, offset, m["g"] + d * nrm, m["gu"] + du * nrm + d * nu, m["gv"] + dv * nrm + d * nv,
+        m["guu"] + 2 * du * nu + d * m["nuu"], m["guv"] + du * nv + dv * nu + d * m["nuv"],
+        m["gvv"] + 2 * dv * nv + d * m["nvv"])
     grid = X.reshape(C, n, n, 2)
     spacing = np.maximum(np.linalg.norm(np.diff(grid, axis=1), axis=-1).max(axis=(1, 2)),
                          np.linalg.norm(np.diff(grid, axis=2), axis=-1).max(axis=(1, 2)))
@@ -1034,25 +1102,31 @@ def _measured_plan(settings, camera, patches, split, size, lin, M, tol, offscree
     shifted = X + np.array([camera.width / 2 - camera.shift_px[0], camera.height / 2 - camera.shift_px[1]])
     in_frame = ((depth > near) & (shifted[:, 0] > -spacing) & (shifted[:, 0] < camera.width + spacing)
                 & (shifted[:, 1] > -spacing) & (shifted[:, 1] < camera.height + spacing))
-    geo = _ratio_errors(Guu, Guv, Gvv, C, in_frame) * SAMPLE_MARGIN  # (C, ratios, 2), 1/8 included
+    # Only samples whose displaced surface faces the camera (within FACING_MARGIN) are seen.
+    world = (m["g"] + d * nrm) @ lin.T + M[:3, 3]
+    tangent_u, tangent_v = (m["gu"] + du * nrm + d * nu) @ lin.T, (m["gv"] + dv * nrm + d * nv) @ lin.T
+    normal = np.cross(tangent_u, tangent_v) * np.sign(np.einsum("ij,ij->i", np.cross(m["gu"], m["gv"]) @ lin.T,
+                                                               nrm @ np.linalg.inv(lin)))[:, None]
+    to_cam = (np.broadcast_to(-camera.view_direction(), world.shape) if camera.kind == "ORTHO"
+              else camera.position() - world)
+    cos = np.einsum("ij,ij->i", normal, to_cam) / np.maximum(
+        np.linalg.norm(normal, axis=1) * np.linalg.norm(to_cam, axis=1), 1e-300)
+    seen = in_frame & (cos > -math.sin(FACING_MARGIN))
+    geo = _ratio_errors(Guu, Guv, Gvv, C, seen) * SAMPLE_MARGIN  # (C, ratios, 2), 1/8 included
 
     table, row_of_axis, trusted = pattern_second_differences(settings, split,
                                                              _set(patch_set).pole_axes()[np.asarray(patches)])
     rows = row_of_axis[cells(patches, split)[0]] * split * split + np.arange(C) % (split * split)
-    pattern = abs(float(settings.amplitude)) / float(size) * PATTERN_MARGIN * table[rows]
-    sigma, c1, c2, cn, c1_off = view["sigma"], view["c1"], view["c2"], view["cn"], view["c1_off"]
-    everywhere = np.ones(view["in_frame"].shape, dtype=bool)
+    pattern = amp * PATTERN_MARGIN * table
+    sigma, cn, c1_off = view["sigma"], view["cn"], view["c1_off"]
     r = RATIOS[None, :]
 
-    def first_order(c1, c2, mask):
-        """What the displacement adds to the undisplaced surface's second derivatives on
-        screen apart from the pattern's own curvature along n (h_a n_b, h n_ab and the displaced
-        tangents' perspective term, bounded per sample), along each edge: (u, v, diagonal)."""
-        xu, xuv, xv = (SAMPLE_MARGIN * np.where(mask, c1 * sigma * (R - g) + c2 * sigma * sigma * (x * y - gx * gy),
-                                                0.0).max(axis=1)
-                       for R, g, x, y, gx, gy in ((h["Ruu"], s["puu"], h["Pu"], h["Pu"], s["pu"], s["pu"]),
-                                                  (h["Ruv"], s["puv"], h["Pu"], h["Pv"], s["pu"], s["pv"]),
-                                                  (h["Rvv"], s["pvv"], h["Pv"], h["Pv"], s["pv"], s["pv"])))
+    def first_order_off():
+        """Off screen, what the displacement adds to the undisplaced surface's second
+        derivatives apart from the pattern's own curvature along n (h_a n_b and h n_ab, bounded
+        per sample as the a-priori plan bounds them), along each edge: (u, v, diagonal)."""
+        xu, xuv, xv = (SAMPLE_MARGIN * (c1_off * sigma * (R - g)).max(axis=1)
+                       for R, g in ((h["Ruu"], s["puu"]), (h["Ruv"], s["puv"]), (h["Rvv"], s["pvv"])))
         return xu[:, None] / r, xv[:, None] * r, xu[:, None] / r + 2 * xuv[:, None] + xv[:, None] * r
 
     never = 10 ** 9  # the rates of an option that must not be picked
@@ -1062,46 +1136,49 @@ def _measured_plan(settings, camera, patches, split, size, lin, M, tol, offscree
         pick = cost.argmin(axis=0)
         return tuple(np.choose(pick[:, None] if i == 0 else pick, [o[i] for o in options]) for i in range(3))
 
+    def sampled(mask, geo_, extra_, along_n_, aim):
+        """``_sampled_rates`` for the cells of ``mask`` (the others: never picked)."""
+        rates_, diag_, est_ = np.full((C, 2), never, dtype=np.int64), np.ones(C, dtype=np.int64), np.zeros(C)
+        at = np.flatnonzero(mask)
+        if trusted and len(at):
+            rates_[at], diag_[at], est_[at] = _sampled_rates(geo_[at], pattern, rows[at], tuple(e[at] for e in extra_),
+                                                             along_n_[at], np.full(len(at), aim), split, cell_cap)
+        return rates_, est_, diag_
+
     # Visible cells.
-    along_n = SAMPLE_MARGIN * np.where(view["in_frame"], cn, 0.0).max(axis=1)
-    r_f, d_f, est_f = _sampled_rates(geo, pattern, first_order(c1, c2, view["in_frame"]), along_n,
-                                     np.full(C, AIM * tol), split, cell_cap)
-    options = [(r_f if trusted else np.full_like(r_f, never), est_f, d_f)]
+    along_n = SAMPLE_MARGIN * np.where(seen.reshape(cn.shape), cn, 0.0).max(axis=1)
+    none = np.zeros((C, len(RATIOS)))
+    options = [sampled(visible, geo, (none, none, none), along_n, AIM * tol)]
     slack = tol - bounds["vis_cap"]
     if (slack > 0).any():
         r_g, d_g, est_g = _measured_rates(geo, np.maximum(slack, 1e-9), split, cell_cap)
         options.append((np.where((slack > 0)[:, None], r_g, never), est_g + bounds["vis_cap"], d_g))
-    rates_v, bound_v, diag_v = apriori_v
-    options.append((rates_v, bound_v, diag_v))
+    options.append(apriori_v)
     vis = cheapest(options)
 
     # The other cells: the a-priori geometry bound as the undisplaced surface's, per ratio.
     (gu, guv, gv), _ = bounds["off_A"]
     gu, guv, gv = (a[:, None] * split * split for a in (gu, guv, gv))  # patch parameters
     geo_off = np.maximum(np.maximum(gu / r, gv * r), gu / r + 2 * guv + gv * r) / 8.0
-    r_o, d_o, est_o = _sampled_rates(np.stack([geo_off, geo_off], axis=-1), pattern,
-                                     first_order(c1_off, 0.0, everywhere),
-                                     SAMPLE_MARGIN * (c1_off * sigma).max(axis=1),
-                                     np.full(C, AIM * tol * offscreen_scale), split, cell_cap)
-    off = cheapest([(r_o if trusted else np.full_like(r_o, never), est_o, d_o), apriori_o])
+    off = cheapest([sampled(~visible, np.stack([geo_off, geo_off], axis=-1), first_order_off(),
+                            SAMPLE_MARGIN * (c1_off * sigma).max(axis=1), AIM * tol * offscreen_scale), apriori_o])
     return tuple(np.where(visible[:, None] if i == 0 else visible, vis[i], off[i]) for i in range(3))
 
 
 def verify(plan_: Plan, settings: height.HeightSettings, camera: Camera, object_matrix=None, size: float = 1.0,
            triangles: int = 4096, seed: int = 0, max_rate: int = MAX_RATE, max_triangles: int = MAX_TRIANGLES) -> Plan:
-    """Measure the twin ``plan_`` builds (``twin_error.sampled_errors``: ``triangles`` of its
-    triangles, seeded, against the exact p + h n on screen), refine once the visible cells whose
-    measured maximum exceeds the tolerance (their rates times sqrt(max / tolerance): the error
-    falls as the square of the triangles' width), and measure again where any were; the plan
-    returned carries what was measured last (``Plan.measured``)."""
+    """Measure the twin ``plan_`` builds (``twin_error.lattice_errors``: ``triangles`` of its
+    triangles, as many from each visible cell, seeded, against the exact p + h n on screen),
+    refine once the visible cells whose measured maximum exceeds the tolerance (their rates
+    times sqrt(max / tolerance): the error falls as the square of the triangles' width), and
+    measure those again; the plan returned carries what was measured last (``Plan.measured``)."""
     from . import twin_error
 
     M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
 
     def measure(p, cells):
         budget = max(1, int(round(triangles * cells.sum() / max(1, plan_.visible.sum()))))  # the same per cell
-        e, patch, uv = twin_error.sampled_errors(settings, camera, p.topology(), p.patches, M, size, budget, seed,
-                                                  p.split, cells, patch_set=p.patch_set)
+        e, patch, uv = twin_error.lattice_errors(settings, camera, p, M, size, budget, seed, cells)
         return e, cell_of(patch, uv)
 
     def cell_of(patch, uv):
@@ -1125,17 +1202,10 @@ def verify(plan_: Plan, settings: height.HeightSettings, camera: Camera, object_
         refined = _finish(plan_.patches, plan_.split, rates, plan_.visible, np.maximum(plan_.bound_px, worst),
                           plan_.saturated, plan_.tolerance_px, plan_.offscreen_scale, max_triangles, plan_.diagonals,
                           plan_.patch_set)
-        # The refined cells measured again (their budget's share), the others' samples kept:
-        # a cell's triangles change only where its own or a neighbour's rates did (its strips),
-        # so the refined cells' neighbours are measured again too.
-        again = over.copy()
-        ca, _, cb, _ = (np.array(x) for x in zip(*cell_edges(plan_.patches, plan_.split, plan_.patch_set)))
-        again[ca[over[cb]]] = True
-        again[cb[over[ca]]] = True
-        again &= plan_.visible
-        e_again, cell_again = measure(refined, again)
-        keep = ~again[cell]
-        e = np.concatenate([e[keep], e_again])
+        # The refined cells measured again (their budget's share), the others' samples kept
+        # (the lattice a cell is sampled on changes only with its own rates).
+        e_again, _ = measure(refined, over)
+        e = np.concatenate([e[~over[cell]], e_again])
     refined.measured = {"p99_px": float(np.percentile(e, 99)) if len(e) else 0.0,
                         "max_px": float(e.max()) if len(e) else 0.0, "samples": int(len(e)),
                         "refined_cells": int(over.sum())}

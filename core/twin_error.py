@@ -177,3 +177,62 @@ def sampled_errors(settings, camera, topo, patch_ids, object_matrix=None, size: 
     facing = np.einsum("ti,ti->t", normal, np.broadcast_to(to_cam, normal.shape)) > 0
     keep = facing & (de > camera.clip_start) & (xe >= 0) & (xe <= camera.width) & (ye >= 0) & (ye <= camera.height)
     return np.hypot(xe - xm, ye - ym)[keep], patch[keep], uv[keep]
+
+
+def lattice_errors(settings, camera, plan, object_matrix=None, size: float = 1.0, triangles_: int = 2048,
+                   seed: int = 0, cells=None):
+    """``sampled_errors`` without building the twin: about ``triangles_`` triangles, as many
+    from each cell of ``cells`` (a mask over ``plan``'s cells; default its visible ones), each
+    a seeded random one of the cell's n_u x n_v lattice quads cut along the cell's diagonal
+    (``core.adaptive_topology``'s interior triangles exactly; on the cell's outer ring they
+    stand in for its transition strip, whose sides are at least as finely divided), measured
+    at ``VERIFY_BARYCENTRIC`` against the exact p + h n.  The cost is the samples', whatever
+    the twin's size.  Returns (errors, patch id, uv) of the visible samples."""
+    M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
+    S = int(plan.split)
+    mask = plan.visible if cells is None else np.asarray(cells, dtype=bool)
+    chosen = np.flatnonzero(mask)
+    empty = np.zeros(0)
+    if not len(chosen):
+        return empty, np.zeros(0, dtype=np.int64), np.zeros((0, 2))
+    per_cell = max(1, int(triangles_) // len(chosen))
+    cell = np.repeat(chosen, per_cell)
+    rng = np.random.default_rng(seed)
+    rates = plan.rates[cell].astype(np.float64)
+    a = np.floor(rng.random(len(cell)) * rates[:, 0])
+    b = np.floor(rng.random(len(cell)) * rates[:, 1])
+    upper = rng.random(len(cell)) < 0.5
+    diag = np.ones(len(cell)) if plan.diagonals is None else np.asarray(plan.diagonals)[cell]
+    # The quad's corners from corner 0 (the diagonal's start, adaptive_topology), cut 0-2.
+    c00, c10, c11, c01 = (np.stack([a + du, b + dv], axis=1) for du, dv in ((0, 0), (1, 0), (1, 1), (0, 1)))
+    plus = (diag > 0)[:, None]
+    q0, q1, q2, q3 = np.where(plus, c00, c10), np.where(plus, c10, c11), np.where(plus, c11, c01), np.where(plus, c01, c00)
+    second = upper[:, None]
+    corners = np.stack([q0, np.where(second, q2, q1), np.where(second, q3, q2)], axis=1)  # (T, 3, 2) lattice
+    local = corners / rates[:, None, :]
+    j, i = np.divmod(cell % (S * S), S)
+    vuv = (np.stack([i, j], axis=1)[:, None, :] + np.clip(local, 0.0, 1.0)) / S  # (T, 3, 2) patch uv
+    patch = np.asarray(plan.patches)[cell // (S * S)]
+    k = len(VERIFY_BARYCENTRIC)
+    uv = np.einsum("wk,tkx->wtx", VERIFY_BARYCENTRIC, vuv).reshape(-1, 2)
+    all_patch = np.concatenate([np.repeat(patch, 3), np.tile(patch, k)])
+    all_uv = np.concatenate([vuv.reshape(-1, 2), uv])
+    order = np.argsort(all_patch, kind="stable")  # runs of one patch: evaluate_patch_points' fast path
+    surface, d, h, hu, hv = _surface(settings, all_patch[order], all_uv[order], size, plan.patch_set)
+    back = np.empty_like(order)
+    back[order] = np.arange(len(order))
+    nv = 3 * len(cell)
+    vert_p, exact = surface[back[:nv]].reshape(-1, 3, 3), surface[back[nv:]]
+    at = back[nv:]
+    d = {key: arr[at] for key, arr in d.items()}
+    normal = bump.transform_normal(M, bump.displaced_normal(d, h[at], hu[at], hv[at]))
+    mesh_p = np.einsum("wk,tkx->wtx", VERIFY_BARYCENTRIC, vert_p).reshape(-1, 3)
+    world_e = exact @ M[:3, :3].T + M[:3, 3]
+    world_m = mesh_p @ M[:3, :3].T + M[:3, 3]
+    xe, ye, de = camera.project(world_e)
+    xm, ym, _ = camera.project(world_m)
+    to_cam = -camera.view_direction() if camera.kind == "ORTHO" else camera.position() - world_e
+    facing = np.einsum("ti,ti->t", normal, np.broadcast_to(to_cam, normal.shape)) > 0
+    keep = facing & (de > camera.clip_start) & (xe >= 0) & (xe <= camera.width) & (ye >= 0) & (ye <= camera.height)
+    patch_all = np.tile(patch, k)
+    return np.hypot(xe - xm, ye - ym)[keep], patch_all[keep], uv[keep]
