@@ -974,7 +974,12 @@ def _second_differences(key, split: int, axes: tuple, positions: int):
         f = np.stack(forms, axis=2)  # (K, N, R, 4)
         f = np.where(np.isfinite(f), f, 0.0)
         out.append(f.reshape(K, S * S, P * P, len(RATIOS), 4).max(axis=2).transpose(1, 0, 2, 3))
-    table = _quarter_octaves(np.concatenate(out))  # (axes * S^2, steps, R, 4)
+    table = np.concatenate(out)  # (axes * S^2, K, R, 4)
+    # A coarser step errs at least as much as a finer one over all phases of the lattice; a step
+    # that is a multiple of a periodic pattern's period sees no second difference at all (its
+    # points all at one phase) while the twin's triangles there miss the whole range between.
+    error = np.maximum.accumulate((table * (steps ** 2)[None, :, None, None])[:, ::-1], axis=1)[:, ::-1]
+    table = _quarter_octaves(error / (steps ** 2)[None, :, None, None])  # (axes * S^2, steps, R, 4)
     table.setflags(write=False)
     return table
 
@@ -1113,6 +1118,10 @@ def _measured_plan(settings, camera, patches, split, size, lin, M, tol, offscree
         np.linalg.norm(normal, axis=1) * np.linalg.norm(to_cam, axis=1), 1e-300)
     seen = in_frame & (cos > -math.sin(FACING_MARGIN))
     geo = _ratio_errors(Guu, Guv, Gvv, C, seen) * SAMPLE_MARGIN  # (C, ratios, 2), 1/8 included
+    # Leaving the pattern to the shading: the undisplaced surface's own (the pattern's whole
+    # effect is in the cap).
+    _, Puu, Puv, Pvv, _ = screen_hessians(camera, T, offset, m["g"], m["gu"], m["gv"], m["guu"], m["guv"], m["gvv"])
+    plain = _ratio_errors(Puu, Puv, Pvv, C, in_frame) * SAMPLE_MARGIN
 
     table, row_of_axis, trusted = pattern_second_differences(settings, split,
                                                              _set(patch_set).pole_axes()[np.asarray(patches)])
@@ -1149,9 +1158,9 @@ def _measured_plan(settings, camera, patches, split, size, lin, M, tol, offscree
     along_n = SAMPLE_MARGIN * np.where(seen.reshape(cn.shape), cn, 0.0).max(axis=1)
     none = np.zeros((C, len(RATIOS)))
     options = [sampled(visible, geo, (none, none, none), along_n, AIM * tol)]
-    slack = tol - bounds["vis_cap"]
+    slack = AIM * tol - bounds["vis_cap"]
     if (slack > 0).any():
-        r_g, d_g, est_g = _measured_rates(geo, np.maximum(slack, 1e-9), split, cell_cap)
+        r_g, d_g, est_g = _measured_rates(plain, np.maximum(slack, 1e-9), split, cell_cap)
         options.append((np.where((slack > 0)[:, None], r_g, never), est_g + bounds["vis_cap"], d_g))
     options.append(apriori_v)
     vis = cheapest(options)

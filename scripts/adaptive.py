@@ -92,13 +92,13 @@ def parser():
 # the comparison's own camera.
 SCENES = {"comparison": None, "closeup": ((4.2, -3.6, 3.4), (1.6, 0.0, 1.4), 35.0),
           "distant": ((0.0, -17.0, 6.5), (0.0, 0.0, 1.2), 50.0)}
-# docs/adaptive.md's rows: (scene, pattern, amplitude, L's diagonal, pixel sizes).  Waves is the
-# issue's (one wave across x and y, L = 6 I); Scales and Rough with their defaults at L = 2 I
-# (at 6 I both plans exceed the 8 M cap: Scales 8.1 M measured, 16.8 M a-priori), at an
-# amplitude where their displacement shows (2 px at the comparison's 40 px per unit).
+# docs/adaptive.md's rows: (scene, pattern, amplitude, L's diagonal, pixel sizes).  Waves one wave
+# across x and y at L = 6 I; Scales and Rough with their defaults at L = 2 I, at amplitudes where
+# their displacement shows (a few pixels); the last rows are scenes the planner was not tuned on.
 TABLE = (("comparison", "WAVES", 0.02, 6.0, (0.5, 1.0, 2.0)), ("closeup", "WAVES", 0.02, 6.0, (1.0,)),
          ("distant", "WAVES", 0.02, 6.0, (1.0,)), ("comparison", "SCALES", 0.05, 2.0, (1.0,)),
-         ("comparison", "ROUGH", 0.05, 2.0, (1.0,)))
+         ("comparison", "ROUGH", 0.05, 2.0, (1.0,)), ("closeup", "SCALES", 0.01, 2.0, (1.0,)),
+         ("distant", "ROUGH", 0.02, 2.0, (1.0,)), ("closeup", "DIMPLES", 0.02, 3.0, (1.0,)))
 TABLE_SAMPLES = 30_000  # triangles sampled per twin for the table's screen errors (seed 1)
 
 
