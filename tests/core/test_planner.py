@@ -420,24 +420,24 @@ def test_projection_factors_bound_the_projection_within_the_reach(kind):
 
 def test_the_measured_plan_is_calibrated_and_smaller_than_the_uniform_twin_within_the_tolerance():
     """plan(measure=True, verify_triangles=...) plans to the tolerance instead of the a-priori
-    bound: its twin's measured p99 lies between 0.4 and 1 tolerance, its max near 2, and it has
+    bound: its twin's measured p99 lies between 0.4 and 1 tolerance, its max within 2, and it has
     fewer triangles than the smallest uniform twin whose p99 is within the tolerance, and far
     fewer than the a-priori plan.  Measured (640 x 360, 12 units, 1 px, seed 1, 8,000
-    triangles): p99 0.80, max 2.01 px, 57,454 triangles against uniform 40's 102,080 (p99 0.93)
-    and the a-priori plan's 301,880 (p99 0.15 px: it fails the lower end)."""
+    triangles): p99 0.84, max 1.27 px, 39,816 triangles against uniform 40's 102,080 (p99 0.90:
+    2.56x) and the a-priori plan's 326,944 (8.2x)."""
     cam = look_at(elevated(12.0), width=640, height=360)
     tol = 1.0
     plan = planner.plan(SETTINGS, cam, tolerance_px=tol, measure=True, verify_triangles=4096)
     err = twin_error.screen_errors(SETTINGS, cam, plan.topology(), plan.patches, max_triangles=8000, seed=1)
     p99 = np.percentile(err, 99)
     assert 0.4 * tol <= p99 <= tol, p99
-    assert err.max() <= 2.5 * tol, err.max()  # measured 2.01
+    assert err.max() <= 2 * tol, err.max()  # measured 1.27
     assert plan.measured["samples"] > 1000 and plan.measured["p99_px"] <= tol
     uniform = next(u for u in (planner.uniform(n) for n in (24, 28, 32, 40, 48))
                    if np.percentile(twin_error.screen_errors(SETTINGS, cam, u.topology(quads=True), u.patches,
                                                              max_triangles=8000, seed=1), 99) <= tol)
-    assert uniform.triangles >= 1.5 * plan.triangles, (uniform.triangles, plan.triangles)  # measured 1.78x
-    assert planner.plan(SETTINGS, cam, tolerance_px=tol).triangles >= 4 * plan.triangles  # measured 5.25x
+    assert uniform.triangles >= 2.2 * plan.triangles, (uniform.triangles, plan.triangles)  # measured 2.56x
+    assert planner.plan(SETTINGS, cam, tolerance_px=tol).triangles >= 6 * plan.triangles  # measured 8.2x
 
 
 def test_cycles_dice_count_follows_its_rule():
