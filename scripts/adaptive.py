@@ -30,12 +30,14 @@ a unit teapot.  It prints
   as fast as the uniform's: the cost of its triangles in Blender alone;
 and with --picture writes a false-colour render of the twin's per-cell rates.
 
-With --table it prints docs/adaptive.md's table instead (TABLE: scenes, patterns, pixel sizes):
-the product's plan to the tolerance (planned, verified), its measured p99 / max, the smallest
-uniform twin whose p99 is within the tolerance, their ratio, the triangles Cycles' adaptive
-subdivision would dice at that dicing rate (``core.planner.cycles_dice_count``, from its rule,
-on the 16-segment base mesh the trade dices), the a-priori plan's triangles, and plan + build +
-verification against the uniform twin's build (warm, interleaved, median of --repeat).
+With --table it prints docs/adaptive.md's tables instead (TABLE: one per scene and pattern):
+per pixel size the product's plan to the tolerance (planned, verified), its measured p99 / max,
+the smallest uniform twin whose p99 is within the tolerance and their ratio, the ratio to the
+smallest uniform twin whose max is within twice the tolerance too (the calibration's other
+half), the triangles Cycles' adaptive subdivision would dice at that dicing rate
+(``core.planner.cycles_dice_count``, from its rule, on the 16-segment base mesh the trade
+dices), the a-priori plan's triangles, and plan + build + verification against the uniform
+twin's build (warm, interleaved, median of --repeat).
 
 With --measured-cells it also asks what per-cell rates could do on this scene if every cell's
 error were known instead of bounded: from the measured per-cell maxima of the uniform twins
@@ -60,7 +62,7 @@ import _bootstrap  # noqa: E402  (sibling module; works under blender -P and pyt
 
 REPLAN_MOVE = 0.2  # m along x: on the issue's scene 25 of 32 patches keep their cells' rates (1 m: 13)
 
-UNIFORM = (8, 12, 16, 20, 24, 28, 32, 36, 40, 44, 48, 52, 56, 60, 64, 72, 80, 96, 128, 192, 256)
+UNIFORM = (8, 12, 16, 20, 24, 28, 32, 36, 40, 44, 48, 52, 56, 60, 64, 72, 80, 96, 128, 160, 192, 256)
 
 
 def parser():
@@ -212,13 +214,14 @@ def table(addon, args) -> int:
     matrix = np.array(twin.matrix_world)
     print(f"Blender {bpy.app.version_string}, {args.width}x{args.height}, unit teapot; screen errors at "
           f"{TABLE_SAMPLES:,} sampled triangles (seed 1); build times interleaved, median of {args.repeat}")
-    print("| scene | pattern, amplitude | tau px | adaptive triangles | p99 / max px (plan's own) | smallest uniform "
-          "within tau: n, triangles (p99) | ratio | Cycles dices at tau | a-priori plan | plan + build + verify "
-          "/ uniform build |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
     for row, (name, pattern, amplitude, scale, taus) in enumerate(TABLE):
         if args.rows is not None and row not in args.rows:
             continue
+        print(f"\n**{pattern.title()}, amplitude {amplitude:g}, L = {scale:g} I, {name} camera**\n")
+        print("| tau px | adaptive triangles | p99 / max px (plan's own) | smallest uniform with p99 <= tau: n, "
+              "triangles (p99 / max) | ratio | the same with max <= 2 tau too | Cycles dices at tau | a-priori plan "
+              "| plan + build + verify / uniform build |")
+        print("|---|---|---|---|---|---|---|---|---|")
         params = {"waves_x": 1.0, "waves_y": 1.0} if pattern == "WAVES" else {}
         settings = core.height.HeightSettings(pattern=pattern, amplitude=amplitude, matrix=(scale, 0.0, 0.0, scale),
                                               params=params)
@@ -232,13 +235,15 @@ def table(addon, args) -> int:
             e = twin_error.screen_errors(settings, cam, plan.topology(), plan.patches, matrix,
                                          max_triangles=TABLE_SAMPLES, seed=1)
             p99, worst = float(np.percentile(e, 99)), float(e.max())
-            smallest = None
+            smallest = bounded = None  # the smallest uniform twin with p99 <= tau; and with max <= 2 tau too
             for n in UNIFORM:
                 u = planner.uniform(n)
                 eu = twin_error.screen_errors(settings, cam, u.topology(quads=True), u.patches, matrix,
                                               max_triangles=TABLE_SAMPLES, seed=1)
-                if np.percentile(eu, 99) <= tau:
-                    smallest = (n, u.triangles, float(np.percentile(eu, 99)))
+                if smallest is None and np.percentile(eu, 99) <= tau:
+                    smallest = (n, u.triangles, float(np.percentile(eu, 99)), float(eu.max()))
+                if np.percentile(eu, 99) <= tau and eu.max() <= 2 * tau:
+                    bounded = (n, u.triangles)
                     break
             apriori = planner.plan(settings, cam, matrix, tolerance_px=tau, max_triangles=10 ** 12).triangles  # counted
             cycles = planner.cycles_dice_count(cam, matrix, dicing_rate=tau)
@@ -263,9 +268,11 @@ def table(addon, args) -> int:
                 timing = f"{ta / tu:.2f} ({ta * 1000:.0f} / {tu * 1000:.0f} ms)"
             m = plan.measured or {}
             own = f"{m.get('p99_px', 0.0):.2f} / {m.get('max_px', 0.0):.2f}"
-            uni = "none up to 256" if smallest is None else f"{smallest[0]}, {smallest[1]:,} ({smallest[2]:.2f})"
-            print(f"| {name} | {pattern.title()}, {amplitude:g}, L = {scale:g} I | {tau:g} | {plan.triangles:,} | {p99:.2f} / {worst:.2f} "
-                  f"({own}) | {uni} | {ratio} | {cycles:,} | {apriori:,} | {timing} |", flush=True)
+            uni = ("none up to 256" if smallest is None
+                   else f"{smallest[0]}, {smallest[1]:,} ({smallest[2]:.2f} / {smallest[3]:.2f})")
+            within = "none up to 256" if bounded is None else f"{bounded[0]}: {bounded[1] / plan.triangles:.2f}x"
+            print(f"| {tau:g} | {plan.triangles:,} | {p99:.2f} / {worst:.2f} "
+                  f"({own}) | {uni} | {ratio} | {within} | {cycles:,} | {apriori:,} | {timing} |", flush=True)
     return 0
 
 

@@ -74,7 +74,7 @@ def test_adaptive_twin_is_closed_across_every_shared_edge(clean_scene, ab):
     even where the two patches' rates differ.  (Not Waves at L = 8 I: it opens the 4 body /
     bottom seams between the seam report's 65 samples.)"""
     add_camera(clean_scene)
-    ob, twin = adaptive_twin(pixel_size=4.0, pattern="DIMPLES", amplitude=0.05, matrix=(2.0, 0.0, 0.0, 2.0))
+    ob, twin = adaptive_twin(pixel_size=2.0, pattern="DIMPLES", amplitude=0.05, matrix=(2.0, 0.0, 0.0, 2.0))
     plan = ab.adaptive.stored_plan(twin.data)
     topo = plan.topology()
     pos, _ = evaluated_mesh(twin)
@@ -92,7 +92,7 @@ def test_adaptive_twin_is_closed_across_every_shared_edge(clean_scene, ab):
         checked += 1
     assert checked == 52
     assert worst <= 1e-5 * ab.teapot.size(), worst  # float32 positions of one surface point
-    # the test means something only if rates change along and across edges:
+    # the test means something only if rates change along and across edges (2 px: 13 rates from 2 to 15):
     assert differing > 0 and len(np.unique(plan.rates)) > 3, plan.summary()
 
 
