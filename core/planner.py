@@ -450,20 +450,10 @@ def _cell_samples(patches: tuple, split: int, samples: int, patch_set=None):
     per cell its largest |principal curvature| ('kappa', on a finer grid with its edges)."""
     patch_set = _set(patch_set)
     cell_patch = cells(patches, split)[0]
-    # Cells come patch by patch: runs of one patch, as evaluate_patch_points wants (15x faster
-    # than evaluate_points' sum per point here: 0.03 s against 0.48 for the 32 patches).
-    k, u, v = cell_points(patches, split, (np.arange(samples) + 0.5) / samples)  # interior: none on a pole
-    d = patch_set.evaluate_patch_points(k, u, v)
-    h = NORMAL_STEP
-
-    def n(du, dv):  # the unit normal a step (du, dv) away, in steps of NORMAL_STEP
-        return patch_set.evaluate_patch_points(k, u + du * h, v + dv * h)["normal"]
-
-    n0, east, west, north, south = n(0, 0), n(1, 0), n(-1, 0), n(0, 1), n(0, -1)
-    # Central differences; the second ones lose ~4 eps / h^2 ~ 1e-7 to rounding (|n| = 1).
-    nu, nv = (east - west) / (2 * h), (north - south) / (2 * h)
-    nuu, nvv = (east - 2 * n0 + west) / h ** 2, (north - 2 * n0 + south) / h ** 2
-    nuv = (n(1, 1) - n(1, -1) - n(-1, 1) + n(-1, -1)) / (4 * h * h)
+    m = measured_samples(tuple(int(k) for k in patches), int(split), int(samples), patch_set)
+    d = {"position": m["g"], "normal": m["n"], "dp_du": m["gu"], "dp_dv": m["gv"], "d2p_du2": m["guu"],
+         "d2p_dudv": m["guv"], "d2p_dv2": m["gvv"]}
+    nu, nv, nuu, nuv, nvv = (m[key] for key in ("nu", "nv", "nuu", "nuv", "nvv"))
     shape = (len(cell_patch), samples * samples)
 
     def norm(a):
@@ -585,9 +575,12 @@ def measured_samples(patches: tuple, split: int, n: int, patch_set=None) -> dict
     derivatives ('nu', 'nv', 'nuu', 'nuv', 'nvv', central differences), read-only, what the
     measured plan displaces and projects for each camera; and the points ('patch', 'uv')."""
     ps = _set(patch_set)
+    # Cells come patch by patch: runs of one patch, as evaluate_patch_points wants (15x faster
+    # than evaluate_points' sum per point here); interior points, none on a pole.
     k, u, v = cell_points(patches, split, (np.arange(n) + 0.5) / n)
     d = ps.evaluate_patch_points(k, u, v)
     step = NORMAL_STEP
+    # Central differences; the second ones lose ~4 eps / h^2 ~ 1e-7 to rounding (|n| = 1).
 
     def normal(du, dv):  # the unit normal a step (du, dv) away, in steps of NORMAL_STEP
         return ps.evaluate_patch_points(k, u + du * step, v + dv * step)["normal"]
