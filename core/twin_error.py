@@ -120,68 +120,9 @@ def cell_maxima(errors, patch, uv, patch_ids, split: int) -> np.ndarray:
 VERIFY_BARYCENTRIC = BARYCENTRIC[:4]
 
 
-def sampled_errors(settings, camera, topo, patch_ids, object_matrix=None, size: float = 1.0,
-                   triangles_: int = 4096, seed: int = 0, split: int = 0, cells=None, patch_set=None):
-    """``screen_errors(..., where=True)`` of an all-triangle twin at ``VERIFY_BARYCENTRIC`` in a
-    seeded random subset of about ``triangles_`` of its triangles (with ``split``, as many from
-    each of the ``split`` x ``split`` cells of every patch, only from ``cells`` (a mask over them)
-    where given), evaluating only their vertices (the
-    adaptive twin's verification: a fixed budget whatever the twin's size).  Returns (errors,
-    patch id, uv) of the visible samples.  ``patch_set``: the twin's patches (None: the teapot's)."""
-    M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
-    patch_ids = np.asarray(patch_ids)
-    tri = triangles(topo)
-    if len(tri) > triangles_ and split:
-        # Stratified by cell: as many triangles from each cell (a cell mostly out of view
-        # still gets its share), the same seeded choice for the same twin.
-        vuv = topo.vertex_uv
-        centre = (vuv[tri[:, 0]] + vuv[tri[:, 1]] + vuv[tri[:, 2]]) * (split / 3.0)
-        cell = ((topo.vertex_patch[tri[:, 0]] * split + np.minimum(centre[:, 1].astype(np.int64), split - 1))
-                * split + np.minimum(centre[:, 0].astype(np.int64), split - 1))
-        # One sort: by cell, in a seeded random order within each.
-        order = np.argsort(cell + np.random.default_rng(seed).random(len(tri)))
-        if cells is not None:
-            order = order[np.asarray(cells, dtype=bool)[cell[order]]]
-        cell = cell[order]
-        start = np.searchsorted(cell, cell, side="left")
-        per_cell = max(1, triangles_ // max(1, len(np.unique(cell))))
-        tri = tri[order[np.arange(len(cell)) - start < per_cell]]
-    elif len(tri) > triangles_:
-        tri = tri[np.random.default_rng(seed).choice(len(tri), triangles_, replace=False)]
-    used, local = np.unique(tri, return_inverse=True)
-    local = local.reshape(tri.shape)
-    vpatch = patch_ids[topo.vertex_patch[used]]
-    vuv = topo.vertex_uv[used]
-    k = len(VERIFY_BARYCENTRIC)
-    uv = np.einsum("wk,tkx->wtx", VERIFY_BARYCENTRIC, vuv[local]).reshape(-1, 2)
-    patch = np.tile(vpatch[local[:, 0]], k)
-    # The vertices and the points between them in one evaluation, in runs of one patch (the
-    # fast path of teapot.evaluate_patch_points).
-    all_patch = np.concatenate([vpatch, patch])
-    order = np.argsort(all_patch, kind="stable")
-    surface, d, h, hu, hv = _surface(settings, all_patch[order], np.concatenate([vuv, uv])[order], size, patch_set)
-    back = np.empty_like(order)
-    back[order] = np.arange(len(order))
-    nv = len(vpatch)
-    vert_p, exact = surface[back[:nv]], surface[back[nv:]]
-    at = back[nv:]
-    d = {key: a[at] for key, a in d.items()}
-    h, hu, hv = h[at], hu[at], hv[at]
-    mesh_p = np.einsum("wk,tkx->wtx", VERIFY_BARYCENTRIC, vert_p[local]).reshape(-1, 3)
-    normal = bump.transform_normal(M, bump.displaced_normal(d, h, hu, hv))
-    world_e = exact @ M[:3, :3].T + M[:3, 3]
-    world_m = mesh_p @ M[:3, :3].T + M[:3, 3]
-    xe, ye, de = camera.project(world_e)
-    xm, ym, _ = camera.project(world_m)
-    to_cam = -camera.view_direction() if camera.kind == "ORTHO" else camera.position() - world_e
-    facing = np.einsum("ti,ti->t", normal, np.broadcast_to(to_cam, normal.shape)) > 0
-    keep = facing & (de > camera.clip_start) & (xe >= 0) & (xe <= camera.width) & (ye >= 0) & (ye <= camera.height)
-    return np.hypot(xe - xm, ye - ym)[keep], patch[keep], uv[keep]
-
-
 def lattice_errors(settings, camera, plan, object_matrix=None, size: float = 1.0, triangles_: int = 2048,
                    seed: int = 0, cells=None):
-    """``sampled_errors`` without building the twin: about ``triangles_`` triangles, as many
+    """The adaptive twin's verification, without building it: about ``triangles_`` triangles, as many
     from each cell of ``cells`` (a mask over ``plan``'s cells; default its visible ones), each
     a seeded random one of the cell's n_u x n_v lattice quads cut along the cell's diagonal
     (``core.adaptive_topology``'s interior triangles exactly; on the cell's outer ring they
