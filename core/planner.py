@@ -752,9 +752,10 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
         return _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles,
                        diagonals(settings, rates), patch_set)
     bound_v = _bound_at(bounds["vis_A"], bounds["vis_cap"], rates_v)
+    diag_v, diag_o = np.split(diagonals(settings, both), 2)
     rates, bound, diag = _measured_plan(settings, camera, patches, split, size, lin, M, tol, offscreen_scale,
-                                        cell_cap, s, h, view, bounds, (rates_v, bound_v, diagonals(settings, rates_v)),
-                                        (rates_o, bound_o, diagonals(settings, rates_o)), patch_set)
+                                        cell_cap, s, h, view, bounds, (rates_v, bound_v, diag_v),
+                                        (rates_o, bound_o, diag_o), patch_set)
     out = _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles, diag,
                   patch_set)
     if verify_triangles:
@@ -972,7 +973,8 @@ def _second_differences(key, split: int, axes: tuple, positions: int):
     # that is a multiple of a periodic pattern's period sees no second difference at all (its
     # points all at one phase) while the twin's triangles there miss the whole range between.
     error = np.maximum.accumulate((table * (steps ** 2)[None, :, None, None])[:, ::-1], axis=1)[:, ::-1]
-    table = _quarter_octaves(error / (steps ** 2)[None, :, None, None])  # (axes * S^2, steps, R, 4)
+    # float32: the candidates are compared with the aim, to far better than its precision
+    table = _quarter_octaves(error / (steps ** 2)[None, :, None, None]).astype(np.float32)  # (axes S^2, steps, R, 4)
     table.setflags(write=False)
     return table
 
@@ -1026,10 +1028,11 @@ def _sampled_rates(geo, pattern, rows, extra, along_n, aim, split, cell_cap):
     t, ku, kv, kd = _candidate_grid(int(cell_cap))
     ratio = np.arange(R)[:, None]
     row = rows[:, None, None]
-    an = along_n[:, None, None]
-    ext_u, ext_v, ext_d = (e[:, :, None] for e in extra)
+    an = along_n[:, None, None].astype(np.float32)
+    ext_u, ext_v, ext_d = (e[:, :, None].astype(np.float32) for e in extra)
+    geo = geo.astype(np.float32)
     axes = np.maximum(ext_u + an * pattern[row, ku, ratio, 0], ext_v + an * pattern[row, kv, ratio, 1])
-    scale = 1.0 / (split * split * t * t)
+    scale = (1.0 / (split * split * t * t)).astype(np.float32)
     target = np.asarray(aim, dtype=np.float64)[:, None, None]
     J = len(t)
     best_t = np.empty((C, R, 2))
@@ -1111,10 +1114,6 @@ def _measured_plan(settings, camera, patches, split, size, lin, M, tol, offscree
         np.linalg.norm(normal, axis=1) * np.linalg.norm(to_cam, axis=1), 1e-300)
     seen = in_frame & (cos > -math.sin(FACING_MARGIN))
     geo = _ratio_errors(Guu, Guv, Gvv, C, seen) * SAMPLE_MARGIN  # (C, ratios, 2), 1/8 included
-    # Leaving the pattern to the shading: the undisplaced surface's own (the pattern's whole
-    # effect is in the cap).
-    _, Puu, Puv, Pvv, _ = screen_hessians(camera, T, offset, m["g"], m["gu"], m["gv"], m["guu"], m["guv"], m["gvv"])
-    plain = _ratio_errors(Puu, Puv, Pvv, C, in_frame) * SAMPLE_MARGIN
 
     table, row_of_axis, trusted = pattern_second_differences(settings, split,
                                                              _set(patch_set).pole_axes()[np.asarray(patches)])
@@ -1153,6 +1152,11 @@ def _measured_plan(settings, camera, patches, split, size, lin, M, tol, offscree
     options = [sampled(visible, geo, (none, none, none), along_n, AIM * tol)]
     slack = AIM * tol - bounds["vis_cap"]
     if (slack > 0).any():
+        # Leaving the pattern to the shading: the undisplaced surface's own error (the
+        # pattern's whole effect is in the cap).
+        _, Puu, Puv, Pvv, _ = screen_hessians(camera, T, offset, m["g"], m["gu"], m["gv"], m["guu"], m["guv"],
+                                              m["gvv"])
+        plain = _ratio_errors(Puu, Puv, Pvv, C, in_frame) * SAMPLE_MARGIN
         r_g, d_g, est_g = _measured_rates(plain, np.maximum(slack, 1e-9), split, cell_cap)
         options.append((np.where((slack > 0)[:, None], r_g, never), est_g + bounds["vis_cap"], d_g))
     options.append(apriori_v)
