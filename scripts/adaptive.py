@@ -1,6 +1,6 @@
 """The adaptive twin against uniform twins, measured (not a test).
 
-    python scripts/adaptive.py [--width 1920 --height 1080] [--pixel-size 1] [--scene comparison|closeup]
+    python scripts/adaptive.py [--width 1920 --height 1080] [--pixel-size 1] [--scene comparison|closeup|distant]
                                [--measured-cells] [--picture PATH]
     blender -b --factory-startup --python-exit-code 1 -P scripts/adaptive.py -- [options]
 
@@ -8,8 +8,9 @@ The scene is the default comparison's (its camera, its placement of the adaptive
 --scene closeup a camera close to the spout instead) at the given frame size, with the issue's
 pattern: Waves with one wave across x and y, L = 6 I (six waves per patch edge), amplitude 0.02,
 a unit teapot.  It prints
-* the plan: triangles, segments per patch edge (min / median / max over cells), planner time
-  (first call, with the pattern's statistics, and again, median of 5);
+* the product's plan (``plan(measure=True)``): triangles, segments per patch edge (min / median /
+  max over cells), planner time (first call, with the pattern's statistics, and again, median
+  of 9) and its verification's (median of 5);
 * the screen error of the adaptive twin and of uniform twins (core.twin_error: samples inside
   every triangle against the exact p + h n, projected; visible front-facing samples only),
   median / p99 / max in pixels (the adaptive twin also kept as quads, with how many of them
@@ -307,12 +308,19 @@ def main(argv=None) -> int:
     cam = addon.bump.twin_plan.planner_camera(scene)
     matrix = np.array(twin.matrix_world)
     planner = core.planner
-    planner._pattern_bounds.cache_clear()
-    planner._cell_samples.cache_clear()
+    for cached in (planner._pattern_bounds, planner._cell_samples, planner.measured_samples,
+                   planner._second_differences, planner._pattern_at_samples):
+        cached.cache_clear()
+
+    def product_plan():  # the product's plan, unverified
+        return planner.plan(settings, cam, matrix, tolerance_px=args.pixel_size, measure=True)
+
     t0 = time.perf_counter()
-    plan = planner.plan(settings, cam, matrix, tolerance_px=args.pixel_size)
+    plan = product_plan()
     first = time.perf_counter() - t0
-    again = statistics.median(timed(lambda: planner.plan(settings, cam, matrix, tolerance_px=args.pixel_size), 5))
+    again = statistics.median(timed(product_plan, 9))
+    verifying = statistics.median(timed(lambda: planner.verify(plan, settings, cam, matrix,
+                                                               triangles=planner.VERIFY_TRIANGLES), 5))
     s = plan.summary()
     where = "default comparison camera" if args.scene == "comparison" else "close-up camera (35 mm, near the spout)"
     what = "Waves (1, 1)" if args.pattern == "WAVES" else args.pattern.title()
@@ -321,7 +329,8 @@ def main(argv=None) -> int:
     print(f"plan for {args.pixel_size:g} px: {s['triangles']:,} triangles, {s['cells']} cells "
           f"({s['visible_cells']} in view), segments per patch edge min {s['min']} / median {s['median']:g} / "
           f"max {s['max']}, {s['saturated_cells']} cells at the cap")
-    print(f"planner: {first * 1000:.1f} ms first call (pattern statistics included), {again * 1000:.1f} ms again")
+    print(f"planner (measure=True): {first * 1000:.1f} ms first call (pattern statistics included), "
+          f"{again * 1000:.1f} ms again (median of 9); verification {verifying * 1000:.1f} ms (median of 5)")
     if args.picture_only:
         if picture_path:
             picture(addon, scene, twin, plan, picture_path)
