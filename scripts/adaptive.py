@@ -31,6 +31,9 @@ a unit teapot.  It prints
   as fast as the uniform's: the cost of its triangles in Blender alone;
 and with --picture writes a false-colour render of the twin's per-cell rates.
 
+With --memory it renders (Cycles, CPU, 1 sample) the adaptive twin shaded analytically and Cycles'
+adaptive displacement at the same pixel size, each alone, and prints their peak memory.
+
 With --table it prints docs/adaptive.md's tables instead (TABLE: one per scene and pattern):
 per pixel size the product's plan to the tolerance (planned, verified), its measured p99 / max,
 the smallest uniform twin whose p99 is within the tolerance and their ratio, the ratio to the
@@ -86,6 +89,9 @@ def parser():
                    help="docs/adaptive.md's tables: per scene and pixel size the plan to the tolerance against the "
                         "smallest uniform twin within it, Cycles' diced count and the build times (about 10 min)")
     p.add_argument("--rows", type=int, nargs="+", default=None, help="with --table, only these rows of TABLE (from 0)")
+    p.add_argument("--memory", action="store_true",
+                   help="Cycles' peak render memory: the adaptive twin shaded analytically against Cycles' adaptive "
+                        "displacement at the same pixel size, one object each, --scene's camera, 1 sample")
     p.add_argument("--measured-cells", action="store_true",
                    help="also build and measure per-cell plans from measured per-cell errors (about 3 min more)")
     return p
@@ -277,6 +283,76 @@ def table(addon, args) -> int:
     return 0
 
 
+def render_memory(addon, args) -> int:
+    """Cycles' peak memory rendering the adaptive twin (shaded ANALYTIC, its control-point
+    attributes included) and Cycles' adaptive displacement of the same height at dicing rate
+    --pixel-size on the 16-segment base mesh, each alone in a fresh scene at --scene's camera
+    (relative to the teapot at the origin), 1 sample on the CPU; the peak is what Cycles stamps
+    into the image (``studio.render_stats``)."""
+    import importlib
+    import tempfile
+
+    import bpy
+
+    def mod(dotted):
+        return importlib.import_module(f"{addon.__name__}.{dotted}")
+
+    view = SCENES[args.scene] or ((0.0, -11.4, 5.2), (0.0, 0.0, 1.2), 50.0)
+    settings = dict(pattern="WAVES", amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0), waves_waves_x=1, waves_waves_y=1)
+    print(f"Blender {bpy.app.version_string}, {args.width}x{args.height}, {args.scene} camera, Waves (1, 1), "
+          f"L = 6 I, amplitude 0.02, {args.pixel_size:g} px, 1 sample, CPU")
+    print("| method | triangles | peak MiB | sync s | render s |")
+    print("|---|---|---|---|---|")
+    for method in ("twin_adaptive", "cycles_adaptive"):
+        bpy.ops.wm.read_homefile(use_empty=True)
+        scene = bpy.context.scene
+        mod("studio.stage").set_output(scene, args.width, args.height)
+        mod("studio.engines").use_cycles_cpu(scene, samples=1)
+        mod("studio.render_stats").enable(scene)
+        if bpy.ops.mesh.primitive_bezier_teapot_add(resolution=16 if method == "cycles_adaptive" else 4) != {"FINISHED"}:
+            raise _bootstrap.ScriptError("adding a teapot failed")
+        ob = bpy.context.active_object
+        if bpy.ops.analytic_bump.add_bump_material(**settings) != {"FINISHED"}:
+            raise _bootstrap.ScriptError("add_bump_material failed")
+        from mathutils import Vector
+
+        location, target, lens = view
+        cam = bpy.data.objects.new("AB memory", bpy.data.cameras.new("AB memory"))
+        scene.collection.objects.link(cam)
+        cam.location = Vector(location)
+        cam.rotation_euler = (Vector(target) - cam.location).to_track_quat("-Z", "Y").to_euler()
+        cam.data.lens, cam.data.clip_start = lens, 0.05
+        scene.camera = cam
+        bpy.context.view_layer.update()
+        if method == "twin_adaptive":
+            if bpy.ops.analytic_bump.add_displaced_twin(resolution_mode="ADAPTIVE", pixel_size=args.pixel_size,
+                                                        spacing=0.0, shading="ANALYTIC") != {"FINISHED"}:
+                raise _bootstrap.ScriptError("add_displaced_twin failed")
+            ob.hide_render = True
+            rendered = mod("bump.twin").find_twin(ob)
+            triangles = f"{mod('mesh.adaptive').stored_plan(rendered.data).triangles:,}"
+        else:
+            material, sync = mod("bump.material"), mod("bump.sync")
+            mat = material.new_material(f"AB memory · {ob.name}", material.DISPLACEMENT)
+            ob.analytic_bump.material = mat
+            ob.data.materials[0] = mat
+            error = sync.sync(ob)
+            if error:
+                raise _bootstrap.ScriptError(error)
+            mat.displacement_method = "DISPLACEMENT"
+            mod("studio.adaptive").use_adaptive_subdivision(scene, ob, args.pixel_size)
+            camera = addon.bump.twin_plan.planner_camera(scene)
+            triangles = f"{addon.core.planner.cycles_dice_count(camera, dicing_rate=args.pixel_size):,} (its rule)"
+        with tempfile.TemporaryDirectory() as folder:
+            scene.render.filepath = os.path.join(folder, "memory.png")
+            scene.render.image_settings.file_format = "PNG"
+            bpy.ops.render.render(write_still=True)
+            stats = mod("studio.render_stats").read(scene.render.filepath)
+        print(f"| {method} | {triangles} | {stats['peak_mib']} | {stats['sync_s']} | {stats['engine_render_s']} |",
+              flush=True)
+    return 0
+
+
 def timed(fn, repeat):
     out = []
     for _ in range(repeat):
@@ -298,6 +374,8 @@ def main(argv=None) -> int:
     core = addon.core
     if args.table:
         return table(addon, args)
+    if args.memory:
+        return render_memory(addon, args)
     params = {"waves_x": 1.0, "waves_y": 1.0} if args.pattern == "WAVES" else {}
     settings = core.height.HeightSettings(pattern=args.pattern, amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0),
                                           params=params)
