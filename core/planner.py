@@ -731,19 +731,8 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     h = _displaced_bounds(settings, s, patches, split, size, patch_set)
     view = _view(camera, s, h, lin, M, split)
     bounds = _apriori_bounds(s, h, view, split)
-    C = len(view["visible"])
-    # Both a-priori plans in one solve: the visible cells' at the tolerance, every cell's
-    # distance-based one at the off-screen tolerance.
-    stacked = tuple(tuple(np.concatenate(p) for p in zip(*pair)) for pair in zip(bounds["vis_A"], bounds["off_A"]))
-    real = _rates(stacked,
-                  np.concatenate([bounds["vis_cap"], bounds["off_cap"]]),
-                  np.concatenate([np.full(C, tol), np.full(C, tol * offscreen_scale)]))
-    unclipped = np.ceil(real - 1e-9)
-    both = np.clip(unclipped, adaptive_topology.MIN_RATE, cell_cap).astype(np.int64)
-    rates_v, rates_o = both[:C], both[C:]
-    over_cap = unclipped.max(axis=1) > cell_cap
     visible = view["visible"]
-    saturated = np.where(visible, over_cap[:C], over_cap[C:])
+    rates_v, rates_o, saturated = _apriori_rates(bounds, visible, tol, offscreen_scale, cell_cap)
     bound_o = _bound_at(bounds["off_A"], bounds["off_cap"], rates_o)
     if not measure:
         # Visible cells at least at the off-screen rates: both bounds hold there.
@@ -752,7 +741,7 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
         return _finish(patches, split, rates, visible, bound, saturated, tol, offscreen_scale, max_triangles,
                        diagonals(settings, rates), patch_set)
     bound_v = _bound_at(bounds["vis_A"], bounds["vis_cap"], rates_v)
-    diag_v, diag_o = np.split(diagonals(settings, both), 2)
+    diag_v, diag_o = np.split(diagonals(settings, np.concatenate([rates_v, rates_o])), 2)
     rates, bound, diag = _measured_plan(settings, camera, patches, split, size, lin, M, tol, offscreen_scale,
                                         cell_cap, s, h, view, bounds, (rates_v, bound_v, diag_v),
                                         (rates_o, bound_o, diag_o), patch_set)
@@ -761,6 +750,20 @@ def plan(settings: height.HeightSettings, camera: Camera, object_matrix=None, si
     if verify_triangles:
         out = verify(out, settings, camera, M, size, verify_triangles, max_rate=max_rate, max_triangles=max_triangles)
     return out
+
+
+def _apriori_rates(bounds, visible, tol, offscreen_scale, cell_cap):
+    """Both a-priori plans in one solve: the visible cells' at the tolerance and every cell's
+    distance-based one at ``offscreen_scale`` times it, clamped to ``cell_cap``; (visible
+    rates, off-screen rates, per cell whether its plan was clamped)."""
+    C = len(visible)
+    stacked = tuple(tuple(np.concatenate(p) for p in zip(*pair)) for pair in zip(bounds["vis_A"], bounds["off_A"]))
+    real = _rates(stacked, np.concatenate([bounds["vis_cap"], bounds["off_cap"]]),
+                  np.concatenate([np.full(C, tol), np.full(C, tol * offscreen_scale)]))
+    unclipped = np.ceil(real - 1e-9)
+    both = np.clip(unclipped, adaptive_topology.MIN_RATE, cell_cap).astype(np.int64)
+    over_cap = unclipped.max(axis=1) > cell_cap
+    return both[:C], both[C:], np.where(visible, over_cap[:C], over_cap[C:])
 
 
 def _checked_inputs(settings, tolerance_px, offscreen_scale, object_matrix, size, split, patches, patch_set):
