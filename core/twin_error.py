@@ -120,55 +120,54 @@ def cell_maxima(errors, patch, uv, patch_ids, split: int) -> np.ndarray:
 VERIFY_BARYCENTRIC = BARYCENTRIC[:4]
 
 
-def sampled_errors(settings, camera, topo, patch_ids, object_matrix=None, size: float = 1.0,
-                   triangles_: int = 4096, seed: int = 0, split: int = 0, cells=None, patch_set=None):
-    """``screen_errors(..., where=True)`` of an all-triangle twin at ``VERIFY_BARYCENTRIC`` in a
-    seeded random subset of about ``triangles_`` of its triangles (with ``split``, as many from
-    each of the ``split`` x ``split`` cells of every patch, only from ``cells`` (a mask over them)
-    where given), evaluating only their vertices (the
-    adaptive twin's verification: a fixed budget whatever the twin's size).  Returns (errors,
-    patch id, uv) of the visible samples.  ``patch_set``: the twin's patches (None: the teapot's)."""
+def lattice_errors(settings, camera, plan, object_matrix=None, size: float = 1.0, triangles_: int = 2048,
+                   seed: int = 0, cells=None):
+    """The adaptive twin's verification, without building it: about ``triangles_`` triangles, as many
+    from each cell of ``cells`` (a mask over ``plan``'s cells; default its visible ones), each
+    a seeded random one of the cell's n_u x n_v lattice quads cut along the cell's diagonal
+    (``core.adaptive_topology``'s interior triangles exactly; on the cell's outer ring they
+    stand in for its transition strip, whose sides are at least as finely divided), measured
+    at ``VERIFY_BARYCENTRIC`` against the exact p + h n.  The cost is the samples', whatever
+    the twin's size.  Returns (errors, patch id, uv) of the visible samples."""
     M = np.eye(4) if object_matrix is None else np.asarray(object_matrix, dtype=np.float64)
-    patch_ids = np.asarray(patch_ids)
-    tri = triangles(topo)
-    if len(tri) > triangles_ and split:
-        # Stratified by cell: as many triangles from each cell (a cell mostly out of view
-        # still gets its share), the same seeded choice for the same twin.
-        vuv = topo.vertex_uv
-        centre = (vuv[tri[:, 0]] + vuv[tri[:, 1]] + vuv[tri[:, 2]]) * (split / 3.0)
-        cell = ((topo.vertex_patch[tri[:, 0]] * split + np.minimum(centre[:, 1].astype(np.int64), split - 1))
-                * split + np.minimum(centre[:, 0].astype(np.int64), split - 1))
-        # One sort: by cell, in a seeded random order within each.
-        order = np.argsort(cell + np.random.default_rng(seed).random(len(tri)))
-        if cells is not None:
-            order = order[np.asarray(cells, dtype=bool)[cell[order]]]
-        cell = cell[order]
-        start = np.searchsorted(cell, cell, side="left")
-        per_cell = max(1, triangles_ // max(1, len(np.unique(cell))))
-        tri = tri[order[np.arange(len(cell)) - start < per_cell]]
-    elif len(tri) > triangles_:
-        tri = tri[np.random.default_rng(seed).choice(len(tri), triangles_, replace=False)]
-    used, local = np.unique(tri, return_inverse=True)
-    local = local.reshape(tri.shape)
-    vpatch = patch_ids[topo.vertex_patch[used]]
-    vuv = topo.vertex_uv[used]
+    S = int(plan.split)
+    mask = plan.visible if cells is None else np.asarray(cells, dtype=bool)
+    chosen = np.flatnonzero(mask)
+    empty = np.zeros(0)
+    if not len(chosen):
+        return empty, np.zeros(0, dtype=np.int64), np.zeros((0, 2))
+    per_cell = max(1, int(triangles_) // len(chosen))
+    cell = np.repeat(chosen, per_cell)
+    rng = np.random.default_rng(seed)
+    rates = plan.rates[cell].astype(np.float64)
+    a = np.floor(rng.random(len(cell)) * rates[:, 0])
+    b = np.floor(rng.random(len(cell)) * rates[:, 1])
+    upper = rng.random(len(cell)) < 0.5
+    diag = np.ones(len(cell)) if plan.diagonals is None else np.asarray(plan.diagonals)[cell]
+    # The quad's corners from corner 0 (the diagonal's start, adaptive_topology), cut 0-2.
+    c00, c10, c11, c01 = (np.stack([a + du, b + dv], axis=1) for du, dv in ((0, 0), (1, 0), (1, 1), (0, 1)))
+    plus = (diag > 0)[:, None]
+    q0, q1, q2, q3 = np.where(plus, c00, c10), np.where(plus, c10, c11), np.where(plus, c11, c01), np.where(plus, c01, c00)
+    second = upper[:, None]
+    corners = np.stack([q0, np.where(second, q2, q1), np.where(second, q3, q2)], axis=1)  # (T, 3, 2) lattice
+    local = corners / rates[:, None, :]
+    j, i = np.divmod(cell % (S * S), S)
+    vuv = (np.stack([i, j], axis=1)[:, None, :] + np.clip(local, 0.0, 1.0)) / S  # (T, 3, 2) patch uv
+    patch = np.asarray(plan.patches)[cell // (S * S)]
     k = len(VERIFY_BARYCENTRIC)
-    uv = np.einsum("wk,tkx->wtx", VERIFY_BARYCENTRIC, vuv[local]).reshape(-1, 2)
-    patch = np.tile(vpatch[local[:, 0]], k)
-    # The vertices and the points between them in one evaluation, in runs of one patch (the
-    # fast path of teapot.evaluate_patch_points).
-    all_patch = np.concatenate([vpatch, patch])
-    order = np.argsort(all_patch, kind="stable")
-    surface, d, h, hu, hv = _surface(settings, all_patch[order], np.concatenate([vuv, uv])[order], size, patch_set)
+    uv = np.einsum("wk,tkx->wtx", VERIFY_BARYCENTRIC, vuv).reshape(-1, 2)
+    all_patch = np.concatenate([np.repeat(patch, 3), np.tile(patch, k)])
+    all_uv = np.concatenate([vuv.reshape(-1, 2), uv])
+    order = np.argsort(all_patch, kind="stable")  # runs of one patch: evaluate_patch_points' fast path
+    surface, d, h, hu, hv = _surface(settings, all_patch[order], all_uv[order], size, plan.patch_set)
     back = np.empty_like(order)
     back[order] = np.arange(len(order))
-    nv = len(vpatch)
-    vert_p, exact = surface[back[:nv]], surface[back[nv:]]
+    nv = 3 * len(cell)
+    vert_p, exact = surface[back[:nv]].reshape(-1, 3, 3), surface[back[nv:]]
     at = back[nv:]
-    d = {key: a[at] for key, a in d.items()}
-    h, hu, hv = h[at], hu[at], hv[at]
-    mesh_p = np.einsum("wk,tkx->wtx", VERIFY_BARYCENTRIC, vert_p[local]).reshape(-1, 3)
-    normal = bump.transform_normal(M, bump.displaced_normal(d, h, hu, hv))
+    d = {key: arr[at] for key, arr in d.items()}
+    normal = bump.transform_normal(M, bump.displaced_normal(d, h[at], hu[at], hv[at]))
+    mesh_p = np.einsum("wk,tkx->wtx", VERIFY_BARYCENTRIC, vert_p).reshape(-1, 3)
     world_e = exact @ M[:3, :3].T + M[:3, 3]
     world_m = mesh_p @ M[:3, :3].T + M[:3, 3]
     xe, ye, de = camera.project(world_e)
@@ -176,4 +175,5 @@ def sampled_errors(settings, camera, topo, patch_ids, object_matrix=None, size: 
     to_cam = -camera.view_direction() if camera.kind == "ORTHO" else camera.position() - world_e
     facing = np.einsum("ti,ti->t", normal, np.broadcast_to(to_cam, normal.shape)) > 0
     keep = facing & (de > camera.clip_start) & (xe >= 0) & (xe <= camera.width) & (ye >= 0) & (ye <= camera.height)
-    return np.hypot(xe - xm, ye - ym)[keep], patch[keep], uv[keep]
+    patch_all = np.tile(patch, k)
+    return np.hypot(xe - xm, ye - ym)[keep], patch_all[keep], uv[keep]

@@ -1,6 +1,6 @@
 """The adaptive twin against uniform twins, measured (not a test).
 
-    python scripts/adaptive.py [--width 1920 --height 1080] [--pixel-size 1] [--scene comparison|closeup]
+    python scripts/adaptive.py [--width 1920 --height 1080] [--pixel-size 1] [--scene comparison|closeup|distant]
                                [--measured-cells] [--picture PATH]
     blender -b --factory-startup --python-exit-code 1 -P scripts/adaptive.py -- [options]
 
@@ -8,8 +8,9 @@ The scene is the default comparison's (its camera, its placement of the adaptive
 --scene closeup a camera close to the spout instead) at the given frame size, with the issue's
 pattern: Waves with one wave across x and y, L = 6 I (six waves per patch edge), amplitude 0.02,
 a unit teapot.  It prints
-* the plan: triangles, segments per patch edge (min / median / max over cells), planner time
-  (first call, with the pattern's statistics, and again, median of 5);
+* the product's plan (``plan(measure=True)``): triangles, segments per patch edge (min / median /
+  max over cells), planner time (first call, with the pattern's statistics, and again, median
+  of 9) and its verification's (median of 5);
 * the screen error of the adaptive twin and of uniform twins (core.twin_error: samples inside
   every triangle against the exact p + h n, projected; visible front-facing samples only),
   median / p99 / max in pixels (the adaptive twin also kept as quads, with how many of them
@@ -30,12 +31,17 @@ a unit teapot.  It prints
   as fast as the uniform's: the cost of its triangles in Blender alone;
 and with --picture writes a false-colour render of the twin's per-cell rates.
 
-With --table it prints docs/adaptive.md's table instead (TABLE: scenes, patterns, pixel sizes):
-the product's plan to the tolerance (planned, verified), its measured p99 / max, the smallest
-uniform twin whose p99 is within the tolerance, their ratio, the triangles Cycles' adaptive
-subdivision would dice at that dicing rate (``core.planner.cycles_dice_count``, from its rule,
-on the 16-segment base mesh the trade dices), the a-priori plan's triangles, and plan + build +
-verification against the uniform twin's build (warm, interleaved, median of --repeat).
+With --memory it renders (Cycles, CPU, 1 sample) the adaptive twin shaded analytically and Cycles'
+adaptive displacement at the same pixel size, each alone, and prints their peak memory.
+
+With --table it prints docs/adaptive.md's tables instead (TABLE: one per scene and pattern):
+per pixel size the product's plan to the tolerance (planned, verified), its measured p99 / max,
+the smallest uniform twin whose p99 is within the tolerance and their ratio, the ratio to the
+smallest uniform twin whose max is within twice the tolerance too (the calibration's other
+half), the triangles Cycles' adaptive subdivision would dice at that dicing rate
+(``core.planner.cycles_dice_count``, from its rule, on the 16-segment base mesh the trade
+dices), the a-priori plan's triangles, and plan + build + verification against the uniform
+twin's build (warm, interleaved, median of --repeat).
 
 With --measured-cells it also asks what per-cell rates could do on this scene if every cell's
 error were known instead of bounded: from the measured per-cell maxima of the uniform twins
@@ -60,7 +66,7 @@ import _bootstrap  # noqa: E402  (sibling module; works under blender -P and pyt
 
 REPLAN_MOVE = 0.2  # m along x: on the issue's scene 25 of 32 patches keep their cells' rates (1 m: 13)
 
-UNIFORM = (8, 12, 16, 20, 24, 28, 32, 36, 40, 44, 48, 52, 56, 60, 64, 72, 80, 96, 128, 192, 256)
+UNIFORM = (8, 12, 16, 20, 24, 28, 32, 36, 40, 44, 48, 52, 56, 60, 64, 72, 80, 96, 128, 160, 192, 256)
 
 
 def parser():
@@ -83,6 +89,9 @@ def parser():
                    help="docs/adaptive.md's tables: per scene and pixel size the plan to the tolerance against the "
                         "smallest uniform twin within it, Cycles' diced count and the build times (about 10 min)")
     p.add_argument("--rows", type=int, nargs="+", default=None, help="with --table, only these rows of TABLE (from 0)")
+    p.add_argument("--memory", action="store_true",
+                   help="Cycles' peak render memory: the adaptive twin shaded analytically against Cycles' adaptive "
+                        "displacement at the same pixel size, one object each, --scene's camera, 1 sample")
     p.add_argument("--measured-cells", action="store_true",
                    help="also build and measure per-cell plans from measured per-cell errors (about 3 min more)")
     return p
@@ -92,13 +101,13 @@ def parser():
 # the comparison's own camera.
 SCENES = {"comparison": None, "closeup": ((4.2, -3.6, 3.4), (1.6, 0.0, 1.4), 35.0),
           "distant": ((0.0, -17.0, 6.5), (0.0, 0.0, 1.2), 50.0)}
-# docs/adaptive.md's rows: (scene, pattern, amplitude, L's diagonal, pixel sizes).  Waves is the
-# issue's (one wave across x and y, L = 6 I); Scales and Rough with their defaults at L = 2 I
-# (at 6 I both plans exceed the 8 M cap: Scales 8.1 M measured, 16.8 M a-priori), at an
-# amplitude where their displacement shows (2 px at the comparison's 40 px per unit).
+# docs/adaptive.md's rows: (scene, pattern, amplitude, L's diagonal, pixel sizes).  Waves one wave
+# across x and y at L = 6 I; Scales and Rough with their defaults at L = 2 I, at amplitudes where
+# their displacement shows (a few pixels); the last rows are scenes the planner was not tuned on.
 TABLE = (("comparison", "WAVES", 0.02, 6.0, (0.5, 1.0, 2.0)), ("closeup", "WAVES", 0.02, 6.0, (1.0,)),
          ("distant", "WAVES", 0.02, 6.0, (1.0,)), ("comparison", "SCALES", 0.05, 2.0, (1.0,)),
-         ("comparison", "ROUGH", 0.05, 2.0, (1.0,)))
+         ("comparison", "ROUGH", 0.05, 2.0, (1.0,)), ("closeup", "SCALES", 0.01, 2.0, (1.0,)),
+         ("distant", "ROUGH", 0.02, 2.0, (1.0,)), ("closeup", "DIMPLES", 0.02, 3.0, (1.0,)))
 TABLE_SAMPLES = 30_000  # triangles sampled per twin for the table's screen errors (seed 1)
 
 
@@ -212,13 +221,14 @@ def table(addon, args) -> int:
     matrix = np.array(twin.matrix_world)
     print(f"Blender {bpy.app.version_string}, {args.width}x{args.height}, unit teapot; screen errors at "
           f"{TABLE_SAMPLES:,} sampled triangles (seed 1); build times interleaved, median of {args.repeat}")
-    print("| scene | pattern, amplitude | tau px | adaptive triangles | p99 / max px (plan's own) | smallest uniform "
-          "within tau: n, triangles (p99) | ratio | Cycles dices at tau | a-priori plan | plan + build + verify "
-          "/ uniform build |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
     for row, (name, pattern, amplitude, scale, taus) in enumerate(TABLE):
         if args.rows is not None and row not in args.rows:
             continue
+        print(f"\n**{pattern.title()}, amplitude {amplitude:g}, L = {scale:g} I, {name} camera**\n")
+        print("| tau px | adaptive triangles | p99 / max px (plan's own) | smallest uniform with p99 <= tau: n, "
+              "triangles (p99 / max) | ratio | the same with max <= 2 tau too | Cycles dices at tau | a-priori plan "
+              "| plan + build + verify / uniform build |")
+        print("|---|---|---|---|---|---|---|---|---|")
         params = {"waves_x": 1.0, "waves_y": 1.0} if pattern == "WAVES" else {}
         settings = core.height.HeightSettings(pattern=pattern, amplitude=amplitude, matrix=(scale, 0.0, 0.0, scale),
                                               params=params)
@@ -232,13 +242,15 @@ def table(addon, args) -> int:
             e = twin_error.screen_errors(settings, cam, plan.topology(), plan.patches, matrix,
                                          max_triangles=TABLE_SAMPLES, seed=1)
             p99, worst = float(np.percentile(e, 99)), float(e.max())
-            smallest = None
+            smallest = bounded = None  # the smallest uniform twin with p99 <= tau; and with max <= 2 tau too
             for n in UNIFORM:
                 u = planner.uniform(n)
                 eu = twin_error.screen_errors(settings, cam, u.topology(quads=True), u.patches, matrix,
                                               max_triangles=TABLE_SAMPLES, seed=1)
-                if np.percentile(eu, 99) <= tau:
-                    smallest = (n, u.triangles, float(np.percentile(eu, 99)))
+                if smallest is None and np.percentile(eu, 99) <= tau:
+                    smallest = (n, u.triangles, float(np.percentile(eu, 99)), float(eu.max()))
+                if np.percentile(eu, 99) <= tau and eu.max() <= 2 * tau:
+                    bounded = (n, u.triangles)
                     break
             apriori = planner.plan(settings, cam, matrix, tolerance_px=tau, max_triangles=10 ** 12).triangles  # counted
             cycles = planner.cycles_dice_count(cam, matrix, dicing_rate=tau)
@@ -263,9 +275,81 @@ def table(addon, args) -> int:
                 timing = f"{ta / tu:.2f} ({ta * 1000:.0f} / {tu * 1000:.0f} ms)"
             m = plan.measured or {}
             own = f"{m.get('p99_px', 0.0):.2f} / {m.get('max_px', 0.0):.2f}"
-            uni = "none up to 256" if smallest is None else f"{smallest[0]}, {smallest[1]:,} ({smallest[2]:.2f})"
-            print(f"| {name} | {pattern.title()}, {amplitude:g}, L = {scale:g} I | {tau:g} | {plan.triangles:,} | {p99:.2f} / {worst:.2f} "
-                  f"({own}) | {uni} | {ratio} | {cycles:,} | {apriori:,} | {timing} |", flush=True)
+            uni = ("none up to 256" if smallest is None
+                   else f"{smallest[0]}, {smallest[1]:,} ({smallest[2]:.2f} / {smallest[3]:.2f})")
+            within = "none up to 256" if bounded is None else f"{bounded[0]}: {bounded[1] / plan.triangles:.2f}x"
+            print(f"| {tau:g} | {plan.triangles:,} | {p99:.2f} / {worst:.2f} "
+                  f"({own}) | {uni} | {ratio} | {within} | {cycles:,} | {apriori:,} | {timing} |", flush=True)
+    return 0
+
+
+def render_memory(addon, args) -> int:
+    """Cycles' peak memory rendering the adaptive twin (shaded ANALYTIC, its control-point
+    attributes included) and Cycles' adaptive displacement of the same height at dicing rate
+    --pixel-size on the 16-segment base mesh, each alone in a fresh scene at --scene's camera
+    (relative to the teapot at the origin), 1 sample on the CPU; the peak is what Cycles stamps
+    into the image (``studio.render_stats``)."""
+    import importlib
+    import tempfile
+
+    import bpy
+
+    def mod(dotted):
+        return importlib.import_module(f"{addon.__name__}.{dotted}")
+
+    view = SCENES[args.scene] or ((0.0, -11.4, 5.2), (0.0, 0.0, 1.2), 50.0)
+    settings = dict(pattern="WAVES", amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0), waves_waves_x=1, waves_waves_y=1)
+    print(f"Blender {bpy.app.version_string}, {args.width}x{args.height}, {args.scene} camera, Waves (1, 1), "
+          f"L = 6 I, amplitude 0.02, {args.pixel_size:g} px, 1 sample, CPU")
+    print("| method | triangles | peak MiB | sync s | render s |")
+    print("|---|---|---|---|---|")
+    for method in ("twin_adaptive", "cycles_adaptive"):
+        bpy.ops.wm.read_homefile(use_empty=True)
+        scene = bpy.context.scene
+        mod("studio.stage").set_output(scene, args.width, args.height)
+        mod("studio.engines").use_cycles_cpu(scene, samples=1)
+        mod("studio.render_stats").enable(scene)
+        if bpy.ops.mesh.primitive_bezier_teapot_add(resolution=16 if method == "cycles_adaptive" else 4) != {"FINISHED"}:
+            raise _bootstrap.ScriptError("adding a teapot failed")
+        ob = bpy.context.active_object
+        if bpy.ops.analytic_bump.add_bump_material(**settings) != {"FINISHED"}:
+            raise _bootstrap.ScriptError("add_bump_material failed")
+        from mathutils import Vector
+
+        location, target, lens = view
+        cam = bpy.data.objects.new("AB memory", bpy.data.cameras.new("AB memory"))
+        scene.collection.objects.link(cam)
+        cam.location = Vector(location)
+        cam.rotation_euler = (Vector(target) - cam.location).to_track_quat("-Z", "Y").to_euler()
+        cam.data.lens, cam.data.clip_start = lens, 0.05
+        scene.camera = cam
+        bpy.context.view_layer.update()
+        if method == "twin_adaptive":
+            if bpy.ops.analytic_bump.add_displaced_twin(resolution_mode="ADAPTIVE", pixel_size=args.pixel_size,
+                                                        spacing=0.0, shading="ANALYTIC") != {"FINISHED"}:
+                raise _bootstrap.ScriptError("add_displaced_twin failed")
+            ob.hide_render = True
+            rendered = mod("bump.twin").find_twin(ob)
+            triangles = f"{mod('mesh.adaptive').stored_plan(rendered.data).triangles:,}"
+        else:
+            material, sync = mod("bump.material"), mod("bump.sync")
+            mat = material.new_material(f"AB memory · {ob.name}", material.DISPLACEMENT)
+            ob.analytic_bump.material = mat
+            ob.data.materials[0] = mat
+            error = sync.sync(ob)
+            if error:
+                raise _bootstrap.ScriptError(error)
+            mat.displacement_method = "DISPLACEMENT"
+            mod("studio.adaptive").use_adaptive_subdivision(scene, ob, args.pixel_size)
+            camera = addon.bump.twin_plan.planner_camera(scene)
+            triangles = f"{addon.core.planner.cycles_dice_count(camera, dicing_rate=args.pixel_size):,} (its rule)"
+        with tempfile.TemporaryDirectory() as folder:
+            scene.render.filepath = os.path.join(folder, "memory.png")
+            scene.render.image_settings.file_format = "PNG"
+            bpy.ops.render.render(write_still=True)
+            stats = mod("studio.render_stats").read(scene.render.filepath)
+        print(f"| {method} | {triangles} | {stats['peak_mib']} | {stats['sync_s']} | {stats['engine_render_s']} |",
+              flush=True)
     return 0
 
 
@@ -290,6 +374,8 @@ def main(argv=None) -> int:
     core = addon.core
     if args.table:
         return table(addon, args)
+    if args.memory:
+        return render_memory(addon, args)
     params = {"waves_x": 1.0, "waves_y": 1.0} if args.pattern == "WAVES" else {}
     settings = core.height.HeightSettings(pattern=args.pattern, amplitude=0.02, matrix=(6.0, 0.0, 0.0, 6.0),
                                           params=params)
@@ -300,12 +386,19 @@ def main(argv=None) -> int:
     cam = addon.bump.twin_plan.planner_camera(scene)
     matrix = np.array(twin.matrix_world)
     planner = core.planner
-    planner._pattern_bounds.cache_clear()
-    planner._cell_samples.cache_clear()
+    for cached in (planner._pattern_bounds, planner._cell_samples, planner.measured_samples,
+                   planner._second_differences, planner._pattern_at_samples):
+        cached.cache_clear()
+
+    def product_plan():  # the product's plan, unverified
+        return planner.plan(settings, cam, matrix, tolerance_px=args.pixel_size, measure=True)
+
     t0 = time.perf_counter()
-    plan = planner.plan(settings, cam, matrix, tolerance_px=args.pixel_size)
+    plan = product_plan()
     first = time.perf_counter() - t0
-    again = statistics.median(timed(lambda: planner.plan(settings, cam, matrix, tolerance_px=args.pixel_size), 5))
+    again = statistics.median(timed(product_plan, 9))
+    verifying = statistics.median(timed(lambda: planner.verify(plan, settings, cam, matrix,
+                                                               triangles=planner.VERIFY_TRIANGLES), 5))
     s = plan.summary()
     where = "default comparison camera" if args.scene == "comparison" else "close-up camera (35 mm, near the spout)"
     what = "Waves (1, 1)" if args.pattern == "WAVES" else args.pattern.title()
@@ -314,7 +407,8 @@ def main(argv=None) -> int:
     print(f"plan for {args.pixel_size:g} px: {s['triangles']:,} triangles, {s['cells']} cells "
           f"({s['visible_cells']} in view), segments per patch edge min {s['min']} / median {s['median']:g} / "
           f"max {s['max']}, {s['saturated_cells']} cells at the cap")
-    print(f"planner: {first * 1000:.1f} ms first call (pattern statistics included), {again * 1000:.1f} ms again")
+    print(f"planner (measure=True): {first * 1000:.1f} ms first call (pattern statistics included), "
+          f"{again * 1000:.1f} ms again (median of 9); verification {verifying * 1000:.1f} ms (median of 5)")
     if args.picture_only:
         if picture_path:
             picture(addon, scene, twin, plan, picture_path)
