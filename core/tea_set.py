@@ -12,11 +12,13 @@ the cavity; tests/core/test_tea_set.py checks it against the geometry).  Patches
 from __future__ import annotations
 
 import functools
+import weakref
 from pathlib import Path
 
 import numpy as np
 
 from . import orientation, teapot
+from .byte_cache import EntryCache
 from .patch_set import PatchSet
 
 MODELS = ("TEAPOT", "TEACUP", "TEASPOON")
@@ -61,7 +63,13 @@ def oriented(model: str, raw: np.ndarray) -> PatchSet:
     return PatchSet(model, np.array([p.transpose(1, 0, 2) if s else p for p, s in zip(raw, swaps)]))
 
 
-_imported: dict[str, PatchSet] = {}
+# Imported sets by geometry key: one object per geometry while anything holds it (weak), and
+# the most recently used kept besides, so that a set's lazily found shared edges (quadratic in
+# its patches) are not found again at each operator on the same object.  A set no longer
+# kept is made again from the nets its mesh records (``mesh.build.patch_set_of``).
+IMPORTED_SETS_KEPT = 8
+_imported: weakref.WeakValueDictionary = weakref.WeakValueDictionary()
+_recent_imports = EntryCache(IMPORTED_SETS_KEPT)
 
 
 def imported(patches: np.ndarray, orient: bool = True) -> PatchSet:
@@ -69,4 +77,6 @@ def imported(patches: np.ndarray, orient: bool = True) -> PatchSet:
     ``orient`` is False (nets stored already oriented); kept by geometry, so a mesh that records
     its nets finds the same set again."""
     ps = oriented(IMPORTED, patches) if orient else PatchSet(IMPORTED, patches)
-    return _imported.setdefault(ps.key, ps)
+    ps = _imported.setdefault(ps.key, ps)
+    _recent_imports.put(ps.key, ps)
+    return ps

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import sys
 import threading
+import weakref
 
 from .ops import OPS
 
@@ -33,6 +34,9 @@ ARITY = {"const": 0, "var": 0, **{op.name: op.arity for op in OPS.values()}, "ca
 STAGES = ("input", "q", "f", "pattern", "fade", "gradient", "output")
 
 _local = threading.local()
+
+# ``Node._table`` is not swept of freed nodes' entries below this size.
+TABLE_SWEEP_FLOOR = 4096
 
 
 def _current_stage() -> str:
@@ -62,7 +66,14 @@ class Node:
 
     __slots__ = ("op", "args", "value", "name", "id", "stage", "__weakref__")
 
+    # structural key -> weak reference to the node, so a graph nobody holds is freed (a node
+    # holds its arguments: they live while it does, and two live equal nodes are still one
+    # object).  Ids only grow, so a key never names a dead node's id for a new node.  The
+    # entries of freed nodes are swept when the table has doubled since the last sweep, so it
+    # holds at most about twice the live nodes (a callback per node, or a WeakValueDictionary,
+    # made graph building a tenth slower).
     _table: dict = {}
+    _sweep_at = TABLE_SWEEP_FLOOR
     _counter = 0
     _lock = threading.Lock()
 
@@ -86,7 +97,8 @@ class Node:
         else:
             key = (op, tuple(a.id for a in args))
         with cls._lock:
-            node = cls._table.get(key)
+            ref = cls._table.get(key)
+            node = ref() if ref is not None else None
             if node is not None:
                 return node
             node = object.__new__(cls)
@@ -97,8 +109,18 @@ class Node:
             node.id = Node._counter
             node.stage = _current_stage()
             Node._counter += 1
-            cls._table[key] = node
+            cls._table[key] = weakref.ref(node)
+            if len(cls._table) > cls._sweep_at:
+                cls._sweep()
             return node
+
+    @classmethod
+    def _sweep(cls) -> None:
+        """Drop the entries of freed nodes (called with the lock held)."""
+        dead = [key for key, ref in cls._table.items() if ref() is None]
+        for key in dead:
+            del cls._table[key]
+        cls._sweep_at = max(TABLE_SWEEP_FLOOR, 2 * len(cls._table))
 
     # Nodes are unique by structure, so identity is equality.
     def __hash__(self):
@@ -373,9 +395,35 @@ def _rebuild(n: Node, args: tuple) -> Node:
     return apply(n.op, *args)
 
 
+def _structural_order(outputs) -> list[Node]:
+    """Every node reachable from ``outputs``, arguments before users, in an order given by the
+    structure alone (depth first, arguments left to right): unlike ``topological`` it does not
+    depend on which nodes happened to be made first, so a graph built again after its nodes were
+    freed (``Node._table`` is weak) has the same key."""
+    order: list[Node] = []
+    seen: set[int] = set()
+    for output in outputs:
+        if output.id in seen:
+            continue
+        seen.add(output.id)
+        stack = [(output, iter(output.args))]
+        while stack:
+            node, args = stack[-1]
+            for a in args:
+                if a.id not in seen:
+                    seen.add(a.id)
+                    stack.append((a, iter(a.args)))
+                    break
+            else:  # every argument placed: the node follows them
+                stack.pop()
+                order.append(node)
+    return order
+
+
 def structural_key(outputs) -> str:
-    """A text form of the graph independent of node ids: the basis of content hashes."""
-    order = topological(outputs)
+    """A text form of the graph independent of node ids and of what was built before: the
+    basis of content hashes."""
+    order = _structural_order(outputs)
     index = {n.id: i for i, n in enumerate(order)}
     lines = []
     for n in order:

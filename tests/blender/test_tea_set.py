@@ -180,6 +180,7 @@ def test_import_reads_a_bpt_file(clean_scene, m, tmp_path):
     blend = str(tmp_path / "spoon.blend")
     bpy.ops.wm.save_as_mainfile(filepath=blend)
     m.tea_set._imported.clear()
+    m.tea_set._recent_imports.clear()
     bpy.ops.wm.open_mainfile(filepath=blend)
     ob = bpy.data.objects["spoon"]
     assert np.array_equal(m.build.patch_set_of(ob.data).patches(), ps.patches())

@@ -1,12 +1,15 @@
-"""The core's module state: its caches are bounded, and importing it builds no graph (the
-height graph's inputs are made in their stage at the first graph, not at import)."""
+"""The core's module state: its caches are bounded, graph nodes nobody holds are freed, and
+importing it builds no graph (the height graph's inputs are made in their stage at the first
+graph, not at import)."""
 
 from __future__ import annotations
 
+import gc
 import subprocess
 import sys
 
 from analytic_bump.core import height, patterns
+from analytic_bump.core.expr import graph as g
 from analytic_bump.core.byte_cache import EntryCache
 
 from ..conftest import REPO
@@ -67,3 +70,35 @@ def test_graph_caches_are_bounded():
     assert height.pattern_node.cache_info().currsize == height.PATTERN_CACHE_ENTRIES
     again = height.height_graph(made[0])  # dropped, built again: the same graph
     assert again is not first and again.key == first.key and again.height is first.height
+
+
+def _live_nodes() -> int:
+    return sum(ref() is not None for ref in list(g.Node._table.values()))
+
+
+def test_graph_nodes_nobody_holds_are_freed():
+    gc.collect()
+    start = _live_nodes()
+    x, y = g.var("x"), g.var("y")
+    kept = g.sin(x * 3.25) + y
+    for i in range(3000):  # distinct graphs of about ten nodes each, dropped at once
+        g.sqrt(g.sin(x * (i + 0.5)) * g.cos(y - i) + (x + i * y) / (y + 2.0 * i + 1.0))
+    gc.collect()
+    # what is left: x, y, kept's five nodes, of about 30,000 made; the entries of freed nodes
+    # are swept as the table doubles, so it stays within about twice the live nodes
+    assert _live_nodes() <= start + 10
+    assert len(g.Node._table) <= 2 * (max(g.TABLE_SWEEP_FLOOR, start) + 10)
+    again = g.sin(x * 3.25) + y  # a node still held is found, not made twice
+    assert again is kept and again.args[0] is kept.args[0]
+
+
+def test_a_graph_has_one_key_whichever_graphs_were_made_before_it():
+    # the content hash of a pattern's graph names its generated node groups: it must not change
+    # when the graph is made again after its nodes were freed, nor with what was built before
+    show = "print(height.height_graph('DIMPLES').key)"
+    alone = _fresh(show)
+    after_others = _fresh("for p in reversed(list(patterns.LIBRARY)): height.height_graph(p)\n" + show)
+    rebuilt = _fresh("import gc\n" + show + "\nheight._CACHE.clear(); height.pattern_node.cache_clear()\n"
+                     "height._pattern_gradient.cache_clear(); gc.collect()\n" + show)
+    assert after_others == alone
+    assert rebuilt.split() == [alone, alone]

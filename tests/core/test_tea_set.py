@@ -2,6 +2,7 @@
 out here, orientation (decided from the data and re-checked from the geometry), collapsed
 edges, shared edges and open edges, and how d∘q can join across them."""
 
+import gc
 import hashlib
 
 import numpy as np
@@ -237,6 +238,16 @@ def test_imported_sets_are_kept_by_geometry():
     a = tea_set.imported(nets)
     b = tea_set.imported(np.array(a.patches()), orient=False)
     assert a is b and a.model == tea_set.IMPORTED
+
+
+def test_imported_sets_nobody_holds_are_let_go():
+    nets = file_nets("TEASPOON")
+    held = tea_set.imported(nets)
+    for i in range(3 * tea_set.IMPORTED_SETS_KEPT):  # more distinct files than are kept
+        tea_set.imported(nets + (i + 1) * 0.25, orient=False)
+    gc.collect()
+    assert len(tea_set._imported) <= tea_set.IMPORTED_SETS_KEPT + 1  # the recent ones and held
+    assert tea_set.imported(np.array(held.patches()), orient=False) is held  # still in use
 
 
 @pytest.mark.parametrize("model", tea_set.MODELS)
