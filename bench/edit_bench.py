@@ -17,7 +17,7 @@ sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/,
 import _bootstrap  # noqa: E402
 import harness  # noqa: E402
 
-TARGET_MS = 10.0  # issue 12: a slider step on Rough costs at most 10 ms
+TARGET_MS = 10.0  # a slider step on Rough costs at most 10 ms: dragging stays at the viewport's frame rate
 
 
 def parser():

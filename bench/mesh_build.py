@@ -28,7 +28,8 @@ sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/,
 import _bootstrap  # noqa: E402
 import harness  # noqa: E402
 
-# The targets on a 2-core machine, through the operator (ms).
+# The build's targets on a 2-core machine, through the operator (ms): a slider on Resolution stays
+# interactive up to 64 segments (docs/build.md).
 TARGETS_MS = {15: 15.0, 64: 120.0, 256: 2000.0}
 STEPS = ("evaluation", "topology", "attributes", "normals")
 

@@ -14,7 +14,7 @@ With no mode flag, --census, --build and --overhead run, in that order:
   attribute reads) and the pattern part (d̃ and its gradient).  Deterministic.
 * ``--build``: the first build of each pattern's groups in a fresh file (shader and geometry
   height groups, the AB Displace group), seconds, median of ``--build-repeat`` fresh builds.
-* ``--overhead``: the shading overhead of the issue's table: Cycles CPU, ``--size`` pixels,
+* ``--overhead``: the shading overhead (docs/trade.md's shading-cost table): Cycles CPU, ``--size`` pixels,
   ``--samples`` samples, a teapot at ``--resolution`` segments with no bump, with the analytic
   bump (the material ``analytic_bump.add_bump_material`` makes) and with Blender's Bump node on
   the same height group, rendered round-robin (``shading_cost.shading_cost``: a warm-up pass, then
@@ -29,7 +29,7 @@ scene sync and path tracing from the image's metadata):
   and Blender's Bump node beside them: the ratio EXACT / FIRST_ORDER of Cycles' path-tracing time
   and each bump's overhead over no bump.
 * ``--frame-cost``: ``frame='PATCH'`` against ``'MESH'`` (bump model ``--model``), with no bump:
-  the ratio PATCH / MESH of the whole render (the issue's measure; also the median of the
+  the ratio PATCH / MESH of the whole render (the figure its target bounds; also the median of the
   per-pass ratios) and the ratio of their shading overheads.  ``--floor`` adds 'reads': the MESH
   material plus the 16 control-point attribute reads alone (their sum scaled by 1e-30 into
   Tangent U), the part of PATCH's cost that no arithmetic can remove.
@@ -37,7 +37,7 @@ scene sync and path tracing from the image's metadata):
   the bump normal of both frames at each of ``--resolutions``, Waves with cross waves (no flat
   areas), amplitude 0.01, L = (3, 1; -1, 2), and prints per part the angle to the float64
   first-order formula (median / p99 / max), collapsed edges excluded (v < 0.02 on the pole
-  patches), as the issue's table.
+  patches), as docs/comparison.md's frame table.
 
 Options a mode does not set keep that mode's default (see --help).  ``--json FILE`` also writes
 every figure.  Bad arguments: one line, exit status 2.
@@ -64,12 +64,14 @@ import shading_cost  # noqa: E402
 
 _options = _bootstrap.source_options()
 PATTERNS = tuple(p for p in _options.PATTERN_IDS if p != _options.EXPRESSION)  # the library's patterns
-# The issue's targets (issue 10): ratio of overheads, first build, Rough's shader group.
+# The shading's targets: the analytic overhead against the Bump node's, the first build, Rough's shader group
+# within Blender's practical node count (docs/trade.md's shading cost).
 TARGET_RATIO = 1.0  # analytic overhead <= Bump node's, every pattern
 TARGET_RATIO_HEAVY = {"SCALES": 0.5, "ROUGH": 0.5}
 TARGET_BUILD_S = 1.0
 TARGET_ROUGH_NODES = 300
-# The issue's targets (issue 13): render time with frame='PATCH' at most this many times 'MESH'.
+# The patch frame's target: its render time at most this many times the mesh frame's (16 attribute reads
+# per shading point must stay a small part of a render).
 TARGET_FRAME_RATIO = {"WAVES": 1.2, "ROUGH": 1.1}
 # Frames of the generated groups (nodes.layout) -> census part; unframed nodes are I/O.
 FIXED_STAGES = ("input", "q", "f", "fade", "output")
@@ -571,7 +573,7 @@ def frame_cost(addon, settings, model: str, floor: bool, progress) -> list[dict]
 def print_frame_cost(rows, settings, model: str) -> None:
     print(f"\n{_setup_line(settings)}, bump model {model}, median of {settings['repeat']} (interleaved).  "
           f"cpu = the render call's CPU time (all threads), wall = its wall-clock time, "
-          f"trace = Cycles' path-tracing time; Patch / Mesh is the issue's ratio\n")
+          f"trace = Cycles' path-tracing time; Patch / Mesh is the ratio its target bounds\n")
     print("| pattern | measure | no bump s | Mesh s | Patch s | Patch / Mesh | per-pass Patch / Mesh | target | "
           "(Patch − none) / (Mesh − none) |")
     print("|---|---|---|---|---|---|---|---|---|")

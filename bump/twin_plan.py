@@ -175,7 +175,7 @@ def out_of_date(twin, scene, now: float | None = None, update: bool = True) -> l
     """What changed since ``twin``'s plan was made, in words (``core.plan_inputs.CHANGES``, and
     ``EDITED`` where its vertices were moved since it was built: ``mesh.checksum.is_edited``,
     whose answer may be up to a second old unless ``now`` is given): empty when nothing did, or
-    nothing is known (a uniform twin, a twin planned before this was recorded, a twin whose
+    nothing is known (a uniform twin, a twin whose file holds no plan record, a twin whose
     teapot was deleted).  ``update``: first bring the scene's matrices up to date, so that a
     camera or twin a script just moved counts as moved (a panel's draw passes False: Blender
     evaluated the scene before the redraw)."""
