@@ -105,9 +105,11 @@ SCENES = {"comparison": None, "closeup": ((4.2, -3.6, 3.4), (1.6, 0.0, 1.4), 35.
           "distant": ((0.0, -17.0, 6.5), (0.0, 0.0, 1.2), 50.0)}
 # docs/adaptive.md's rows: (scene, pattern, amplitude, L's diagonal, pixel sizes).  Waves one wave
 # across x and y at L = 6 I; Scales and Rough with their defaults at L = 2 I, at amplitudes where
-# their displacement shows (a few pixels); the last rows are scenes the planner was not tuned on.
+# their displacement shows (a few pixels; Scales 0.05 there is within 1 px of uniform 8, 0.1 needs
+# 160 segments); the last rows are scenes the planner was not tuned on.
 TABLE = (("comparison", "WAVES", 0.02, 6.0, (0.5, 1.0, 2.0)), ("closeup", "WAVES", 0.02, 6.0, (1.0,)),
          ("distant", "WAVES", 0.02, 6.0, (1.0,)), ("comparison", "SCALES", 0.05, 2.0, (1.0,)),
+         ("comparison", "SCALES", 0.1, 2.0, (1.0,)),
          ("comparison", "ROUGH", 0.05, 2.0, (1.0,)), ("closeup", "SCALES", 0.01, 2.0, (1.0,)),
          ("distant", "ROUGH", 0.02, 2.0, (1.0,)), ("closeup", "DIMPLES", 0.02, 3.0, (1.0,)))
 TABLE_SAMPLES = 30_000  # triangles sampled per twin for the table's screen errors (seed 1)
@@ -387,7 +389,7 @@ def main(argv=None) -> int:
     matrix = np.array(twin.matrix_world)
     planner = core.planner
     for cached in (planner._pattern_bounds, planner._cell_samples, planner.measured_samples,
-                   planner._second_differences, planner._pattern_at_samples):
+                   planner._second_differences, planner._second_difference_forms, planner._pattern_at_samples):
         cached.cache_clear()
 
     def product_plan():  # the product's plan, unverified

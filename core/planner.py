@@ -562,6 +562,21 @@ RATIOS = 2.0 ** np.arange(-3.0, 3.01, 0.5)
 # cameras; Scales L = 2 I, 0.01; 0.5, 1 and 2 px; verified): 1.4 put the p99 at 0.73-0.95 of
 # the tolerance and the max at 1.1-1.9; 1.6 put the p99 at 0.76-1.03 and the max up to 2.2.
 AIM = 1.4
+# Where the pattern creases (a cell whose measured error at its finest steps halves, not
+# quarters, as the step halves: ``_crease_rows``), only the triangles across a crease err much,
+# and fewer of them the finer the lattice.  Such a cell is planned to the twin's p99 instead:
+# the PATTERN_QUANTILE of its points' second differences within AIM_CREASE times the tolerance,
+# their max within AIM_MAX times it (smooth cells keep their max within AIM).  Measured at 1 px
+# (bench/adaptive.py's rows, 1920 x 1080, 30,000 sampled triangles): Scales L = 2 I, 0.1 on the
+# comparison camera, 2,980,145 triangles at p99 0.92, max 1.67 px, against 3,880,264 at 0.80 /
+# 1.41 with every crease within AIM; Scales 0.01 on the close-up 1,799,681 at 0.87 / 1.81
+# (2,510,142 at 0.74 / 1.51); Scales 0.05 on the whole-pot test view at 960 x 540, 4,797,070 at
+# 0.95 / 1.78 (6,055,232 at 0.80 / 1.78).  AIM_CREASE 0.9 with AIM_MAX 1.9 put that view's p99
+# at 1.06 px; AIM_MAX 2.0 put the close-up's max at 2.7 px.
+PATTERN_QUANTILE = 0.9
+AIM_CREASE = 0.8
+AIM_MAX = 1.7
+CREASE_RATIO = 1.5  # between a crease's 2 and a smooth crest's 1 (the table's curvature per halving)
 # A sample counts for the measured plan where its displaced surface faces the camera to within
 # this angle (radians): a little past the silhouette, as the cells' edges may be.
 FACING_MARGIN = 0.2
@@ -914,7 +929,7 @@ def _second_difference_key(settings: height.HeightSettings):
             float(settings.pole_fade))
 
 
-def pattern_second_differences(settings: height.HeightSettings, split: int, pole_axes) -> tuple:
+def pattern_second_differences(settings: height.HeightSettings, split: int, pole_axes, quantile=None) -> tuple:
     """The pattern's curvature along a triangle's edges, measured per cell at the step the
     triangle has: h(q) - (h(q - s e / 2) + h(q + s e / 2)) / 2 at jittered points q of the cell,
     for e along u, v and both diagonals and s from the cell's width down to SCALE_STEPS - 1
@@ -926,7 +941,8 @@ def pattern_second_differences(settings: height.HeightSettings, split: int, pole
     Returns (table (rows, SCALE_STEPS, len(RATIOS), 4): max over the cell's points of |h_ee| for
     the edges e_u = (1/sqrt r, 0), e_v = (0, sqrt r), e_+- = (1/sqrt r, +-sqrt r), in patch
     parameters; rows: axis index * split^2 + j split + i; the index of each of ``pole_axes``
-    in the rows; whether the points resolve the pattern (POSITIONS_MAX))."""
+    in the rows; whether the points resolve the pattern (POSITIONS_MAX)).  With ``quantile``
+    (0..1) that quantile over the cell's points instead of their max."""
     settings.validate()
     axes = np.asarray(pole_axes, dtype=np.float64).reshape(-1, 3)
     distinct, index = np.unique(axes, axis=0, return_inverse=True)
@@ -934,12 +950,34 @@ def pattern_second_differences(settings: height.HeightSettings, split: int, pole
     needed = POSITIONS_PER_WAVELENGTH / (int(split) * wavelength) if wavelength > 0 else math.inf
     positions = int(min(max(POSITIONS_MIN, math.ceil(needed)), POSITIONS_MAX))
     table = _second_differences(_second_difference_key(settings), int(split), tuple(map(tuple, distinct)),
-                                positions)
+                                positions, None if quantile is None else float(quantile))
     return table, np.asarray(index).reshape(-1), True
 
 
 @functools.lru_cache(maxsize=8)
-def _second_differences(key, split: int, axes: tuple, positions: int):
+def _second_differences(key, split: int, axes: tuple, positions: int, quantile=None):
+    S, P, K = split, positions, SCALE_STEPS
+    steps = (1.0 / S) * 0.5 ** np.arange(K)
+    per_point = _second_difference_forms(key, split, axes, positions)  # (axes, K, S^2, P^2, R, 4)
+    if quantile is None:
+        table = per_point.max(axis=3)
+    else:
+        table = np.quantile(per_point, quantile, axis=3, method="higher")
+    table = table.transpose(0, 2, 1, 3, 4).reshape(-1, K, len(RATIOS), 4)  # (axes * S^2, K, R, 4)
+    # A coarser step errs at least as much as a finer one over all phases of the lattice; a step
+    # that is a multiple of a periodic pattern's period sees no second difference at all (its
+    # points all at one phase) while the twin's triangles there miss the whole range between.
+    error = np.maximum.accumulate((table * (steps ** 2)[None, :, None, None])[:, ::-1], axis=1)[:, ::-1]
+    # float32: the candidates are compared with the aim, to far better than its precision
+    table = _quarter_octaves(error / (steps ** 2)[None, :, None, None]).astype(np.float32)  # (axes S^2, steps, R, 4)
+    table.setflags(write=False)
+    return table
+
+
+@functools.lru_cache(maxsize=2)
+def _second_difference_forms(key, split: int, axes: tuple, positions: int):
+    """Per pole axis, step, cell, point, ratio and edge, |h_ee| at ``pattern_second_differences``'
+    points, float32, read-only: (axes, SCALE_STEPS, split^2, positions^2, len(RATIOS), 4)."""
     (pattern, params, lo, hi), matrix, offset, fade = key
     unit = height.HeightSettings(pattern=pattern, amplitude=1.0, matrix=matrix, offset=offset, period_min=lo,
                                  period_max=hi, pole_fade=fade, params=dict(params))
@@ -970,17 +1008,21 @@ def _second_differences(key, split: int, axes: tuple, positions: int):
                                    np.abs(Huu / r - 2 * Huv + Hvv * r)], axis=-1))  # (K, N, 4)
         f = np.stack(forms, axis=2)  # (K, N, R, 4)
         f = np.where(np.isfinite(f), f, 0.0)
-        out.append(f.reshape(K, S * S, P * P, len(RATIOS), 4).max(axis=2).transpose(1, 0, 2, 3))
-    table = np.concatenate(out)  # (axes * S^2, K, R, 4)
-    # A coarser step errs at least as much as a finer one over all phases of the lattice; a step
-    # that is a multiple of a periodic pattern's period sees no second difference at all (its
-    # points all at one phase) while the twin's triangles there miss the whole range between.
-    error = np.maximum.accumulate((table * (steps ** 2)[None, :, None, None])[:, ::-1], axis=1)[:, ::-1]
-    # float32: the candidates are compared with the aim, to far better than its precision
-    table = _quarter_octaves(error / (steps ** 2)[None, :, None, None]).astype(np.float32)  # (axes S^2, steps, R, 4)
-    table.setflags(write=False)
-    return table
+        out.append(f.reshape(K, S * S, P * P, len(RATIOS), 4).astype(np.float32))
+    forms_ = np.stack(out)
+    forms_.setflags(write=False)
+    return forms_
 
+
+
+def _crease_rows(table) -> np.ndarray:
+    """Per row of ``pattern_second_differences``' table, whether its pattern creases: its
+    largest curvature entry at the finest step over CREASE_RATIO times the one an octave
+    coarser (a smooth crest's stays, a crease's doubles with every halving)."""
+    last = (SCALE_STEPS - 1) * STEPS_PER_OCTAVE
+    fine = table[:, last].reshape(len(table), -1).max(axis=1)
+    coarser = table[:, last - STEPS_PER_OCTAVE].reshape(len(table), -1).max(axis=1)
+    return fine > CREASE_RATIO * np.maximum(coarser, 1e-30)
 
 
 # The candidate rates' grid: t = 2^(j / STEPS_PER_OCTAVE - 1), the pattern's steps interpolated at
@@ -1034,14 +1076,22 @@ def _sampled_rates(geo, pattern, rows, extra, along_n, aim, split, cell_cap):
     an = along_n[:, None, None].astype(np.float32)
     ext_u, ext_v, ext_d = (e[:, :, None].astype(np.float32) for e in extra)
     geo = geo.astype(np.float32)
-    axes = np.maximum(ext_u + an * pattern[row, ku, ratio, 0], ext_v + an * pattern[row, kv, ratio, 1])
+    # ``pattern``: one table, or (table, aim factor) pairs: each pattern estimate must be within
+    # its factor times ``aim`` (the errors below are in units of ``aim``).
+    criteria = ((pattern, 1.0),) if isinstance(pattern, np.ndarray) else tuple(pattern)
     scale = (1.0 / (split * split * t * t)).astype(np.float32)
-    target = np.asarray(aim, dtype=np.float64)[:, None, None]
+    aim_ = np.asarray(aim, dtype=np.float64)[:, None, None]
+    target = np.ones_like(aim_)
     J = len(t)
     best_t = np.empty((C, R, 2))
     est = np.empty((C, R, 2))
     for d, edge in ((0, 2), (1, 3)):
-        err = (geo[:, :, d, None] + np.maximum(axes, ext_d + an * pattern[row, kd, ratio, edge]) / 8.0) * scale
+        err = None
+        for table_, factor in criteria:
+            axes = np.maximum(ext_u + an * table_[row, ku, ratio, 0], ext_v + an * table_[row, kv, ratio, 1])
+            e_ = (geo[:, :, d, None] + np.maximum(axes, ext_d + an * table_[row, kd, ratio, edge]) / 8.0) * scale
+            e_ = e_ / (aim_ * factor)
+            err = e_ if err is None else np.maximum(err, e_)
         over = err > target
         # The last candidate over the aim (-1: none); the next one meets it.
         last = np.where(over.any(axis=-1), J - 1 - over[..., ::-1].argmax(axis=-1), -1)
@@ -1054,7 +1104,7 @@ def _sampled_rates(geo, pattern, rows, extra, along_n, aim, split, cell_cap):
         f = np.where(between, np.log(e0 / target[..., 0]) / np.log(e0 / e1s), 1.0)
         f = np.clip(f, 0.0, 1.0)
         best_t[..., d] = np.where(last >= 0, t[np.maximum(last, 0)] * (t[j] / t[np.maximum(last, 0)]) ** f, t[0])
-        est[..., d] = np.minimum(e1, target[..., 0])
+        est[..., d] = np.minimum(e1, 1.0) * aim_[..., 0]
     sq = np.sqrt(RATIOS)[None, :, None]
     nu = np.clip(np.ceil(best_t * sq - 1e-9), adaptive_topology.MIN_RATE, cell_cap)
     nv = np.clip(np.ceil(best_t / sq - 1e-9), adaptive_topology.MIN_RATE, cell_cap)
@@ -1122,6 +1172,14 @@ def _measured_plan(settings, camera, patches, split, size, lin, M, tol, offscree
                                                              _set(patch_set).pole_axes()[np.asarray(patches)])
     rows = row_of_axis[cells(patches, split)[0]] * split * split + np.arange(C) % (split * split)
     pattern = amp * PATTERN_MARGIN * table
+    crease = _crease_rows(table)
+    if crease[rows].any():
+        most, _, _ = pattern_second_differences(settings, split, _set(patch_set).pole_axes()[np.asarray(patches)],
+                                                quantile=PATTERN_QUANTILE)
+        # crease rows: their quantile within AIM_CREASE, their max within AIM_MAX; the others
+        # as before (their max within AIM: AIM_MAX is looser)
+        most = np.where(crease[:, None, None, None], most * (AIM / AIM_CREASE), table)
+        pattern = ((amp * PATTERN_MARGIN * most, 1.0), (pattern, AIM_MAX / AIM))
     sigma, cn, c1_off = view["sigma"], view["cn"], view["c1_off"]
     r = RATIOS[None, :]
 

@@ -61,3 +61,30 @@ def test_the_verification_measures_the_triangles_the_twin_is_built_from():
     assert set(np.unique(patch)) <= set(plan.patches) and ((uv >= 0) & (uv <= 1)).all()
     ratio = np.percentile(lattice, 99) / np.percentile(built, 99)
     assert 0.8 <= ratio <= 1.25, ratio  # measured 1.10
+
+
+def test_only_a_creased_pattern_reads_as_creased():
+    """planner._crease_rows: a crease's measured curvature doubles with each halving of the step
+    (Scales), a smooth crest's stays (a plain cosine): every row of the one, none of the other."""
+    axis = [teapot.patch_set_or_teapot(None).pole_axes()[0]]
+    cosine = height.HeightSettings(pattern="WAVES", amplitude=1.0, matrix=(6.0, 0.0, 0.0, 6.0),
+                                   params={"waves_x": 1.0, "waves_y": 1.0, "sharpness": 0.0, "cross": 0.0})
+    scales = height.HeightSettings(pattern="SCALES", amplitude=0.05, matrix=(2.0, 0.0, 0.0, 2.0))
+    assert not planner._crease_rows(planner.pattern_second_differences(cosine, 4, axis)[0]).any()
+    assert planner._crease_rows(planner.pattern_second_differences(scales, 4, axis)[0]).all()
+
+
+@pytest.mark.slow
+def test_a_creased_pattern_is_planned_to_the_p99_not_to_every_crease(monkeypatch):
+    """Scales (a crease along every scale's rim), whole pot at 480 x 270, 1 px: the plan keeps
+    the twin's p99 within the tolerance and its max within twice it, with far fewer triangles
+    than holding every crease within the aim.  Measured: 1,107,971 triangles, p99 0.91, max
+    1.48 px; every crease within the aim: 1,918,163 (0.58 times)."""
+    settings = height.HeightSettings(pattern="SCALES", amplitude=0.05, matrix=(2.0, 0.0, 0.0, 2.0))
+    cam = look_at((0.0, -11.4, 5.2), (0.0, 0.0, 1.2), width=480, height=270)
+    plan = planner.plan(settings, cam, tolerance_px=1.0, measure=True, verify_triangles=planner.VERIFY_TRIANGLES)
+    e = twin_error.screen_errors(settings, cam, plan.topology(), plan.patches, max_triangles=20000, seed=1)
+    assert np.percentile(e, 99) <= 1.0 and e.max() <= 2.0, (np.percentile(e, 99), e.max())
+    monkeypatch.setattr(planner, "CREASE_RATIO", np.inf)  # no row creases: every cell's max within AIM
+    every_crease = planner.plan(settings, cam, tolerance_px=1.0, measure=True).triangles
+    assert plan.triangles <= 0.75 * every_crease, (plan.triangles, every_crease)
