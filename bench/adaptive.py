@@ -368,6 +368,13 @@ def main(argv=None) -> int:
     args = parser().parse_args(_bootstrap.script_args() if argv is None else argv)
     picture_path = _bootstrap.output_file(args.picture, ".png") if args.picture else None
     addon = _bootstrap.enable_addon()
+    try:
+        return _measure(addon, args, picture_path)
+    except addon.core.planner.PlanTooLarge as exc:  # a scene past the cap: said, not a traceback
+        raise _bootstrap.ScriptError(str(exc)) from None
+
+
+def _measure(addon, args, picture_path) -> int:
     import importlib
 
     import bpy
@@ -388,9 +395,7 @@ def main(argv=None) -> int:
     cam = addon.bump.twin_plan.planner_camera(scene)
     matrix = np.array(twin.matrix_world)
     planner = core.planner
-    for cached in (planner._pattern_bounds, planner._cell_samples, planner.measured_samples,
-                   planner._second_differences, planner._second_difference_forms, planner._pattern_at_samples):
-        cached.cache_clear()
+    planner.clear_caches()
 
     def product_plan():  # the product's plan, unverified
         return planner.plan(settings, cam, matrix, tolerance_px=args.pixel_size, measure=True)

@@ -956,7 +956,7 @@ def pattern_second_differences(settings: height.HeightSettings, split: int, pole
 
 @functools.lru_cache(maxsize=8)
 def _second_differences(key, split: int, axes: tuple, positions: int, quantile=None):
-    S, P, K = split, positions, SCALE_STEPS
+    S, K = split, SCALE_STEPS
     steps = (1.0 / S) * 0.5 ** np.arange(K)
     per_point = _second_difference_forms(key, split, axes, positions)  # (axes, K, S^2, P^2, R, 4)
     if quantile is None:
@@ -1398,3 +1398,11 @@ def cycles_dice_count(camera: Camera, object_matrix=None, size: float = 1.0, bas
 
 __all__ = ["Camera", "Plan", "PlanTooLarge", "plan", "union", "uniform", "from_cell_rates", "diagonals", "pattern_bounds", "OFFSCREEN_SCALE",
            "MAX_RATE", "MAX_TRIANGLES"]
+
+
+def clear_caches() -> None:
+    """Forget every table the planner memoises (pattern bounds, cell samples, second
+    differences, candidate grids), so that the next plan costs what a session's first does."""
+    for value in list(globals().values()):
+        if callable(getattr(value, "cache_clear", None)):
+            value.cache_clear()
