@@ -5,8 +5,8 @@
     blender -b --factory-startup --python-exit-code 1 -P scripts/adaptive.py -- [options]
 
 The scene is the default comparison's (its camera, its placement of the adaptive twin; with
---scene closeup a camera close to the spout instead) at the given frame size, with the issue's
-pattern: Waves with one wave across x and y, L = 6 I (six waves per patch edge), amplitude 0.02,
+--scene closeup a camera close to the spout instead) at the given frame size, with a smooth
+symmetric pattern: Waves with one wave across x and y, L = 6 I (six waves per patch edge), amplitude 0.02,
 a unit teapot.  It prints
 * the product's plan (``plan(measure=True)``): triangles, segments per patch edge (min / median /
   max over cells), planner time (first call, with the pattern's statistics, and again, median
@@ -66,7 +66,7 @@ sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/,
 import _bootstrap  # noqa: E402  (works under blender -P and python)
 import harness  # noqa: E402
 
-REPLAN_MOVE = 0.2  # m along x: on the issue's scene 25 of 32 patches keep their cells' rates (1 m: 13)
+REPLAN_MOVE = 0.2  # m along x: on the comparison camera 25 of 32 patches keep their cells' rates (1 m: 13)
 
 UNIFORM = (8, 12, 16, 20, 24, 28, 32, 36, 40, 44, 48, 52, 56, 60, 64, 72, 80, 96, 128, 160, 192, 256)
 
@@ -77,10 +77,10 @@ def parser():
     p.add_argument("--height", type=_bootstrap.int_in(64, 8192), default=1080)
     p.add_argument("--pixel-size", type=_bootstrap.positive_float, default=1.0, help="the plan's tolerance (px)")
     p.add_argument("--pattern", choices=("WAVES", "DIMPLES", "SCALES", "TILES", "SCRATCHES", "ROUGH"), default="WAVES",
-                   help="the height pattern at L = 6 I, amplitude 0.02 (WAVES: one wave across x and y, the issue's; "
+                   help="the height pattern at L = 6 I, amplitude 0.02 (WAVES: one wave across x and y, smooth and symmetric; "
                         "the others with their default parameters)")
     p.add_argument("--scene", choices=tuple(SCENES), default="comparison",
-                   help="comparison: the comparison's camera (the issue's scene); closeup: a 35 mm camera "
+                   help="comparison: the comparison's camera; closeup: a 35 mm camera "
                         "close to the spout, part of the pot out of frame, depth from 2 to 9 units")
     p.add_argument("--samples", type=_bootstrap.int_in(1000, 10 ** 7), default=200_000,
                    help="triangles sampled per twin for the screen error (random subset)")

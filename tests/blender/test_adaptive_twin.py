@@ -1,4 +1,4 @@
-"""The camera-adaptive displaced twin (issue 8): crack-free across shared patch edges after
+"""The camera-adaptive displaced twin: crack-free across shared patch edges after
 displacement, as many triangles as planned, the uniform teapot's attributes (less the control
 points on a twin shaded with its mesh normals), Re-plan after a camera move, and a message (not a
 traceback) without a camera."""
