@@ -50,13 +50,20 @@ FRAME = (1920, 1080)
 # The trade's default window at the near framing (trade.py CROP_FRACTION at 1080p): the body's
 # right silhouette against the background and the spout's root.
 NEAR_CROP = (1152, 389, 256, 144)
-# What every task measures (trade.py flags).  Sized for the 2 shared cores: one timed render
-# after the warm-up, the rows that answer "which to pick" (the Bump node, both analytic bumps,
-# a mid and the finest analytic twin, the adaptive twin, Cycles' Displacement and Bump).
-TRADE_OPTIONS = ("--samples", "16", "--reference-samples", "64", "--repeat", "1", "--resolutions", "64", "256",
-                 "--methods", "bump_node", "analytic_first_order", "analytic_exact", "twin_uniform_64_analytic",
-                 "twin_uniform_256_analytic", "twin_adaptive", "cycles_displacement_bump_1px",
-                 "--shading-patterns")
+# The window rendered per view, about that centre.  The far view has the trade's 256x144; the
+# near and mid views 160x90, for time: their tasks dice and trace more (on the 2 shared cores, at
+# load 7-8, a far task took 67-138 s at 256x144).
+WINDOW = {"near": (160, 90), "mid": (160, 90), "far": (256, 144)}
+# The reference twin's segments per view: its triangles keep one size on screen in every view
+# (256 segments at the near framing, as in the quick trade).
+REFERENCE_TWIN = {"near": 256, "mid": 128, "far": 64}
+# The rows that answer "which to pick": the Bump node, both analytic bumps, the adaptive twin,
+# Cycles' Displacement and Bump, and the reference twin itself (its row is the noise floor).
+METHODS = ("bump_node", "analytic_first_order", "analytic_exact", "twin_adaptive", "cycles_displacement_bump_1px")
+# What every task measures besides (trade.py flags), sized for 2 shared cores: 16 samples, one
+# timed render after the warm-up, the references at 64 samples; no EEVEE (its first render of
+# each material takes tens of seconds on the CPU here), no shading-cost table.
+TRADE_OPTIONS = ("--samples", "16", "--reference-samples", "64", "--repeat", "1", "--no-eevee", "--shading-patterns")
 PART_FILE = "trade_part.json"
 
 
@@ -68,17 +75,24 @@ class UsageError(Exception):
 
 
 def view_crop(view: str, frame=FRAME, near_crop=NEAR_CROP) -> tuple[int, int, int, int]:
-    """The crop window (x, y, w, h from the top-left) of ``view``: the near window's size, its
-    centre scaled about the frame's centre by 1 / the view's margin factor (the pot shrinks
-    about the frame's centre, where the camera aims), kept inside the frame."""
+    """The crop window (x, y, w, h from the top-left) of ``view``: the view's WINDOW, its centre
+    the near window's scaled about the frame's centre by 1 / the view's margin factor (the pot
+    shrinks about the frame's centre, where the camera aims), kept inside the frame."""
     k = VIEWS[view]
     fw, fh = frame
-    x, y, w, h = near_crop
-    cx = fw / 2 + (x + w / 2 - fw / 2) / k
-    cy = fh / 2 + (y + h / 2 - fh / 2) / k
+    x, y, nw, nh = near_crop
+    w, h = WINDOW[view]
+    cx = fw / 2 + (x + nw / 2 - fw / 2) / k
+    cy = fh / 2 + (y + nh / 2 - fh / 2) / k
     nx = min(max(round(cx - w / 2), 0), fw - w)
     ny = min(max(round(cy - h / 2), 0), fh - h)
     return nx, ny, w, h
+
+
+def task_methods(view: str) -> tuple[str, ...]:
+    """trade.py's --resolutions and --methods of a view's tasks."""
+    n = REFERENCE_TWIN[view]
+    return ("--resolutions", str(n), "--methods", *METHODS, f"twin_uniform_{n}_analytic")
 
 
 def part_name(pattern: str, amplitude: float, view: str) -> str:
@@ -158,7 +172,7 @@ def run(out_dir: str, python: str, scenes, extra=()) -> int:
         margin = NEAR_MARGIN * VIEWS[view]
         cmd = [python, TRADE, "--out", folder, "--scene", f"{pattern}:{amplitude:g}",
                "--scenes", f"{pattern}:{amplitude:g}", "--camera-margin", f"{margin:g}",
-               "--crop", *map(str, view_crop(view)), *TRADE_OPTIONS, *extra]
+               "--crop", *map(str, view_crop(view)), *task_methods(view), *TRADE_OPTIONS, *extra]
         start = time.perf_counter()
         print(f"[{k}/{len(scenes)}] {_mmss(start - t0)} · {part_name(pattern, amplitude, view)} ...", flush=True)
         with open(os.path.join(folder, "task.log"), "w") as log:
@@ -211,9 +225,11 @@ def merge(in_dir: str, out_dir: str) -> dict:
         sc = part["scenes"][0]
         rows = [r for r in part["rows"] if r.get("engine", "CYCLES") == "CYCLES"]
         noise = (sc.get("flip_reference_noise") or {}).get("flip") or 0.0
+        # the reference method's own row: its image differs from the reference by samples alone
+        floor = next((r["flip"] for r in rows if r["method"] == sc.get("flip_reference")), None)
         scenes.append({"name": entry["name"], "pattern": sc["pattern"], "amplitude": sc["amplitude"],
                        "view": entry["view"], "camera_margin": part.get("camera_margin"), "crop": part.get("crop"),
-                       "frame": part.get("frame"), "reference_noise": noise, "duration_s": part.get("duration_s"),
+                       "frame": part.get("frame"), "reference_noise": noise, "floor": floor, "duration_s": part.get("duration_s"),
                        "flip_reference": sc.get("flip_reference"), "rows": rows, **scene_verdict(rows, noise)})
     first = parts[0]["part"]
     result = {"blender": first.get("blender"), "machine": first.get("machine"), "image": first.get("image"),
@@ -244,17 +260,23 @@ def markdown(result) -> str:
              f"{result['duration_s'] / 60:.1f} min. Made by `python bench/atlas.py run` (see its docstring).", "",
              "Winner (time): the fastest row whose mean ꟻLIP is within the scene's reference noise of the best; "
              "winner (memory): the same with the least peak memory. Fronts: the Pareto fronts of mean ꟻLIP against "
-             "render time and against peak memory, by increasing cost.", ""]
+             "render time and against peak memory, by increasing cost. noise: one 64-sample reference against "
+             "another (seed 1 against 0); floor: the reference method's own row (its 16-sample render against the "
+             "reference: sampling alone). The noise below the floor and below the spread between the rows is what "
+             "makes the ranking a measurement.", ""]
     if result["missing"]:
         lines += [f"**Not measured** ({len(result['missing'])} of {len(atlas_scenes())} scenes): "
                   + ", ".join(result["missing"]) + ".", ""]
-    lines += ["| scene | view | best ꟻLIP | noise | winner (time) | winner (memory) | front: ꟻLIP vs time | "
-              "front: ꟻLIP vs memory |", "|---|---|---|---|---|---|---|---|"]
+    lines += ["| scene | view | best ꟻLIP | noise | floor | spread | winner (time) | winner (memory) | "
+              "front: ꟻLIP vs time | front: ꟻLIP vs memory |", "|---|---|---|---|---|---|---|---|---|---|"]
     for s in result["scenes"]:
         by = {r["method"]: r for r in s["rows"]}
         best = by.get(s["best"], {})
+        flips = [r["flip"] for r in s["rows"] if _finite(r.get("flip"))]
+        spread = max(flips) - min(flips) if flips else None
         lines.append(f"| {s['pattern'].title()} {s['amplitude']:g} | {s['view']} | {s['best']} "
-                     f"{_f(best.get('flip'), '.4f')} | {s['reference_noise']:.4f} | {s['time_winner']} | "
+                     f"{_f(best.get('flip'), '.4f')} | {s['reference_noise']:.4f} | {_f(s['floor'], '.4f')} | "
+                     f"{_f(spread, '.4f')} | {s['time_winner']} | "
                      f"{s['memory_winner']} | {' → '.join(s['time_front'])} | {' → '.join(s['memory_front'])} |")
     for s in result["scenes"]:
         lines += ["", f"## {s['pattern'].title()} {s['amplitude']:g}, {s['view']} (camera margin "

@@ -51,26 +51,29 @@ FULL_SCENES = tuple((p, a) for p in ("WAVES", "SCALES", "ROUGH") for a in (0.001
 QUICK_SCENES = (("SCALES", 0.01), ("ROUGH", 0.05))
 FULL_TWINS = (16, 32, 64, 128, 256)
 QUICK_TWINS = (16, 64, 256)
-# Frame and repeats: the full run as the issue's first reading (640x480, 32 samples); the quick
-# run at 16 % of the pixels and half the samples, to finish in a few minutes on 2 busy cores.
 # The frame users render (1920x1080: the adaptive twin's plan and Cycles' dicing follow it) and a
 # crop window of it rendered at full resolution (Cycles' border render), as fractions of the
 # frame (x, y from the top-left, width, height): the body's right silhouette against the
 # background and where the spout joins it, 256x144 px at 1080p.  What the time affords: at
 # 480x270 one bump render took 22 s on the 2 shared cores (load 13), at 256x144 about 4x less.
+# The quick run: half the full run's samples, one timed render after the warm-up (its time is
+# the renders: docs/trade.md's profile), references at 64 samples (their own noise, measured in
+# every run, is about half the rows' 16-sample noise floor).
 CROP_FRACTION = (0.6, 0.36, 2 / 15, 2 / 15)
 FULL = {"width": 1920, "height": 1080, "samples": 32, "repeat": 3, "pixel_sizes": (1.0, 0.5), "eevee": True,
         "reference_samples": 512}
-QUICK = {"width": 1920, "height": 1080, "samples": 16, "repeat": 2, "pixel_sizes": (1.0,), "eevee": False,
+QUICK = {"width": 1920, "height": 1080, "samples": 16, "repeat": 1, "pixel_sizes": (1.0,), "eevee": False,
          "reference_samples": 64}
 REFERENCE_SEEDS = (0, 1)  # two references, the second's difference from the first is its own noise
 FLIP_MODE = "LDR"  # on the display-referred sRGB PNG (Standard view, 8 bits): what a user looks at
 DISPLACEMENT_BUMP = "cycles_displacement_bump_1px"
 SHADING = "shading"  # --scene's name for the shading-cost table
+EEVEE_FAMILIES = ("bump", "twin")  # rendered by EEVEE too (--eevee): Cycles' own displacement is Cycles'
 PART_FILE = "trade_part.json"  # one part's figures (--scene), joined by --merge
 BUMP_RESOLUTION = 32  # segments of the bump teapots (the comparison's)
 CYCLES_BASE = 16  # segments of the base mesh Cycles dices (the issue's first reading)
 ELEVATION_DEG, AZIMUTH_DEG = 18.0, 0.0  # the comparison's camera (compare.scene.frame)
+CAMERA_MARGIN = 1.12  # the comparison's framing: the pot fills the frame's height
 
 # Operator options whose value was the only behaviour before the option existed: left out, not
 # refused, where the installed add-on lacks them.
@@ -110,6 +113,11 @@ def parser():
     p.add_argument("--repeat", type=_bootstrap.int_in(1, 20), default=None, help="timed renders per method (median)")
     p.add_argument("--bump-resolution", type=_bootstrap.int_in(1, 512), default=BUMP_RESOLUTION)
     p.add_argument("--cycles-base", type=_bootstrap.int_in(1, 512), default=CYCLES_BASE)
+    p.add_argument("--camera-margin", type=_bootstrap.positive_float, default=CAMERA_MARGIN,
+                   help="the camera's distance as the frame's margin around the pot (1.12: the comparison's "
+                        "framing; 2.24: the pot and its features half as large on screen)")
+    p.add_argument("--methods", nargs="+", default=None, metavar="ID",
+                   help="measure only these methods (trade.json ids; default: every one)")
     p.add_argument("--eevee", action=_bootstrap.argparse.BooleanOptionalAction, default=None,
                    help="also the bump rows on EEVEE (first scene only; default: full run yes, quick no)")
     p.add_argument("--shading-patterns", type=str.upper, nargs="*", default=list(PATTERNS), choices=PATTERNS,
@@ -132,6 +140,8 @@ def _options(args) -> dict:
     o["scenes"] = tuple(args.scenes) if args.scenes else (QUICK_SCENES if args.quick else FULL_SCENES)
     o["twins"] = tuple(sorted(set(args.resolutions))) if args.resolutions else (QUICK_TWINS if args.quick else FULL_TWINS)
     o["bump_resolution"], o["cycles_base"] = args.bump_resolution, args.cycles_base
+    o["camera_margin"] = args.camera_margin
+    o["methods"] = tuple(args.methods) if args.methods else None
     o["shading_patterns"] = tuple(args.shading_patterns)
     o["quick"] = bool(args.quick)
     if args.crop is not None:
@@ -256,6 +266,12 @@ def plan_methods(o, addon=None) -> list[Method]:
                 m.available, m.reason = False, adaptive.DISPLACEMENT_AND_BUMP_BEFORE_5
             methods.append(m)
     return methods
+
+
+def selected_methods(o, addon=None) -> list[Method]:
+    """The run's methods: plan_methods', only those named by --methods when it is given."""
+    methods = plan_methods(o, addon)
+    return methods if o["methods"] is None else [m for m in methods if m.id in o["methods"]]
 
 
 # ---------------------------------------------------------------- building
@@ -411,9 +427,13 @@ def _median(values):
 
 def _geometry_key(m: Method):
     """Methods with the same key have the same geometry, hence the same id view: the uniform
-    twins of one resolution, shaded by the mesh or analytically (one Geometry Nodes displacement)."""
+    twins of one resolution, shaded by the mesh or analytically (one Geometry Nodes displacement);
+    Cycles' displacement at one dicing rate, with or without the bump of the residual (the bump
+    changes the shading, not the diced surface)."""
     if m.family == "twin" and "resolution" in m.extra:
         return ("twin", m.extra["resolution"])
+    if m.family == "cycles":
+        return ("cycles", m.pixel_size)
     return ("own", m.id)
 
 
@@ -460,6 +480,9 @@ def main(argv=None) -> int:
         return merge(args.merge, out_dir)
     started = time.perf_counter()
     studio = Studio(o)
+    if studio.unknown_methods:
+        p.error(f"--methods: no method {', '.join(studio.unknown_methods)} in this run "
+                f"(its methods: {' '.join(m.id for m in plan_methods(o, studio.addon))})")
     core_tm, report = _mod(studio.addon, "core.trade_measures"), _mod(studio.addon, "compare.report")
     if args.scene is None:
         scenes, shading = list(enumerate(o["scenes"])), bool(o["shading_patterns"])
@@ -468,7 +491,8 @@ def main(argv=None) -> int:
     else:
         scenes, shading = [(o["scenes"].index(args.scene), args.scene)], False
     per_scene = len(studio.available) * (1 + (o["repeat"] + 1) + 1) + 1 + len(REFERENCE_SEEDS) + 1
-    eevee_steps = len(studio.bump_methods) * (o["repeat"] + 1) if o["eevee"] and any(i == 0 for i, _ in scenes) else 0
+    eevee_steps = (len(studio.eevee_methods) * (o["repeat"] + 1) + 3 + len(REFERENCE_SEEDS)
+                   if o["eevee"] and any(i == 0 for i, _ in scenes) else 0)
     total = len(scenes) * per_scene + eevee_steps + (len(o["shading_patterns"]) * (1 + 3 * (o["repeat"] + 1))
                                                       if shading else 0) + 2
     progress = Progress(total)
@@ -511,12 +535,13 @@ class Studio:
         self.engines.use_cycles_cpu(scene, samples=o["samples"])
         self.engines.use_standard_view(scene)
         probe = _teapot(2)
-        self.stage.add_camera(scene, [probe], azimuth_deg=AZIMUTH_DEG, elevation_deg=ELEVATION_DEG, margin=1.12)
+        self.stage.add_camera(scene, [probe], azimuth_deg=AZIMUTH_DEG, elevation_deg=ELEVATION_DEG, margin=o["camera_margin"])
         self.stage.add_lights(scene)
         self.size = _mod(addon, "bump.twin").teapot_parameters(probe.data)["size"]
         bpy.data.objects.remove(probe)
-        self.available = [m for m in plan_methods(o, addon) if m.available]
-        self.bump_methods = [m for m in self.available if m.family == "bump"]
+        self.unknown_methods = sorted(set(o["methods"] or ()) - {m.id for m in plan_methods(o, addon)})
+        self.available = [m for m in selected_methods(o, addon) if m.available]
+        self.eevee_methods = [m for m in self.available if m.family in EEVEE_FAMILIES]
         self.folder = tempfile.mkdtemp(prefix="analytic_bump_trade_")
         self.renderer = Renderer(addon, scene, self.folder)
 
@@ -527,7 +552,7 @@ class Studio:
 
         addon, scene, stage, core_tm, renderer = self.addon, self.scene, self.stage, self.core_tm, self.renderer
         label = f"{pattern.title()} {amplitude:g}"
-        methods = plan_methods(o, addon)
+        methods = selected_methods(o, addon)
         unavailable = [{"method": m.id, "pattern": pattern, "amplitude": amplitude, "reason": m.reason}
                        for m in methods if not m.available]
         methods = [m for m in methods if m.available]
@@ -545,8 +570,9 @@ class Studio:
         for m in methods:
             progress(f"{label} · {m.id} · data views (ids, normals)")
             measured[m.id] = measure_method(addon, m, scene, stage.STUDIO_TAG, self.size, id_views)
-        twins = [m for m in methods if m.family == "twin" and m.id.startswith("twin_uniform_") and not m.id.endswith("_analytic")]
-        reference = max(twins, key=lambda m: m.extra["resolution"]) if twins else None
+        # the finest uniform twin's geometry, the mesh-shaded one where it is measured (the same id view)
+        twins = [m for m in methods if m.family == "twin" and m.id.startswith("twin_uniform_")]
+        reference = max(twins, key=lambda m: (m.extra["resolution"], not m.id.endswith("_analytic"))) if twins else None
         ref_alpha = measured[reference.id][2] if reference else None
         flip = self.image_errors(methods, timed, o, progress, label, out_dir, pattern, amplitude)
         rows = []
@@ -573,17 +599,17 @@ class Studio:
             }
             rows.append(row)
         _mark_pareto(core_tm, rows)
-        eevee_note = ""
-        if eevee and self.bump_methods:
-            eevee_rows, eevee_note = _eevee_rows(self.engines, renderer, scene, stage.STUDIO_TAG, methods, builds, o,
-                                                 progress, label, pattern, amplitude, depsgraph, run)
+        eevee_note, eevee_scene = "", {}
+        if eevee and self.eevee_methods:
+            eevee_rows, eevee_note, eevee_scene = self.eevee_rows(methods, builds, rows, o, progress, label, pattern,
+                                                                  amplitude, out_dir)
             rows += eevee_rows
         clear_scene(scene, stage.STUDIO_TAG)
         return {"rows": rows, "unavailable": unavailable, "eevee_note": eevee_note,
                 "scene": {"pattern": pattern, "amplitude": amplitude,
                           "reference": reference.id if reference else None, "groups_s": groups_s,
                           "flip_reference": flip["reference"], "flip_reference_samples": o["reference_samples"],
-                          "flip_reference_noise": flip["noise"], "flip_image": flip["image"]}}
+                          "flip_reference_noise": flip["noise"], "flip_image": flip["image"], **eevee_scene}}
 
     def diced_triangles(self, m) -> int:
         """Cycles' diced triangles of ``m``'s base mesh by its rule, at ``m``'s dicing rate."""
@@ -598,14 +624,16 @@ class Studio:
         faces = [tuple(poly.vertices) for poly in mesh.polygons]
         return self.core_tm.diced_triangles(points, faces, camera.world_to_camera, camera.focal_px, m.pixel_size)
 
-    def image_errors(self, methods, timed, o, progress, label, out_dir, pattern, amplitude) -> dict:
+    def image_errors(self, methods, timed, o, progress, label, out_dir, pattern, amplitude, engine="CYCLES",
+                     failed=()) -> dict:
         """ꟻLIP of each method's last timed render against the reference (the finest analytic
-        twin at ``reference_samples``); a second reference with another seed gives the reference's
-        own noise.  Writes one picture of the error maps into ``out_dir``.  {rows, reference,
-        noise, image}."""
+        twin at ``reference_samples``, rendered by ``engine``; a method of ``failed`` is never the
+        reference); a second reference with another seed gives the reference's own noise (EEVEE
+        has no seed: its two references are two renders alike).  Writes one picture of the error
+        maps into ``out_dir``.  {rows, reference, noise, image}."""
         import flip_evaluator
 
-        twins = [m for m in methods if m.family == "twin" and m.id.startswith("twin_uniform_")]
+        twins = [m for m in methods if m.family == "twin" and m.id.startswith("twin_uniform_") and m.id not in failed]
         finest = max((m.extra["resolution"] for m in twins), default=None)
         candidates = [m for m in twins if m.extra["resolution"] == finest]
         reference = next((m for m in candidates if m.id.endswith("_analytic")), candidates[0] if candidates else None)
@@ -613,17 +641,18 @@ class Studio:
             return {"rows": {m.id: {"mean": None, "p95": None} for m in methods}, "reference": None,
                     "noise": None, "image": None}
         scene, objects = self.scene, _all_objects(self.scene, self.stage.STUDIO_TAG)
-        saved = scene.cycles.samples, scene.cycles.seed
+        saved = scene.cycles.samples, scene.cycles.seed, scene.eevee.taa_render_samples
         refs = []
         try:
             for seed in REFERENCE_SEEDS:
                 progress(f"{label} · ꟻLIP reference: {reference.id}, {o['reference_samples']} samples, seed {seed}")
                 scene.cycles.samples, scene.cycles.seed = o["reference_samples"], seed
-                path = os.path.join(self.folder, f"reference_{seed}.png")
+                scene.eevee.taa_render_samples = o["reference_samples"]
+                path = os.path.join(self.folder, f"reference_{engine.lower()}_{seed}.png")
                 self.renderer.render(objects, reference.ob, reference.before_render, keep=path)
                 refs.append(self._srgb(path))
         finally:
-            scene.cycles.samples, scene.cycles.seed = saved
+            scene.cycles.samples, scene.cycles.seed, scene.eevee.taa_render_samples = saved
 
         def error_map(test):
             return flip_evaluator.evaluate(refs[0], test, FLIP_MODE, applyMagma=False)[0][..., 0]
@@ -631,11 +660,82 @@ class Studio:
         progress(f"{label} · ꟻLIP of every method")
         maps = {m.id: error_map(self._srgb(timed[m.id]["picture"])) for m in methods}
         noise = error_map(refs[1])
-        name = f"flip_{pattern.lower()}_{amplitude:g}.png"
-        _flip_picture(os.path.join(out_dir, name), refs[0], maps, noise, f"{label}: ꟻLIP against {reference.id}")
+        name = f"flip_{pattern.lower()}_{amplitude:g}{'' if engine == 'CYCLES' else '_' + engine.lower()}.png"
+        _flip_picture(os.path.join(out_dir, name), refs[0], maps, noise,
+                      f"{label}: ꟻLIP against {reference.id} ({engine})")
         return {"rows": {k: self.core_tm.image_error_stats(e) for k, e in maps.items()}, "reference": reference.id,
                 "noise": {"flip": self.core_tm.image_error_stats(noise)["mean"],
                           "flip_p95": self.core_tm.image_error_stats(noise)["p95"]}, "image": name}
+
+    def eevee_rows(self, methods, builds, cycles_rows, o, progress, label, pattern, amplitude, out_dir):
+        """The bumps and the twins on EEVEE: render time; what a material costs when it first
+        appears (its first render minus a render of the empty studio, once EEVEE itself has
+        started: the shaders' compile and the object's draw) and what a second render saves
+        (first minus the median of the later ones: the compile where EEVEE keeps the shaders);
+        ꟻLIP against the finest analytic twin on EEVEE at ``reference_samples``.  The
+        normal angles and silhouette are the Cycles rows' (the same node graph on the same mesh:
+        EEVEE data views would compile every material again).  (rows, note, scene figures)."""
+        scene, engines = self.scene, self.engines
+        ee = [m for m in methods if m.family in EEVEE_FAMILIES]
+        folder = os.path.join(self.folder, "eevee")
+        os.makedirs(folder, exist_ok=True)
+        engines.use_eevee(scene, samples=o["samples"])
+        try:
+            empty = []  # the first starts EEVEE and compiles the world's shader; the second is the baseline
+            for k in range(2):
+                progress(f"{label} · EEVEE · the empty studio, render {k + 1}/2")
+                with self.views.hide_render(_all_objects(scene, self.stage.STUDIO_TAG)):
+                    t0 = time.perf_counter()
+                    self.stage.render_still(scene, os.path.join(folder, "empty.png"))
+                    empty.append(time.perf_counter() - t0)
+            start_s, empty_s = empty
+            timed = time_methods(ee, self.renderer, scene, self.stage.STUDIO_TAG, o["repeat"], progress, label,
+                                 engine="EEVEE", keep_dir=folder)
+            magenta = {m.id: _magenta_px(self._srgb(timed[m.id]["picture"])) for m in ee}
+            failed = {k for k, px in magenta.items() if px}
+            flip = self.image_errors(ee, timed, o, progress, f"{label} · EEVEE", out_dir, pattern, amplitude,
+                                     engine="EEVEE", failed=failed)
+        except RuntimeError as exc:
+            return [], f"EEVEE could not render here: {str(exc).strip().splitlines()[0]}", {}
+        finally:
+            engines.use_cycles_cpu(scene, samples=o["samples"])
+        by_id = {r["method"]: r for r in cycles_rows}
+        rows = []
+        for m in ee:
+            t, c = timed[m.id], by_id[m.id]
+            render_s = _median(t["times"])
+            rows.append({
+                "method": m.id, "engine": "EEVEE", "pattern": pattern, "amplitude": amplitude, "render_s": render_s,
+                "prep_s": builds[m.id] + max(t["first_s"] - render_s, 0.0), "build_s": builds[m.id],
+                "first_render_s": t["first_s"], "compile_s": max(t["first_s"] - render_s, 0.0),
+                "first_over_empty_s": max(t["first_s"] - empty_s, 0.0),
+                # EEVEE's Memory stamp is not its GPU memory (it read 1 MiB for any teapot): not reported
+                "peak_mib": None, "triangles": c["triangles"], "triangles_source": c["triangles_source"],
+                "angle_deg": c["angle_deg"], "silhouette_px": c["silhouette_px"], "teapot_px": c["teapot_px"],
+                "angle_source": "the Cycles row's data views (the same node graph on the same mesh)",
+                "flip": None if m.id in failed else flip["rows"][m.id]["mean"],
+                "flip_p95": None if m.id in failed else flip["rows"][m.id]["p95"],
+                "magenta_px": magenta[m.id],
+                "failed": (f"EEVEE drew {magenta[m.id]:,} pixels magenta: the material's shader did not compile "
+                           "(Blender's log says why, e.g. 'uses too many attributes')") if m.id in failed else "",
+            })
+        node = next((r for r in rows if r["method"] == "bump_node"), None)
+        for r in rows:
+            for key in ("compile_s", "first_over_empty_s"):
+                r[key.replace("_s", "_vs_bump_node")] = r[key] / node[key] if node and node[key] else None
+        failures = "".join(f" {r['method']}: {r['failed']}." for r in rows if r["failed"])
+        note = (f"EEVEE ({engines.eevee_id()}, {o['samples']} samples): the bumps and the "
+                f"twins of {label}. first over empty s: a material's first render minus a render of the empty "
+                f"studio (the shaders' compile and the object's draw: what a viewport user waits for when the "
+                f"material first shows on Material Preview); compile s: the first render minus the median of the "
+                f"later ones (what EEVEE's shader cache saves on a second render). Two renders of the empty studio "
+                f"({start_s:.1f} s, then {empty_s:.1f} s) started EEVEE first. Angles and silhouette: the Cycles "
+                f"rows' (the same node graph on the same mesh). ꟻLIP against {flip['reference']} on EEVEE (the finest uniform twin whose shader compiled, "
+                "shaded analytically where that one did). "
+                "EEVEE reports no peak memory of its own." + failures)
+        return rows, note, {"eevee_flip_reference": flip["reference"], "eevee_flip_reference_noise": flip["noise"],
+                            "eevee_flip_image": flip["image"], "eevee_start_s": start_s,
+                            "eevee_empty_s": empty_s}
 
     def _srgb(self, path):
         """A render's PNG as ꟻLIP's LDR input: the stored (display-referred sRGB) values in 0..1, RGB."""
@@ -664,8 +764,16 @@ class Studio:
             "flip": {"mode": FLIP_MODE, "input": "the render's 8-bit sRGB PNG (Standard view)",
                      "reference_samples": o["reference_samples"], "seeds": list(REFERENCE_SEEDS)},
             "repeat": o["repeat"], "quick": o["quick"], "bump_resolution": o["bump_resolution"],
-            "cycles_base_resolution": o["cycles_base"],
+            "cycles_base_resolution": o["cycles_base"], "camera_margin": o["camera_margin"],
         }
+
+
+def _magenta_px(rgb) -> int:
+    """Pixels of pure magenta in an sRGB render (0..1): what EEVEE draws for a material whose
+    shader failed to compile."""
+    import numpy as np
+
+    return int(np.all(rgb == np.array([1.0, 0.0, 1.0], dtype=rgb.dtype), axis=-1).sum())
 
 
 def _flip_picture(path, reference, maps, noise, title):
@@ -712,7 +820,7 @@ def write_results(out_dir, result, core_tm, report):
 
 # What must agree between the parts of one merged trade (else their figures do not compare).
 _SAME_IN_EVERY_PART = ("blender", "image", "frame", "crop", "flip", "repeat", "quick", "bump_resolution",
-                       "cycles_base_resolution")
+                       "cycles_base_resolution", "camera_margin")
 
 
 def merge(folders, out_dir) -> int:
@@ -760,37 +868,6 @@ def merge(folders, out_dir) -> int:
     write_results(out_dir, result, _mod(addon, "core.trade_measures"), _mod(addon, "compare.report"))
     print(f"merged {len(parts)} parts into {out_dir}: trade.json, trade.md, trade.png")
     return 0
-
-
-def _eevee_rows(engines, renderer, scene, studio_tag, methods, builds, o, progress, label, pattern, amplitude,
-                depsgraph, run):
-    """The bump methods on EEVEE (render time only: the shading normal is the same node graph,
-    measured in the Cycles rows).  Returns (rows, note)."""
-    bump = [m for m in methods if m.family == "bump"]
-    engines.use_eevee(scene, samples=o["samples"])
-    try:
-        timed = time_methods(bump, renderer, scene, studio_tag, o["repeat"], progress, label, engine="EEVEE")
-    except RuntimeError as exc:
-        return [], f"EEVEE could not render here: {str(exc).strip().splitlines()[0]}"
-    finally:
-        engines.use_cycles_cpu(scene, samples=o["samples"])
-    rows = []
-    for m in bump:
-        t = timed[m.id]
-        render_s = _median(t["times"])
-        rows.append({
-            "method": m.id, "engine": "EEVEE", "pattern": pattern, "amplitude": amplitude, "render_s": render_s,
-            "prep_s": builds[m.id] + max(t["first_s"] - render_s, 0.0), "build_s": builds[m.id],
-            # EEVEE's Memory stamp is not its GPU memory (it read 1 MiB for any teapot): not reported
-            "first_render_s": t["first_s"], "peak_mib": None,
-            "triangles": run.triangle_count(m.ob, depsgraph), "triangles_source": "evaluated mesh",
-            "angle_deg": {"median": None, "p95": None, "max": None}, "silhouette_px": None,
-            "flip": None, "flip_p95": None,
-        })
-    return rows, (f"EEVEE ({engines.eevee_id()}): the bump rows of {label} only -- its first render compiles the "
-                  "shaders (tens of seconds each here), so it is left out of --quick and of the other scenes; "
-                  "the shading normal is the same node graph as in the Cycles rows (angles measured there); "
-                  "EEVEE reports no peak memory of its own.")
 
 
 def _mark_pareto(core_tm, rows):
@@ -869,9 +946,25 @@ def markdown(result) -> str:
         missing = [u for u in result["unavailable"] if u["pattern"] == sc["pattern"] and u["amplitude"] == sc["amplitude"]]
         for u in missing:
             lines.append(f"| {u['method']} | — | not available in this build ({u['reason']}) | | | | | | | | | |")
+        eevee = [r for r in rows if r["engine"] == "EEVEE"]
+        if eevee:
+            lines += ["", "EEVEE per material beside the Bump node: its first render over the empty studio's (compile "
+                      "and draw) and what a second render saves (first minus median); ꟻLIP against "
+                      f"{sc.get('eevee_flip_reference')} on EEVEE"
+                      + (f" (its own noise, two renders: mean {sc['eevee_flip_reference_noise']['flip']:.4f})"
+                         if sc.get("eevee_flip_reference_noise") else "")
+                      + (f"; error maps: {sc['eevee_flip_image']}" if sc.get("eevee_flip_image") else "") + ".", "",
+                      "| method (EEVEE) | first over empty s | × Bump node's | compile s | × Bump node's | render s "
+                      "| ꟻLIP | ꟻLIP p95 |", "|---|---|---|---|---|---|---|---|"]
+            for r in eevee:
+                lines.append(f"| {r['method']} | {_f(r.get('first_over_empty_s'), '.1f')} | "
+                             f"{_f(r.get('first_over_empty_vs_bump_node'), '.2f')} | {_f(r.get('compile_s'), '.1f')} | "
+                             f"{_f(r.get('compile_vs_bump_node'), '.2f')} | {_f(r['render_s'], '.2f')} | "
+                             f"{_f(r.get('flip'), '.4f')} | {_f(r.get('flip_p95'), '.3f')} |"
+                             + (" shader failed |" if r.get("failed") else ""))
     lines += ["", result["eevee_note"] or (
         "EEVEE: not in this run (--quick leaves it out: its first render compiles the shaders, tens of seconds "
-        "per material here). The full run, or --eevee, adds the bump rows on EEVEE for the first scene.")]
+        "per material here). The full run, or --eevee, adds the bumps and the twins on EEVEE for the first scene.")]
     if result["shading_cost"]:
         lines += ["", "## Shading cost per pattern", "",
                   "Render time of one teapot with no bump, the analytic bump (first order, mesh frame) and the Bump "

@@ -97,3 +97,71 @@ def test_trade_bad_arguments(args, tmp_path):
     r = run_script("trade.py", *args)
     assert r.returncode == 2, r.stdout + r.stderr
     assert "error" in one_line_error(r)
+
+
+def _tiny(crop=CROP) -> tuple:
+    """The tiny trade's flags but its methods: one scene, one timed render, the twins of TWINS."""
+    return ("--quick", "--width", str(FRAME[0]), "--height", str(FRAME[1]), "--crop", *map(str, crop), "--samples",
+            "1", "--reference-samples", "4", "--repeat", "1", "--resolutions", *map(str, TWINS), "--scenes",
+            "WAVES:0.02", "--shading-patterns", "--bump-resolution", "4", "--cycles-base", "2")
+
+
+@pytest.mark.slow
+def test_trade_methods_and_camera_margin_pick_the_rows_and_the_view(tmp_path):
+    """--methods measures those rows alone (the silhouette then taken from the finest analytic
+    twin), --camera-margin moves the camera back and is recorded (the atlas's views)."""
+    picked = ("bump_node", "analytic_exact", f"twin_uniform_{max(TWINS)}_analytic")
+    # margin 2: the pot half its size about the frame's centre; the window moved with it
+    crop = (44, 15, 24, 16)
+    r = run_script("trade.py", *_tiny(crop), "--methods", *picked,
+                   "--camera-margin", "2", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    data = json.loads((tmp_path / "trade.json").read_text())
+    assert [row["method"] for row in data["rows"]] == list(picked)  # the Bump node first, as always
+    assert data["camera_margin"] == 2.0 and data["crop"] == list(crop)
+    by_id = {row["method"]: row for row in data["rows"]}
+    assert data["scenes"][0]["reference"] == picked[-1] and by_id[picked[-1]]["silhouette_px"] == 0
+    for row in data["rows"]:
+        assert 0 < row["teapot_px"] < crop[2] * crop[3] and _finite(row["flip"])
+
+
+def test_trade_refuses_an_unknown_method(tmp_path):
+    r = run_script("trade.py", *_tiny(), "--methods", "bump_node", "no_such_method", "--out", str(tmp_path))
+    assert r.returncode == 2, r.stdout[-2000:] + r.stderr[-2000:]
+    assert "no_such_method" in one_line_error(r)
+
+
+@pytest.mark.slow
+def test_trade_eevee_rows_compile_times_and_flip(tmp_path):
+    """--eevee: the bumps and twins again on EEVEE, each with its shader compile time beside the
+    Bump node's and ꟻLIP against EEVEE's own reference; a material EEVEE could not compile (it
+    draws it magenta) is said, never scored.  EEVEE renders through the CPU here: four materials
+    on a 40x30 window took about 2.5 min on the 2 shared cores."""
+    n = max(TWINS)
+    picked = ("bump_node", "analytic_exact", f"twin_uniform_{n}", f"twin_uniform_{n}_analytic")
+    r = run_script("trade.py", *_tiny(), "--eevee", "--methods", *picked, "--out", str(tmp_path))
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    data = json.loads((tmp_path / "trade.json").read_text())
+    cycles = {row["method"]: row for row in data["rows"] if row["engine"] == "CYCLES"}
+    eevee = {row["method"]: row for row in data["rows"] if row["engine"] == "EEVEE"}
+    assert set(cycles) == set(eevee) == set(picked)
+    for mid, row in eevee.items():
+        assert _finite(row["render_s"]) and row["render_s"] > 0
+        assert _finite(row["compile_s"]) and row["compile_s"] >= 0
+        assert _finite(row["first_over_empty_s"]) and row["first_over_empty_s"] >= 0
+        assert row["angle_deg"] == cycles[mid]["angle_deg"]  # the same node graph on the same mesh
+        if row["magenta_px"]:
+            assert row["failed"] and row["flip"] is None
+        else:
+            assert not row["failed"] and _finite(row["flip"]) and 0 <= row["flip"] <= 1
+    # the Bump node's own ratio is 1 (None where its figure is 0: EEVEE recompiles on every render
+    # of the bpy module's, so a second render may save nothing)
+    assert eevee["bump_node"]["first_over_empty_vs_bump_node"] in (1.0, None)
+    assert eevee["bump_node"]["compile_vs_bump_node"] in (1.0, None)
+    for mid in ("bump_node", "analytic_exact"):  # the bump materials compile on EEVEE
+        assert eevee[mid]["magenta_px"] == 0
+    scene = data["scenes"][0]
+    assert scene["eevee_flip_reference"] not in {m for m, row in eevee.items() if row["failed"]}
+    assert (tmp_path / scene["eevee_flip_image"]).stat().st_size > 10_000
+    md = (tmp_path / "trade.md").read_text()
+    assert "| method (EEVEE) | first over empty s |" in md and "EEVEE (" in md

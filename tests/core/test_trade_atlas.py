@@ -56,16 +56,16 @@ def test_rows_without_a_flip_or_a_cost_are_left_out(atlas):
     assert atlas.scene_verdict([], noise=0.01)["best"] is None
 
 
-def test_each_view_keeps_the_window_size_and_follows_the_pot(atlas):
+def test_each_view_has_its_window_and_follows_the_pot(atlas):
     fw, fh = atlas.FRAME
-    x, y, w, h = atlas.NEAR_CROP
-    assert atlas.view_crop("near") == atlas.NEAR_CROP
+    x, y, nw, nh = atlas.NEAR_CROP
+    assert atlas.view_crop("far")[2:] == (256, 144)
     for view, k in atlas.VIEWS.items():
-        cx, cy, cw, ch = atlas.view_crop(view)
-        assert (cw, ch) == (w, h) and 0 <= cx <= fw - w and 0 <= cy <= fh - h
+        cx, cy, w, h = atlas.view_crop(view)
+        assert (w, h) == atlas.WINDOW[view] and 0 <= cx <= fw - w and 0 <= cy <= fh - h
         # the window's centre, 1/k as far from the frame's centre as the near window's
-        assert abs((cx + w / 2 - fw / 2) - (x + w / 2 - fw / 2) / k) <= 0.5
-        assert abs((cy + h / 2 - fh / 2) - (y + h / 2 - fh / 2) / k) <= 0.5
+        assert abs((cx + w / 2 - fw / 2) - (x + nw / 2 - fw / 2) / k) <= 0.5
+        assert abs((cy + h / 2 - fh / 2) - (y + nh / 2 - fh / 2) / k) <= 0.5
 
 
 def test_the_far_views_come_first(atlas):
@@ -95,6 +95,6 @@ def test_the_merge_writes_the_table_and_the_matrix_and_names_the_missing_scenes(
     near = result["scenes"][1]
     assert near["time_winner"] == "tied_cheaper" and "eevee_row" not in near["tied"]  # Cycles rows only
     md = (out / "atlas.md").read_text()
-    assert "Not measured** (25 of 27 scenes)" in md and "| Scales 0.01 | near | slow_best 0.0300 |" in md
+    assert "Not measured** (25 of 27 scenes)" in md and "| Scales 0.01 | near | slow_best 0.0300 | 0.0020 | — | 0.0300 |" in md
     assert (out / "atlas.png").stat().st_size > 20_000
     assert json.loads((out / "atlas.json").read_text())["scenes"][0]["view"] == "far"
