@@ -23,7 +23,9 @@ frame's centre).
 A scene's winners: among the rows whose mean ꟻLIP is within the scene's reference noise of the
 best row's (the difference between two reference renders of different seeds: smaller differences
 are not measured), the one with the least render time, and the one with the least peak memory.
-The Pareto fronts (ꟻLIP against render time, against memory) are listed beside them.
+The reference method's own row is the floor, not a contender (it differs from the reference by
+samples alone).  The Pareto fronts (ꟻLIP against render time, against memory) are listed beside
+them.
 
 Bad arguments: one line and exit status 2.
 """
@@ -125,13 +127,14 @@ def _trade_measures():
     return importlib.import_module(f"{name}.core.trade_measures")
 
 
-def scene_verdict(rows: list[dict], noise: float) -> dict:
+def scene_verdict(rows: list[dict], noise: float, reference: str | None = None) -> dict:
     """Winners and Pareto fronts of one scene's rows (each with ``method``, ``flip``,
     ``render_s``, ``peak_mib``).  ``noise``: the scene's reference noise (mean ꟻLIP of one
     reference against the other); rows within it of the best ꟻLIP are equally good.
-    {best, tied, time_winner, memory_winner, time_front, memory_front} (method ids; the fronts
-    by increasing cost)."""
-    rows = [r for r in rows if _finite(r.get("flip"))]
+    ``reference``: the reference's method, left out (its row differs from the reference by
+    samples alone: the floor, not a contender).  {best, tied, time_winner, memory_winner,
+    time_front, memory_front} (method ids; the fronts by increasing cost)."""
+    rows = [r for r in rows if _finite(r.get("flip")) and r["method"] != reference]
     if not rows:
         return {"best": None, "tied": [], "time_winner": None, "memory_winner": None,
                 "time_front": [], "memory_front": []}
@@ -230,7 +233,8 @@ def merge(in_dir: str, out_dir: str) -> dict:
         scenes.append({"name": entry["name"], "pattern": sc["pattern"], "amplitude": sc["amplitude"],
                        "view": entry["view"], "camera_margin": part.get("camera_margin"), "crop": part.get("crop"),
                        "frame": part.get("frame"), "reference_noise": noise, "floor": floor, "duration_s": part.get("duration_s"),
-                       "flip_reference": sc.get("flip_reference"), "rows": rows, **scene_verdict(rows, noise)})
+                       "flip_reference": sc.get("flip_reference"), "rows": rows,
+                       **scene_verdict(rows, noise, sc.get("flip_reference"))})
     first = parts[0]["part"]
     result = {"blender": first.get("blender"), "machine": first.get("machine"), "image": first.get("image"),
               "repeat": first.get("repeat"), "flip": first.get("flip"),
@@ -260,7 +264,8 @@ def markdown(result) -> str:
              f"{result['duration_s'] / 60:.1f} min. Made by `python bench/atlas.py run` (see its docstring).", "",
              "Winner (time): the fastest row whose mean ꟻLIP is within the scene's reference noise of the best; "
              "winner (memory): the same with the least peak memory. Fronts: the Pareto fronts of mean ꟻLIP against "
-             "render time and against peak memory, by increasing cost. noise: one 64-sample reference against "
+             "render time and against peak memory, by increasing cost; the reference method's row (the floor) "
+             "is not a contender. noise: one 64-sample reference against "
              "another (seed 1 against 0); floor: the reference method's own row (its 16-sample render against the "
              "reference: sampling alone). The noise below the floor and below the spread between the rows is what "
              "makes the ranking a measurement.", ""]

@@ -47,6 +47,12 @@ def test_the_fronts_are_the_rows_no_other_beats_by_increasing_cost(atlas):
     assert v["memory_front"] == ["cheap_worse", "tied_cheaper", "slow_best"]
 
 
+def test_the_reference_methods_row_is_the_floor_not_a_contender(atlas):
+    v = atlas.scene_verdict(ROWS, noise=0.002, reference="slow_best")
+    assert v["best"] == "tied_cheaper" and "slow_best" not in v["time_front"] + v["memory_front"]
+    assert v["time_winner"] == v["memory_winner"] == "tied_cheaper"
+
+
 def test_rows_without_a_flip_or_a_cost_are_left_out(atlas):
     rows = ROWS + [_row("no_flip", None, 0.1, 1.0), _row("no_memory", 0.0305, 2.0, None)]
     v = atlas.scene_verdict(rows, noise=0.002)
@@ -79,7 +85,7 @@ def _part(tmp_path, atlas, pattern, amplitude, view, rows):
     folder.mkdir(parents=True)
     part = {"blender": "5.2.4", "machine": "test", "image": {"width": 1920, "height": 1080, "samples": 16},
             "repeat": 1, "flip": {}, "duration_s": 60.0, "crop": list(atlas.view_crop(view)), "camera_margin": 1.12,
-            "scenes": [{"pattern": pattern, "amplitude": amplitude, "flip_reference": "twin_uniform_256_analytic",
+            "scenes": [{"pattern": pattern, "amplitude": amplitude, "flip_reference": "cheapest_worst",
                         "flip_reference_noise": {"flip": 0.002, "flip_p95": 0.01}}],
             "rows": rows + [dict(_row("eevee_row", 0.001, 0.1, None), engine="EEVEE")]}
     (folder / atlas.PART_FILE).write_text(json.dumps(part))
@@ -95,6 +101,8 @@ def test_the_merge_writes_the_table_and_the_matrix_and_names_the_missing_scenes(
     near = result["scenes"][1]
     assert near["time_winner"] == "tied_cheaper" and "eevee_row" not in near["tied"]  # Cycles rows only
     md = (out / "atlas.md").read_text()
-    assert "Not measured** (25 of 27 scenes)" in md and "| Scales 0.01 | near | slow_best 0.0300 | 0.0020 | — | 0.0300 |" in md
+    assert "Not measured** (25 of 27 scenes)" in md
+    # the floor is the reference method's row; the spread over every row, the floor's too
+    assert "| Scales 0.01 | near | slow_best 0.0300 | 0.0020 | 0.0600 | 0.0300 |" in md
     assert (out / "atlas.png").stat().st_size > 20_000
     assert json.loads((out / "atlas.json").read_text())["scenes"][0]["view"] == "far"
