@@ -315,7 +315,9 @@ def picture(path, result) -> None:
     views = list(VIEWS)
     winners = sorted({s[k] for s in result["scenes"] for k in ("time_winner", "memory_winner") if s[k]})
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    colour = {m: colours[i % len(colours)] for i, m in enumerate(winners)}
+    # one colour per method whatever the winners (pictures of two runs read alike)
+    known = list(METHODS) + [m for m in winners if m not in METHODS]
+    colour = {m: colours[i % len(colours)] for i, m in enumerate(known)}
     fig, axes = plt.subplots(1, 2, figsize=(13, 7.5))
     for ax, key, title in ((axes[0], "time_winner", "least render time"), (axes[1], "memory_winner", "least memory")):
         for i, (p, a) in enumerate(rows):
