@@ -491,7 +491,7 @@ def main(argv=None) -> int:
     else:
         scenes, shading = [(o["scenes"].index(args.scene), args.scene)], False
     per_scene = len(studio.available) * (1 + (o["repeat"] + 1) + 1) + 1 + len(REFERENCE_SEEDS) + 1
-    eevee_steps = (len(studio.eevee_methods) * (o["repeat"] + 1) + 3 + len(REFERENCE_SEEDS)
+    eevee_steps = (len(studio.eevee_methods) * (o["repeat"] + 1) + 4
                    if o["eevee"] and any(i == 0 for i, _ in scenes) else 0)
     total = len(scenes) * per_scene + eevee_steps + (len(o["shading_patterns"]) * (1 + 3 * (o["repeat"] + 1))
                                                       if shading else 0) + 2
@@ -629,7 +629,7 @@ class Studio:
         """ꟻLIP of each method's last timed render against the reference (the finest analytic
         twin at ``reference_samples``, rendered by ``engine``; a method of ``failed`` is never the
         reference); a second reference with another seed gives the reference's own noise (EEVEE
-        has no seed: its two references are two renders alike).  Writes one picture of the error
+        has no seed: one reference, noise None).  Writes one picture of the error
         maps into ``out_dir``.  {rows, reference, noise, image}."""
         import flip_evaluator
 
@@ -644,7 +644,8 @@ class Studio:
         saved = scene.cycles.samples, scene.cycles.seed, scene.eevee.taa_render_samples
         refs = []
         try:
-            for seed in REFERENCE_SEEDS:
+            # EEVEE has no seed (a second reference would be the first again, at minutes a render here)
+            for seed in REFERENCE_SEEDS if engine == "CYCLES" else REFERENCE_SEEDS[:1]:
                 progress(f"{label} · ꟻLIP reference: {reference.id}, {o['reference_samples']} samples, seed {seed}")
                 scene.cycles.samples, scene.cycles.seed = o["reference_samples"], seed
                 scene.eevee.taa_render_samples = o["reference_samples"]
@@ -659,13 +660,14 @@ class Studio:
 
         progress(f"{label} · ꟻLIP of every method")
         maps = {m.id: error_map(self._srgb(timed[m.id]["picture"])) for m in methods}
-        noise = error_map(refs[1])
+        noise = error_map(refs[1]) if len(refs) > 1 else None
         name = f"flip_{pattern.lower()}_{amplitude:g}{'' if engine == 'CYCLES' else '_' + engine.lower()}.png"
         _flip_picture(os.path.join(out_dir, name), refs[0], maps, noise,
                       f"{label}: ꟻLIP against {reference.id} ({engine})")
         return {"rows": {k: self.core_tm.image_error_stats(e) for k, e in maps.items()}, "reference": reference.id,
-                "noise": {"flip": self.core_tm.image_error_stats(noise)["mean"],
-                          "flip_p95": self.core_tm.image_error_stats(noise)["p95"]}, "image": name}
+                "noise": None if noise is None else {"flip": self.core_tm.image_error_stats(noise)["mean"],
+                                                     "flip_p95": self.core_tm.image_error_stats(noise)["p95"]},
+                "image": name}
 
     def eevee_rows(self, methods, builds, cycles_rows, o, progress, label, pattern, amplitude, out_dir):
         """The bumps and the twins on EEVEE: render time; what a material costs when it first
@@ -785,7 +787,7 @@ def _flip_picture(path, reference, maps, noise, title):
     import matplotlib.pyplot as plt
 
     panels = [("reference", reference, None)] + [(k, e, e.mean()) for k, e in maps.items()] + \
-             [("reference noise (seed 1 vs 0)", noise, noise.mean())]
+             ([("reference noise (seed 1 vs 0)", noise, noise.mean())] if noise is not None else [])
     cols = 4
     rows = math.ceil(len(panels) / cols)
     h, w = reference.shape[:2]
@@ -951,8 +953,7 @@ def markdown(result) -> str:
             lines += ["", "EEVEE per material beside the Bump node: its first render over the empty studio's (compile "
                       "and draw) and what a second render saves (first minus median); ꟻLIP against "
                       f"{sc.get('eevee_flip_reference')} on EEVEE"
-                      + (f" (its own noise, two renders: mean {sc['eevee_flip_reference_noise']['flip']:.4f})"
-                         if sc.get("eevee_flip_reference_noise") else "")
+                      + " (EEVEE has no seed: no noise figure)"
                       + (f"; error maps: {sc['eevee_flip_image']}" if sc.get("eevee_flip_image") else "") + ".", "",
                       "| method (EEVEE) | first over empty s | × Bump node's | compile s | × Bump node's | render s "
                       "| ꟻLIP | ꟻLIP p95 |", "|---|---|---|---|---|---|---|---|"]
