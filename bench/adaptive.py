@@ -64,6 +64,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:0] = [HERE, os.path.join(os.path.dirname(HERE), "scripts")]  # bench/, and scripts/ for _bootstrap
 
 import _bootstrap  # noqa: E402  (works under blender -P and python)
+import cycles_dicing  # noqa: E402
+import render_stats  # noqa: E402
 import harness  # noqa: E402
 
 REPLAN_MOVE = 0.2  # m along x: on the comparison camera 25 of 32 patches keep their cells' rates (1 m: 13)
@@ -290,7 +292,7 @@ def render_memory(addon, args) -> int:
     attributes included) and Cycles' adaptive displacement of the same height at dicing rate
     --pixel-size on the 16-segment base mesh, each alone in a fresh scene at --scene's camera
     (relative to the teapot at the origin), 1 sample on the CPU; the peak is what Cycles stamps
-    into the image (``studio.render_stats``)."""
+    into the image (``bench/render_stats.py``)."""
     import importlib
     import tempfile
 
@@ -310,7 +312,7 @@ def render_memory(addon, args) -> int:
         scene = bpy.context.scene
         mod("studio.stage").set_output(scene, args.width, args.height)
         mod("studio.engines").use_cycles_cpu(scene, samples=1)
-        mod("studio.render_stats").enable(scene)
+        render_stats.enable(scene)
         if bpy.ops.mesh.primitive_bezier_teapot_add(resolution=16 if method == "cycles_adaptive" else 4) != {"FINISHED"}:
             raise _bootstrap.ScriptError("adding a teapot failed")
         ob = bpy.context.active_object
@@ -334,22 +336,18 @@ def render_memory(addon, args) -> int:
             rendered = mod("bump.twin").find_twin(ob)
             triangles = f"{mod('mesh.adaptive').stored_plan(rendered.data).triangles:,}"
         else:
-            material, sync = mod("bump.material"), mod("bump.sync")
-            mat = material.new_material(f"AB memory · {ob.name}", material.DISPLACEMENT)
-            ob.analytic_bump.material = mat
-            ob.data.materials[0] = mat
-            error = sync.sync(ob)
-            if error:
-                raise _bootstrap.ScriptError(error)
-            mat.displacement_method = "DISPLACEMENT"
-            mod("studio.adaptive").use_adaptive_subdivision(scene, ob, args.pixel_size)
+            try:
+                cycles_dicing.displacement_material(addon, ob, f"AB memory · {ob.name}")
+            except ValueError as exc:
+                raise _bootstrap.ScriptError(str(exc)) from None
+            cycles_dicing.use_adaptive_subdivision(scene, ob, args.pixel_size)
             camera = addon.bump.twin_plan.planner_camera(scene)
             triangles = f"{addon.core.planner.cycles_dice_count(camera, dicing_rate=args.pixel_size):,} (its rule)"
         with tempfile.TemporaryDirectory() as folder:
             scene.render.filepath = os.path.join(folder, "memory.png")
             scene.render.image_settings.file_format = "PNG"
             bpy.ops.render.render(write_still=True)
-            stats = mod("studio.render_stats").read(scene.render.filepath)
+            stats = render_stats.read(scene.render.filepath)
         print(f"| {method} | {triangles} | {stats['peak_mib']} | {stats['sync_s']} | {stats['engine_render_s']} |",
               flush=True)
     return 0

@@ -116,15 +116,14 @@ def _pareto_front(cost, error):
 
 
 def _trade_measures():
-    """core.trade_measures of this checkout (numpy only), without Blender."""
-    name = "analytic_bump"
+    """bench/trade_measures.py beside this file (numpy only), without Blender."""
+    name = "_bench_trade_measures"
     if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, os.path.join(REPO, "__init__.py"),
-                                                      submodule_search_locations=[REPO])
+        spec = importlib.util.spec_from_file_location(name, os.path.join(REPO, "bench", "trade_measures.py"))
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module
         spec.loader.exec_module(module)
-    return importlib.import_module(f"{name}.core.trade_measures")
+    return sys.modules[name]
 
 
 def scene_verdict(rows: list[dict], noise: float, reference: str | None = None) -> dict:

@@ -124,6 +124,20 @@ def test_adaptive_plans_for_the_camera_it_is_given():
     assert planned["closeup"] != planned["comparison"], planned
 
 
+@pytest.mark.slow
+def test_adaptive_memory_renders_the_twin_and_cycles_dicing():
+    """scripts/adaptive.py --memory at a thumbnail (about 8 s): both rows rendered, each with a
+    peak memory read from the render's stamp (it reaches the wing's render_stats and
+    cycles_dicing, which live apart from the add-on)."""
+    import re
+
+    r = run_script("adaptive.py", "--memory", "--scene", "closeup", "--width", "160", "--height", "90")
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = dict(re.findall(r"^\| (twin_adaptive|cycles_adaptive) \| [^|]+\| ([\d.]+) \|", r.stdout, re.M))
+    assert set(rows) == {"twin_adaptive", "cycles_adaptive"}, r.stdout
+    assert all(float(v) > 0 for v in rows.values()), rows
+
+
 @pytest.mark.parametrize("args", [["--pattern", "BOGUS"], ["--scene", "moon"], ["--pixel-size", "-1"]])
 def test_adaptive_bad_arguments(args):
     r = run_script("adaptive.py", *args)
