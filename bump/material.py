@@ -19,8 +19,9 @@ import bpy
 from ..nodes import groups as node_groups
 from ..nodes.bump_group import EXACT, FIRST_ORDER, MODELS, bump_group
 from ..nodes.height_group import GRADIENT, HEIGHT, height_group
+from ..core import patch_frame
 from ..nodes.patch_frame_group import patch_frame_group
-from ..mesh.build import CONTROL_POINTS
+from ..mesh.build import CONTROL_POINTS, upgrade_control_points
 from ..studio import compat
 
 ANALYTIC = "ANALYTIC"
@@ -32,7 +33,10 @@ HEIGHT_NODE = "AB Height"
 BUMP_NODE_NAME = "AB Bump"
 BSDF_NODE = "AB BSDF"
 OUTPUT_NODE = "AB Output"
-MESH_ATTRIBUTES = ("UVMap", "dp_du", "dp_dv", "patch_normal", "pole_axis")  # what the material reads
+MESH_ATTRIBUTES = ("UVMap", "dp_du", "dp_dv", "patch_normal", "pole_axis")  # what the MESH frame reads
+# What the PATCH frame reads: its frame comes from the control points, not dp_du, dp_dv,
+# patch_normal (14 names: EEVEE reads at most 15 per material, Blender's GPU_ATTR_MAX).
+PATCH_ATTRIBUTES = ("UVMap", "pole_axis") + CONTROL_POINTS
 METHOD_KEY = "analytic_bump_method"
 # The bump model of an ANALYTIC material ('FIRST_ORDER' | 'EXACT', nodes.bump_group): the
 # source's setting for its own material, always 'EXACT' for an analytic twin's.
@@ -64,7 +68,7 @@ def missing_attributes(mesh, frame: str = FRAME_MESH, bump_model: str = FIRST_OR
     with ``frame='PATCH'`` also the control points, with ``bump_model='EXACT'`` and the MESH
     frame also dn_du, dn_dv (a teapot built before they existed)."""
     have = set(mesh.attributes.keys()) | set(mesh.uv_layers.keys())
-    needed = MESH_ATTRIBUTES + (CONTROL_POINTS if frame == FRAME_PATCH else ())
+    needed = PATCH_ATTRIBUTES if frame == FRAME_PATCH else MESH_ATTRIBUTES
     if bump_model == EXACT and frame != FRAME_PATCH:
         needed += EXACT_ATTRIBUTES
     missing = [name for name in needed if name not in have]
@@ -290,6 +294,25 @@ def _remove_unused_frame_nodes(tree, frame: str, second_order: bool) -> None:
     node = tree.nodes.get(PATCH_FRAME_NODE)
     if node is not None and frame != FRAME_PATCH:
         tree.nodes.remove(node)
+
+
+def upgrade_legacy_control_points() -> int:
+    """A file saved before the control points were packed (``core.patch_frame``): its meshes'
+    16 three-float control-point attributes become the 12 packed ones, and its AB Patch Frame
+    groups that read the old names are replaced, wherever they are used, by today's (an edit of
+    such a group cannot read the new names: the old group stays in the file, unused, until it is
+    saved).  Without this the PATCH frame would read nothing and shade wrongly without a word.
+    Returns the number of meshes upgraded."""
+    upgraded = sum(upgrade_control_points(mesh) for mesh in bpy.data.meshes)
+    legacy = set(patch_frame.LEGACY_CONTROL_POINT_NAMES)
+    for group in list(bpy.data.node_groups):
+        if group.bl_idname != "ShaderNodeTree" or not any(
+                n.bl_idname == "ShaderNodeAttribute" and n.attribute_name in legacy for n in group.nodes):
+            continue
+        exact = any(item.item_type == "SOCKET" and item.in_out == "OUTPUT" and item.name == "Normal U"
+                    for item in group.interface.items_tree)
+        group.user_remap(patch_frame_group(exact=exact))
+    return upgraded
 
 
 def height_node(material):

@@ -12,6 +12,7 @@ from bpy.app.handlers import persistent
 from ..core import adaptive_topology
 from ..mesh import checksum, memory
 from . import animation, applied_scale, sync, twin_record
+from . import material as bump_material
 from . import twin as bump_twin
 
 
@@ -28,6 +29,7 @@ def reset() -> None:
 def on_load_post(*_args) -> None:
     reset()
     bump_twin.tag_untagged_twins()  # a file saved before twins were tagged
+    bump_material.upgrade_legacy_control_points()  # a file saved before they were packed
 
 
 @persistent

@@ -236,9 +236,29 @@ def evaluate(control_points, u, v, exact: bool = True) -> dict[str, np.ndarray]:
     return frame(NumpyArithmetic(), P, np.broadcast_to(u, shape), np.broadcast_to(v, shape), exact)
 
 
-# Control points as mesh face attributes: CONTROL_POINT_NAMES[4 i + j] holds P[i][j] (i along u).
-CONTROL_POINT_NAMES = tuple(f"patch_cp_{i}{j}" for i in range(4) for j in range(4))
+# Control points as mesh face attributes, packed four floats to an attribute: EEVEE reads at most
+# 15 attributes per material (Blender's GPU_ATTR_MAX), so 16 three-float ones would not fit.  The
+# patch's 48 floats in the order P[i][j][c] (i along u, j along v, c = x, y, z) are cut into 12
+# runs of four: float 12 i + 3 j + c is component (12 i + 3 j + c) % 4 of attribute
+# CONTROL_POINT_NAMES[(12 i + 3 j + c) // 4] (``packed_slot``; components 0-2 are a colour's
+# RGB, 3 its alpha).
+CONTROL_POINT_COMPONENTS = 4
+CONTROL_POINT_NAMES = tuple(f"patch_net_{k:02d}" for k in range(48 // CONTROL_POINT_COMPONENTS))
+# The names of files saved before the packing: LEGACY_CONTROL_POINT_NAMES[4 i + j] held P[i][j].
+LEGACY_CONTROL_POINT_NAMES = tuple(f"patch_cp_{i}{j}" for i in range(4) for j in range(4))
 
 
-__all__ = ["POLE_BAND", "CONTROL_POINT_NAMES", "FIRST_ORDER_OUTPUTS", "EXACT_OUTPUTS", "frame", "evaluate",
+def packed_slot(i: int, j: int, c: int) -> tuple[int, int]:
+    """(attribute index into CONTROL_POINT_NAMES, component 0-3) holding coordinate c of P[i][j]."""
+    return divmod(12 * i + 3 * j + c, CONTROL_POINT_COMPONENTS)
+
+
+def pack_control_points(control_points) -> np.ndarray:
+    """(..., 4, 4, 3) control nets -> (..., 12, 4): row k the components of attribute k."""
+    cp = np.asarray(control_points)
+    return np.ascontiguousarray(cp.reshape(cp.shape[:-3] + (len(CONTROL_POINT_NAMES), CONTROL_POINT_COMPONENTS)))
+
+
+__all__ = ["POLE_BAND", "CONTROL_POINT_NAMES", "CONTROL_POINT_COMPONENTS", "LEGACY_CONTROL_POINT_NAMES",
+           "packed_slot", "pack_control_points", "FIRST_ORDER_OUTPUTS", "EXACT_OUTPUTS", "frame", "evaluate",
            "derivatives", "casteljau", "structural_key", "NumpyArithmetic", "TraceArithmetic"]

@@ -39,9 +39,11 @@ ATTRIBUTES = {
     "patch_index": ("INT", "FACE"),
 }
 # The 16 control points of each face's patch (object space, constant per face: no interpolation),
-# FLOAT_VECTOR on FACE: CONTROL_POINTS[4 i + j] holds P[i][j], i along u, j along v of the UV map.
-# The AB Patch Frame group evaluates the frame from them; written by ``write_control_points``.
+# packed into 12 FLOAT_COLOR attributes on FACE (``core.patch_frame.packed_slot``: four floats
+# each, so that EEVEE's 15 attributes per material hold them).  The AB Patch Frame group
+# evaluates the frame from them; written by ``write_control_points``.
 CONTROL_POINTS = patch_frame.CONTROL_POINT_NAMES
+CONTROL_POINT_TYPE = ("FLOAT_COLOR", "FACE")
 # From 4.5 on, a POINT FLOAT_VECTOR attribute of this name holds free custom normals (before,
 # normals_split_custom_set_from_vertices: slower, and stored compressed to ~1e-4).
 CUSTOM_NORMAL = "custom_normal"
@@ -439,16 +441,44 @@ def write_control_points(mesh, face_patches, size: float = 1.0, patch_set=None) 
     # Runs of equal patch ids (the teapot's faces come patch by patch): one repeat per point.
     run_patch, run_length = _runs(face_patches)
     cps = (teapot.patch_set_or_teapot(patch_set).patches() * size).astype(np.float32)[run_patch]  # (runs, 4, 4, 3)
+    write_packed_control_points(mesh, patch_frame.pack_control_points(cps), run_length)
+
+
+def write_packed_control_points(mesh, packed, repeats=None) -> None:
+    """Write the ``CONTROL_POINTS`` face attributes from ``packed`` (rows, 12, 4) float32
+    (``core.patch_frame.pack_control_points``), row r on ``repeats[r]`` faces in turn (None: one
+    each); an attribute of the name with another type or domain is replaced."""
+    data_type, domain = CONTROL_POINT_TYPE
     for k, name in enumerate(CONTROL_POINTS):
-        values = np.repeat(cps[:, k // 4, k % 4], run_length, axis=0).reshape(-1)
+        values = packed[:, k] if repeats is None else np.repeat(packed[:, k], repeats, axis=0)
+        values = np.ascontiguousarray(values, dtype=np.float32).reshape(-1)
         attr = mesh.attributes.get(name)
-        if attr is not None and (attr.domain != "FACE" or attr.data_type != "FLOAT_VECTOR"):
+        if attr is not None and (attr.domain != domain or attr.data_type != data_type):
             mesh.attributes.remove(attr)
             attr = None
         if attr is None:
-            attr = mesh.attributes.new(name, "FLOAT_VECTOR", "FACE")
-        attr.data.foreach_set("vector", values)
+            attr = mesh.attributes.new(name, data_type, domain)
+        attr.data.foreach_set("color", values)
         del values
+
+
+def upgrade_control_points(mesh) -> bool:
+    """A mesh saved before the control points were packed (the 16 FLOAT_VECTOR face attributes
+    ``core.patch_frame.LEGACY_CONTROL_POINT_NAMES``): write the packed ``CONTROL_POINTS`` from
+    them and remove them.  Returns whether it did; a mesh without all 16 is left alone."""
+    legacy = patch_frame.LEGACY_CONTROL_POINT_NAMES
+    attrs = [mesh.attributes.get(name) for name in legacy]
+    if any(a is None or a.domain != "FACE" or a.data_type != "FLOAT_VECTOR" for a in attrs):
+        return False
+    faces = len(mesh.polygons)
+    cps = np.empty((16, faces * 3), np.float32)
+    for k, attr in enumerate(attrs):
+        attr.data.foreach_get("vector", cps[k])
+    cps = cps.reshape(4, 4, faces, 3).transpose(2, 0, 1, 3)  # (faces, 4, 4, 3)
+    write_packed_control_points(mesh, patch_frame.pack_control_points(cps))
+    for name in legacy:
+        mesh.attributes.remove(mesh.attributes[name])
+    return True
 
 
 def _set_normals(mesh, normals) -> None:

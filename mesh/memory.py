@@ -27,9 +27,9 @@ PER_CORNER = 16 + 16 + 12 + 24
 # numpy loop_starts, face_patch, patch_index (3 x 4 B); Blender offsets, patch_index (2 x 4 B),
 # selection 1 B and face normals 12 B.
 PER_FACE = 12 + 8 + 1 + 12
-# Where the mesh carries them: one control-point array at a time in numpy (12 B) and the 16
-# control-point face attributes (16 x 12 B, build.CONTROL_POINTS).
-PER_FACE_CONTROL_POINTS = 12 + 16 * 12
+# Where the mesh carries them: one packed control-point array at a time in numpy (16 B) and the
+# 12 packed control-point face attributes (12 x 16 B, build.CONTROL_POINTS: the 16 points' 192 B).
+PER_FACE_CONTROL_POINTS = 16 + 12 * 16
 # The float64 evaluation's working set, counted for at most this many points (the builders
 # evaluate blocks of build.BLOCK_POINTS = 16,384, far fewer: a margin), each
 # ~430 B with its temporaries (9 vectors x 24 B: p, its five derivatives, n, n_u, n_v; the

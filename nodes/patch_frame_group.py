@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The "AB Patch Frame" shader groups: the bump's frame evaluated at the shading point's own
-(u, v) from the patch's 16 control points (face attributes ``patch_cp_ij``, constant per face),
+(u, v) from the patch's 16 control points (12 four-float face attributes ``patch_net_kk``,
+``core.patch_frame.packed_slot``; constant per face),
 instead of the mesh's linearly interpolated ``dp_du``, ``dp_dv``, ``patch_normal``.
 
 The nodes are generated from ``core.patch_frame.frame`` -- the same code that is the numpy
@@ -30,7 +31,7 @@ NAME = "AB Patch Frame"
 FIRST_ORDER_NAME = "AB Patch Frame (First Order)"
 UV = "UV"
 # Bump when the emitted tree changes for the same definition (layout, interface).
-VERSION = 2
+VERSION = 3
 
 _X_STEP, _Y_STEP = 190.0, 160.0  # layout grid (node width and height, with room)
 
@@ -154,14 +155,28 @@ def emit_frame(tree, uv, exact: bool, origin=(0.0, 0.0)) -> dict:
     derivatives dp_du, d2p_du2, ...).  ``uv`` is a vector socket giving the patch (u, v); the
     control points are read here from the face attributes."""
     ar = NodeArithmetic(tree, column0=1, origin=origin)
-    P = [[None] * 4 for _ in range(4)]
+    components = []  # per packed attribute: its four float outputs (R, G, B, Alpha)
     for k, name in enumerate(patch_frame.CONTROL_POINT_NAMES):
         node = tree.nodes.new("ShaderNodeAttribute")
         node.attribute_type = "GEOMETRY"
         node.attribute_name = name
-        node.label = f"P{k // 4}{k % 4}"
-        ar.place(node, column=0)
-        P[k // 4][k % 4] = node.outputs["Vector"]
+        node.label = f"Net {k}"
+        ar.place(node, column=-1)
+        rgb = tree.nodes.new("ShaderNodeSeparateXYZ")
+        rgb.label = f"Net {k} RGB"
+        tree.links.new(node.outputs["Color"], rgb.inputs["Vector"])
+        ar.place(rgb, column=0)
+        components.append((rgb.outputs["X"], rgb.outputs["Y"], rgb.outputs["Z"], node.outputs["Alpha"]))
+    P = [[None] * 4 for _ in range(4)]
+    for i in range(4):
+        for j in range(4):
+            point = tree.nodes.new("ShaderNodeCombineXYZ")
+            point.label = f"P{i}{j}"
+            for c, axis in enumerate("XYZ"):
+                attribute, component = patch_frame.packed_slot(i, j, c)
+                tree.links.new(components[attribute][component], point.inputs[axis])
+            ar.place(point, column=1)
+            P[i][j] = point.outputs["Vector"]
     sep = tree.nodes.new("ShaderNodeSeparateXYZ")
     sep.label = "(u, v)"
     tree.links.new(uv, sep.inputs["Vector"])

@@ -103,7 +103,7 @@ def attributes(mesh):
 @pytest.mark.parametrize("shading", ["MESH", "ANALYTIC"])
 def test_triangle_count_and_attributes_match(clean_scene, ab, shading):
     """As many triangles as planned, and the teapot's attributes: all of them for the analytic
-    twin (its PATCH frame reads the control points), all but the 16 control points for a twin
+    twin (its PATCH frame reads the control points), all but the (packed) control points for a twin
     shaded with its mesh normals; after a Re-plan too."""
     add_camera(clean_scene)
     ob, twin = adaptive_twin(pattern="SCALES", amplitude=0.02, shading=shading)
@@ -113,7 +113,7 @@ def test_triangle_count_and_attributes_match(clean_scene, ab, shading):
     assert len(twin.data.polygons) == plan.faces
     assert len(twin.data.vertices) == plan.topology().vertex_count <= plan.vertices  # welded cells
 
-    control_points = {(name, "FLOAT_VECTOR", "FACE") for name in ab.build.CONTROL_POINTS}
+    control_points = {(name, "FLOAT_COLOR", "FACE") for name in ab.build.CONTROL_POINTS}
     assert control_points <= attributes(ob.data)
     expected = attributes(ob.data) - (set() if shading == "ANALYTIC" else control_points)
     assert attributes(twin.data) == expected

@@ -46,3 +46,43 @@ def test_bump_material_renders_in_eevee(clean_scene, addon, tmp_path):
     assert np.isfinite(img).all()
     assert np.median(lum[teapot]) > 0.1 and lum[teapot].min() > 0.0
     assert os.path.getsize(path) > 500
+
+
+def _magenta(img):
+    """Pixels EEVEE drew magenta (a material it cannot compile: over 15 attributes, for one)."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (r > 0.8) & (b > 0.8) & (g < 0.2)
+
+
+@pytest.mark.slow
+def test_patch_frame_and_analytic_twin_render_in_eevee(clean_scene, addon, tmp_path):
+    """The PATCH-frame bump and the analytically shaded twin (16 control points each, packed in
+    12 attributes) are not magenta in EEVEE.  Tiny: 32 x 24, one sample (a shader compile is
+    what it costs)."""
+    studio = importlib.import_module(f"{addon.__name__}.studio")
+    views = importlib.import_module(f"{addon.__name__}.compare.views")
+    scene = clean_scene
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=4) == {"FINISHED"}
+    ob = bpy.context.active_object
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="DIMPLES", amplitude=0.03, frame="PATCH",
+                                                   bump_model="EXACT") == {"FINISHED"}
+    assert bpy.ops.analytic_bump.add_displaced_twin(resolution=4, shading="ANALYTIC") == {"FINISHED"}
+    twin = next(o for o in bpy.data.objects if o.analytic_bump.source == ob)
+    studio.stage.set_output(scene, 32, 24)
+    studio.engines.use_eevee(scene, samples=1)
+    studio.engines.use_standard_view(scene)
+    scene.render.film_transparent = True
+    studio.stage.add_camera(scene, [ob, twin])
+    studio.stage.add_lights(scene)
+    path = str(tmp_path / "eevee_patch.png")
+    try:
+        studio.stage.render_still(scene, path)
+    except RuntimeError as exc:
+        if not NO_GPU.search(str(exc)):
+            raise
+        pytest.skip(f"EEVEE cannot render here: no GPU/EGL ({exc})")
+    img = views.read_image(path)
+    covered = img[..., 3] > 0.99
+    assert covered.sum() > 30
+    assert np.isfinite(img).all()
+    assert not _magenta(img)[covered].any()

@@ -185,13 +185,14 @@ def test_control_points_survive_the_twins_modifier(clean_scene, ab):
         faces = len(evaluated.polygons)
         patch = np.empty(faces, np.int32)
         evaluated.attributes["patch_index"].data.foreach_get("value", patch)
-        for k, name in enumerate(ab.pfg.patch_frame.CONTROL_POINT_NAMES):
+        pf = ab.pfg.patch_frame
+        ref = pf.pack_control_points(ab.teapot.patches()[patch] * twin.data["analytic_bump_teapot"]["size"])
+        for k, name in enumerate(pf.CONTROL_POINT_NAMES):
             attr = evaluated.attributes[name]
-            assert (attr.domain, attr.data_type) == ("FACE", "FLOAT_VECTOR")
-            got = np.empty(faces * 3, np.float32)
-            attr.data.foreach_get("vector", got)
-            ref = ab.teapot.patches()[patch][:, k // 4, k % 4] * twin.data["analytic_bump_teapot"]["size"]
-            assert np.abs(got.reshape(-1, 3) - ref).max() <= 1e-6, name
+            assert (attr.domain, attr.data_type) == ("FACE", "FLOAT_COLOR")
+            got = np.empty(faces * 4, np.float32)
+            attr.data.foreach_get("color", got)
+            assert np.abs(got.reshape(-1, 4) - ref[:, k]).max() <= 1e-6, name
     finally:
         twin.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh_clear()
 

@@ -248,10 +248,12 @@ def test_comparison_refuses_an_orphan_twin_and_says_file_errors_in_words(clean_s
 # -- item 8: Apply Scale on the teapot ---------------------------------------------------------------
 
 def _vectors(mesh, name):
+    """A vector attribute's values (N, 3), or a colour attribute's (N, 4: the packed control points)."""
     attr = mesh.attributes[name]
-    out = np.empty(3 * len(attr.data), np.float32)
-    attr.data.foreach_get("vector", out)
-    return out.reshape(-1, 3)
+    key, width = ("color", 4) if attr.data_type == "FLOAT_COLOR" else ("vector", 3)
+    out = np.empty(width * len(attr.data), np.float32)
+    attr.data.foreach_get(key, out)
+    return out.reshape(-1, width)
 
 
 def _apply_scale(ob, scale):

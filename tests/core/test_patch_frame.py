@@ -120,5 +120,24 @@ def test_casteljau_is_the_bernstein_curve():
 
 
 def test_control_point_names_are_row_major_in_u():
-    names = patch_frame.CONTROL_POINT_NAMES
+    names = patch_frame.LEGACY_CONTROL_POINT_NAMES
     assert len(set(names)) == 16 and names[4 * 2 + 1] == "patch_cp_21"  # P[i=2][j=1]
+
+
+def test_packed_control_points_hold_every_coordinate_once():
+    """12 four-float attributes (EEVEE reads at most 15 per material); packed_slot and
+    pack_control_points agree, against an independent float64 enumeration of the 48 floats."""
+    names = patch_frame.CONTROL_POINT_NAMES
+    assert len(set(names)) == 12 and not set(names) & set(patch_frame.LEGACY_CONTROL_POINT_NAMES)
+    rng = np.random.default_rng(7)
+    nets = rng.standard_normal((5, 4, 4, 3))
+    packed = patch_frame.pack_control_points(nets)
+    assert packed.shape == (5, 12, 4)
+    slots = set()
+    for i in range(4):
+        for j in range(4):
+            for c in range(3):
+                k, comp = patch_frame.packed_slot(i, j, c)
+                slots.add((k, comp))
+                assert np.array_equal(packed[:, k, comp], nets[:, i, j, c])
+    assert len(slots) == 48
