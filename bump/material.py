@@ -303,7 +303,7 @@ def upgrade_legacy_control_points() -> int:
     such a group cannot read the new names: the old group stays in the file, unused, until it is
     saved).  Without this the PATCH frame would read nothing and shade wrongly without a word.
     Returns the number of meshes upgraded."""
-    upgraded = sum(upgrade_control_points(mesh) for mesh in bpy.data.meshes)
+    upgraded = sum(upgrade_control_points(mesh) for mesh in bpy.data.meshes if mesh.library is None)  # linked: read-only
     legacy = set(patch_frame.LEGACY_CONTROL_POINT_NAMES)
     for group in list(bpy.data.node_groups):
         if group.bl_idname != "ShaderNodeTree" or not any(

@@ -86,3 +86,39 @@ def test_patch_frame_and_analytic_twin_render_in_eevee(clean_scene, addon, tmp_p
     assert covered.sum() > 30
     assert np.isfinite(img).all()
     assert not _magenta(img)[covered].any()
+
+
+@pytest.mark.slow
+def test_patch_frame_in_eevee_matches_the_mesh_frame(clean_scene, addon, tmp_path):
+    """EEVEE reads the packed control points right (the Alpha output carrying each attribute's
+    fourth float): at 16 segments the PATCH-frame bump looks like the MESH-frame one (the
+    interpolated frame is close there), where a wrong component bends the frame far off."""
+    studio = importlib.import_module(f"{addon.__name__}.studio")
+    views = importlib.import_module(f"{addon.__name__}.compare.views")
+    scene = clean_scene
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=16) == {"FINISHED"}
+    ob = bpy.context.active_object
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES", amplitude=0.01, frame="PATCH") == {"FINISHED"}
+    studio.stage.set_output(scene, 32, 24)
+    studio.engines.use_eevee(scene, samples=1)
+    studio.engines.use_standard_view(scene)
+    scene.render.film_transparent = True
+    studio.stage.add_camera(scene, [ob])
+    studio.stage.add_lights(scene)
+    images = {}
+    for frame in ("PATCH", "MESH"):
+        ob.analytic_bump.frame = frame
+        path = str(tmp_path / f"eevee_{frame}.png")
+        try:
+            studio.stage.render_still(scene, path)
+        except RuntimeError as exc:
+            if not NO_GPU.search(str(exc)):
+                raise
+            pytest.skip(f"EEVEE cannot render here: no GPU/EGL ({exc})")
+        images[frame] = views.read_image(path)
+    covered = (images["PATCH"][..., 3] > 0.99) & (images["MESH"][..., 3] > 0.99)
+    assert covered.sum() > 100
+    diff = np.abs(images["PATCH"][..., :3] - images["MESH"][..., :3]).max(axis=-1)[covered]
+    print(f"PATCH against MESH frame in EEVEE: median {np.median(diff):.4f}, p95 {np.percentile(diff, 95):.4f}")
+    # Measured (5.2.4, EGL): p95 0.0039, median 0; reading Fac for Alpha (a wrong fourth float): p95 0.49.
+    assert np.percentile(diff, 95) <= 0.05
