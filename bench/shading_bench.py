@@ -31,7 +31,7 @@ scene sync and path tracing from the image's metadata):
 * ``--frame-cost``: ``frame='PATCH'`` against ``'MESH'`` (bump model ``--model``), with no bump:
   the ratio PATCH / MESH of the whole render (the figure its target bounds; also the median of the
   per-pass ratios) and the ratio of their shading overheads.  ``--floor`` adds 'reads': the MESH
-  material plus the 16 control-point attribute reads alone (their sum scaled by 1e-30 into
+  material plus the control-point attribute reads alone (their sum scaled by 1e-30 into
   Tangent U), the part of PATCH's cost that no arithmetic can remove.
 * ``--frame-accuracy``: bakes (Cycles EMIT, a 32-tile atlas: tests/blender/bake.py's machinery)
   the bump normal of both frames at each of ``--resolutions``, Waves with cross waves (no flat
@@ -95,7 +95,7 @@ def parser():
     p.add_argument("--model-cost", action="store_true", help="render cost of bump_model EXACT against FIRST_ORDER")
     p.add_argument("--frame-cost", action="store_true", help="render cost of frame PATCH against MESH")
     p.add_argument("--floor", action="store_true",
-                   help="with --frame-cost: also time the MESH material plus the 16 control-point reads alone")
+                   help="with --frame-cost: also time the MESH material plus the control-point reads alone")
     p.add_argument("--frame-accuracy", action="store_true",
                    help="bake both frames and print their accuracy table")
     p.add_argument("--model", choices=("FIRST_ORDER", "EXACT"),
@@ -520,7 +520,7 @@ def set_frame(addon, ob, frame: str, model: str) -> None:
 
 
 def add_reads(addon, ob) -> None:
-    """The 'reads' variant: ``ob``'s (MESH) material also reads the 16 control points, summed
+    """The 'reads' variant: ``ob``'s (MESH) material also reads the 12 packed control-point attributes, summed
     and scaled by 1e-30 into AB Bump's Tangent U (kept alive, changing nothing visible)."""
     names = _mod(addon, "mesh.build").CONTROL_POINTS
     tree = ob.data.materials[0].node_tree

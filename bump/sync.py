@@ -14,6 +14,7 @@ import contextlib
 import bpy
 
 from ..core import height as core_height
+from ..mesh.build import upgrade_control_points
 from ..nodes import groups as node_groups
 from ..nodes.displace_group import displace_group, is_displace_group
 from ..nodes.height_group import set_inputs
@@ -209,6 +210,8 @@ def sync(ob) -> str:
     applied_scale.follow(ob)  # an applied scale: the tangents along (an unequal one: the operators say so)
     values = hs.socket_values()  # exactly the sockets a user sets: not UV / Pole Axis (the mesh's)
     twins = twins_of(ob)
+    for mesh in {o.data for o in [ob] + twins if o.type == "MESH" and o.data.library is None}:
+        upgrade_control_points(mesh)  # appended from a file saved before they were packed
     _own_all(ob, twins)
     with node_groups.batch():  # every material and twin asks for the same few groups
         _sync_groups(ob, s, hg, values, twins)

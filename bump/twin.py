@@ -18,7 +18,7 @@ TWIN_SUFFIX = " · Displaced"
 # which the AB Displace modifier keeps (evaluated at the undisplaced parameters; only P moves):
 # the UV map and the control points, through the PATCH frame (bump.sync), so that the normal
 # depends on neither the twin's resolution nor its interpolation (tests/blender/test_exact_bump.py).
-# A 'MESH' twin's mesh goes without the 16 control-point face attributes (192 B a face, over
+# A 'MESH' twin's mesh goes without the control-point face attributes (192 B a face, over
 # a third of a uniform twin's memory; only the PATCH frame reads them): ``needs_control_points``.
 SHADINGS = ("MESH", "ANALYTIC")
 ANALYTIC_PREFIX = "AB Twin · "

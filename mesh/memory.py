@@ -48,7 +48,7 @@ class MeshTooLarge(MemoryError):
 
 def estimate_bytes(vertices: int, edges: int, corners: int, faces: int, control_points: bool = True) -> int:
     """Peak bytes needed to build and keep a mesh of these element counts (``control_points``:
-    with the 16 control-point face attributes)."""
+    with the packed control-point face attributes)."""
     per_face = PER_FACE + (PER_FACE_CONTROL_POINTS if control_points else 0)
     raw = vertices * PER_VERTEX + edges * PER_EDGE + corners * PER_CORNER + faces * per_face
     raw += min(vertices, CHUNK_POINTS) * PER_CHUNK_POINT

@@ -106,18 +106,11 @@ def test_twin_materials_fit_eevee(clean_scene, shading, resolution_mode):
     _check(sorted(materials, key=lambda m: m.name))
 
 
-def test_a_file_with_unpacked_control_points_is_upgraded_on_load(clean_scene, addon, tmp_path):
-    """A file saved before the packing (16 FLOAT_VECTOR face attributes patch_cp_ij, an AB Patch
-    Frame group reading them): on load the mesh holds the same floats packed, the old names are
-    gone, and the material reads the packed ones (not nothing: that would shade wrongly)."""
-    import importlib
-
+def _make_legacy(pf, ob):
+    """Turn ``ob``'s packed control points and AB Patch Frame group into the unpacked ones of a
+    file saved before the packing; returns the packed values (faces, 12, 4)."""
     import numpy as np
 
-    pf = importlib.import_module(f"{addon.__name__}.core.patch_frame")
-    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=2) == {"FINISHED"}
-    ob = bpy.context.active_object
-    assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES", frame="PATCH") == {"FINISHED"}
     mesh, faces = ob.data, len(ob.data.polygons)
     packed = np.empty((faces, 12, 4), np.float32)
     for k, name in enumerate(pf.CONTROL_POINT_NAMES):
@@ -135,19 +128,52 @@ def test_a_file_with_unpacked_control_points_is_upgraded_on_load(clean_scene, ad
     for n, name in zip(reads, pf.LEGACY_CONTROL_POINT_NAMES):
         n.attribute_name = name
     node.node_tree = legacy
-    path, name = str(tmp_path / "legacy.blend"), ob.name
-    bpy.ops.wm.save_as_mainfile(filepath=path)
-    bpy.ops.wm.open_mainfile(filepath=path)
+    return packed
 
-    ob = bpy.data.objects[name]
+
+def _check_upgraded(pf, ob, packed):
+    import numpy as np
+
     mesh = ob.data
     assert not set(pf.LEGACY_CONTROL_POINT_NAMES) & set(mesh.attributes.keys())
     for k, name in enumerate(pf.CONTROL_POINT_NAMES):
         attr = mesh.attributes[name]
         assert (attr.domain, attr.data_type) == ("FACE", "FLOAT_COLOR")
-        values = np.empty(faces * 4, np.float32)
+        values = np.empty(len(mesh.polygons) * 4, np.float32)
         attr.data.foreach_get("color", values)
         assert np.array_equal(values.reshape(-1, 4), packed[:, k]), name
     read = attributes_read(ob.active_material.node_tree)
     assert set(pf.CONTROL_POINT_NAMES) <= read and not set(pf.LEGACY_CONTROL_POINT_NAMES) & read
     assert len(read) <= GPU_ATTR_MAX
+
+
+def test_unpacked_control_points_are_upgraded_by_a_sync(clean_scene, addon):
+    """A teapot appended from such a file (no load_post): the next sync of its settings upgrades
+    its mesh, and rebuilds its material on today's group."""
+    import importlib
+
+    pf = importlib.import_module(f"{addon.__name__}.core.patch_frame")
+    sync = importlib.import_module(f"{addon.__name__}.bump.sync")
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=2) == {"FINISHED"}
+    ob = bpy.context.active_object
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES", frame="PATCH") == {"FINISHED"}
+    packed = _make_legacy(pf, ob)
+    assert sync.sync(ob) == ""
+    _check_upgraded(pf, ob, packed)
+
+
+def test_a_file_with_unpacked_control_points_is_upgraded_on_load(clean_scene, addon, tmp_path):
+    """A file saved before the packing (16 FLOAT_VECTOR face attributes patch_cp_ij, an AB Patch
+    Frame group reading them): on load the mesh holds the same floats packed, the old names are
+    gone, and the material reads the packed ones (not nothing: that would shade wrongly)."""
+    import importlib
+
+    pf = importlib.import_module(f"{addon.__name__}.core.patch_frame")
+    assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=2) == {"FINISHED"}
+    ob = bpy.context.active_object
+    assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES", frame="PATCH") == {"FINISHED"}
+    packed = _make_legacy(pf, ob)
+    path, name = str(tmp_path / "legacy.blend"), ob.name
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    _check_upgraded(pf, bpy.data.objects[name], packed)
