@@ -15,6 +15,28 @@ bpy = pytest.importorskip("bpy")
 NO_GPU = re.compile(r"GPU context|GPU backend|no GPU|EGL|OpenGL|unable to open (a )?display", re.IGNORECASE)
 
 
+def _eevee_stage(studio, scene, objects, width, height):
+    """An EEVEE studio around ``objects``: one sample, Standard view, transparent film."""
+    studio.stage.set_output(scene, width, height)
+    studio.engines.use_eevee(scene, samples=1)
+    studio.engines.use_standard_view(scene)
+    scene.render.film_transparent = True
+    studio.stage.add_camera(scene, objects)
+    studio.stage.add_lights(scene)
+
+
+def _render_or_skip(studio, scene, path):
+    """Render a still; only a machine without any GPU context (no EGL display, no GPU backend)
+    may skip, every other render error is a failure.  The allow-list in tests/conftest.py
+    expects exactly this reason."""
+    try:
+        studio.stage.render_still(scene, path)
+    except RuntimeError as exc:
+        if not NO_GPU.search(str(exc)):
+            raise
+        pytest.skip(f"EEVEE cannot render here: no GPU/EGL ({exc})")
+
+
 def test_bump_material_renders_in_eevee(clean_scene, addon, tmp_path):
     studio = importlib.import_module(f"{addon.__name__}.studio")
     views = importlib.import_module(f"{addon.__name__}.compare.views")
@@ -22,22 +44,9 @@ def test_bump_material_renders_in_eevee(clean_scene, addon, tmp_path):
     assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=6) == {"FINISHED"}
     ob = bpy.context.active_object
     assert bpy.ops.analytic_bump.add_bump_material(pattern="DIMPLES", amplitude=0.03) == {"FINISHED"}
-    studio.stage.set_output(scene, 96, 64)
-    studio.engines.use_eevee(scene, samples=1)
-    studio.engines.use_standard_view(scene)
-    scene.render.film_transparent = True
-    studio.stage.add_camera(scene, [ob])
-    studio.stage.add_lights(scene)
+    _eevee_stage(studio, scene, [ob], 96, 64)
     path = str(tmp_path / "eevee.png")
-    try:
-        studio.stage.render_still(scene, path)
-    except RuntimeError as exc:
-        # Only a machine without any GPU context (no EGL display, no GPU backend) may skip;
-        # every other render error is a failure.  The allow-list in tests/conftest.py expects
-        # exactly this reason.
-        if not NO_GPU.search(str(exc)):
-            raise
-        pytest.skip(f"EEVEE cannot render here: no GPU/EGL ({exc})")
+    _render_or_skip(studio, scene, path)
     assert scene.render.engine == studio.engines.eevee_id()
     img = views.read_image(path)
     teapot = img[..., 3] > 0.99
@@ -68,19 +77,9 @@ def test_patch_frame_and_analytic_twin_render_in_eevee(clean_scene, addon, tmp_p
                                                    bump_model="EXACT") == {"FINISHED"}
     assert bpy.ops.analytic_bump.add_displaced_twin(resolution=4, shading="ANALYTIC") == {"FINISHED"}
     twin = next(o for o in bpy.data.objects if o.analytic_bump.source == ob)
-    studio.stage.set_output(scene, 32, 24)
-    studio.engines.use_eevee(scene, samples=1)
-    studio.engines.use_standard_view(scene)
-    scene.render.film_transparent = True
-    studio.stage.add_camera(scene, [ob, twin])
-    studio.stage.add_lights(scene)
+    _eevee_stage(studio, scene, [ob, twin], 32, 24)
     path = str(tmp_path / "eevee_patch.png")
-    try:
-        studio.stage.render_still(scene, path)
-    except RuntimeError as exc:
-        if not NO_GPU.search(str(exc)):
-            raise
-        pytest.skip(f"EEVEE cannot render here: no GPU/EGL ({exc})")
+    _render_or_skip(studio, scene, path)
     img = views.read_image(path)
     covered = img[..., 3] > 0.99
     assert covered.sum() > 30
@@ -99,22 +98,12 @@ def test_patch_frame_in_eevee_matches_the_mesh_frame(clean_scene, addon, tmp_pat
     assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=16) == {"FINISHED"}
     ob = bpy.context.active_object
     assert bpy.ops.analytic_bump.add_bump_material(pattern="WAVES", amplitude=0.01, frame="PATCH") == {"FINISHED"}
-    studio.stage.set_output(scene, 32, 24)
-    studio.engines.use_eevee(scene, samples=1)
-    studio.engines.use_standard_view(scene)
-    scene.render.film_transparent = True
-    studio.stage.add_camera(scene, [ob])
-    studio.stage.add_lights(scene)
+    _eevee_stage(studio, scene, [ob], 32, 24)
     images = {}
     for frame in ("PATCH", "MESH"):
         ob.analytic_bump.frame = frame
         path = str(tmp_path / f"eevee_{frame}.png")
-        try:
-            studio.stage.render_still(scene, path)
-        except RuntimeError as exc:
-            if not NO_GPU.search(str(exc)):
-                raise
-            pytest.skip(f"EEVEE cannot render here: no GPU/EGL ({exc})")
+        _render_or_skip(studio, scene, path)
         images[frame] = views.read_image(path)
     covered = (images["PATCH"][..., 3] > 0.99) & (images["MESH"][..., 3] > 0.99)
     assert covered.sum() > 100
