@@ -604,27 +604,13 @@ PARTS = (("body (lower)", range(8, 12)), ("body (upper)", range(4, 8)), ("rim", 
 POLE_PATCHES = tuple(range(20, 24)) + tuple(range(28, 32))
 ACCURACY_SETTINGS = dict(pattern="WAVES", amplitude=0.01, matrix=(3.0, 1.0, -1.0, 2.0), waves_cross=0.6)
 ACCURACY_RESOLUTIONS = (8, 16, 64)
-COLS, ROWS, TILE, MARGIN = 8, 4, 64, 0.02  # atlas: patch k in tile (k % 8, k // 8), 64² texels, gap
+TILE, MARGIN = 64, 0.02  # core.atlas's 8 x 4 tiles of 64² texels, each inset by 0.02 of its side
 
 
-def add_atlas(ob):
-    """A second UV map, active for the bake, placing patch k in its own tile (as
-    tests/blender/test_bump_material.py does); the material still reads UVMap."""
-    import numpy as np
-
-    mesh = ob.data
-    uv = np.empty(len(mesh.loops) * 2, np.float32)
-    mesh.uv_layers["UVMap"].data.foreach_get("uv", uv)
-    patch = np.empty(len(mesh.polygons), np.int32)
-    mesh.attributes["patch_index"].data.foreach_get("value", patch)
-    totals = np.empty(len(mesh.polygons), np.int32)
-    mesh.polygons.foreach_get("loop_total", totals)
-    k = np.repeat(patch, totals)
-    s = 1 - 2 * MARGIN
-    atlas = np.stack([(k % COLS + MARGIN + s * uv[0::2]) / COLS, (k // COLS + MARGIN + s * uv[1::2]) / ROWS], axis=1)
-    layer = mesh.uv_layers.new(name="AB Atlas")
-    layer.data.foreach_set("uv", atlas.astype(np.float32).ravel())
-    mesh.uv_layers.active = layer
+def add_atlas(addon, ob):
+    """A second UV map, active for the bake, placing patch k in its own tile (the bake's atlas,
+    ``bump.bake.ensure_atlas``, at this benchmark's margin); the material still reads UVMap."""
+    ob.data.uv_layers.active = _mod(addon, "bump.bake").ensure_atlas(ob.data, name="AB Atlas", margin=MARGIN)
 
 
 def frame_accuracy(addon, resolutions, model, progress) -> list[dict]:
@@ -638,16 +624,17 @@ def frame_accuracy(addon, resolutions, model, progress) -> list[dict]:
 
     core_teapot, core_bump, core_height = (_mod(addon, m) for m in ("core.teapot", "core.bump", "core.height"))
     sync = _mod(addon, "bump.sync")
-    tu, tv = bake.texel_uv((COLS * TILE, ROWS * TILE))
-    col, row = np.floor(tu * COLS).astype(int), np.floor(tv * ROWS).astype(int)
-    scale = 1 - 2 * MARGIN
-    patch, u, v = row * COLS + col, (tu * COLS - col - MARGIN) / scale, (tv * ROWS - row - MARGIN) / scale
+    core_atlas = _mod(addon, "core.atlas")
+    size = (core_atlas.COLUMNS * TILE, core_atlas.ROWS * TILE)
+    tu, tv = bake.texel_uv(size)
+    patch, uv = core_atlas.patch_uv(np.stack([tu, tv], axis=-1), MARGIN)
+    u, v = uv[..., 0], uv[..., 1]
     table = []
     for n in resolutions:
         bpy.ops.wm.read_homefile(use_empty=True)
         assert bpy.ops.mesh.primitive_bezier_teapot_add(resolution=n) == {"FINISHED"}
         ob = bpy.context.active_object
-        add_atlas(ob)
+        add_atlas(addon, ob)
         if bpy.ops.analytic_bump.add_bump_material(**ACCURACY_SETTINGS) != {"FINISHED"}:
             raise _bootstrap.ScriptError("add_bump_material failed")
         hs = sync.height_settings(ob)
@@ -655,7 +642,7 @@ def frame_accuracy(addon, resolutions, model, progress) -> list[dict]:
             progress(f"frame accuracy · {n} segments · {frame}: baking")
             set_frame(addon, ob, frame, model)
             node = ob.data.materials[0].node_tree.nodes["AB Bump"]
-            rgb, covered = bake.bake_emission(ob, node.outputs["Normal"], (COLS * TILE, ROWS * TILE))
+            rgb, covered = bake.bake_emission(ob, node.outputs["Normal"], size)
             inside = covered & (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)
             k, uu, vv = patch[inside], u[inside], v[inside]
             got = rgb[inside] / np.linalg.norm(rgb[inside], axis=-1, keepdims=True)

@@ -54,16 +54,17 @@ def check(ob) -> str:
     return ""
 
 
-def ensure_atlas(mesh):
-    """The mesh's atlas UV map (made, or rewritten from ``UVMap`` and ``patch_index``)."""
+def ensure_atlas(mesh, name: str = ATLAS_UV, margin: float = atlas.MARGIN):
+    """The mesh's atlas UV map ``name`` (made, or rewritten from ``UVMap`` and ``patch_index``),
+    each tile inset by ``margin`` of its side (``core.atlas``)."""
     uv = np.empty(len(mesh.loops) * 2, np.float32)
     mesh.uv_layers["UVMap"].data.foreach_get("uv", uv)
     patch = np.empty(len(mesh.polygons), np.int32)
     mesh.attributes["patch_index"].data.foreach_get("value", patch)
     totals = np.empty(len(mesh.polygons), np.int32)
     mesh.polygons.foreach_get("loop_total", totals)
-    coords = atlas.atlas_uv(np.repeat(patch, totals), uv.reshape(-1, 2))
-    layer = mesh.uv_layers.get(ATLAS_UV) or mesh.uv_layers.new(name=ATLAS_UV, do_init=False)
+    coords = atlas.atlas_uv(np.repeat(patch, totals), uv.reshape(-1, 2), margin)
+    layer = mesh.uv_layers.get(name) or mesh.uv_layers.new(name=name, do_init=False)
     layer.data.foreach_set("uv", coords.astype(np.float32).ravel())
     return layer
 

@@ -20,21 +20,21 @@ def image_size(width: int) -> tuple[int, int]:
     return int(width), int(width) * ROWS // COLUMNS
 
 
-def atlas_uv(patch, uv) -> np.ndarray:
-    """Atlas coordinates of the points (patch k, (u, v))."""
+def atlas_uv(patch, uv, margin: float = MARGIN) -> np.ndarray:
+    """Atlas coordinates of the points (patch k, (u, v)), each tile inset by ``margin``."""
     patch = np.asarray(patch)
     uv = np.asarray(uv, dtype=np.float64)
     col, row = patch % COLUMNS, patch // COLUMNS
-    s = 1.0 - 2.0 * MARGIN
-    return np.stack([(col + MARGIN + s * uv[..., 0]) / COLUMNS, (row + MARGIN + s * uv[..., 1]) / ROWS], axis=-1)
+    s = 1.0 - 2.0 * margin
+    return np.stack([(col + margin + s * uv[..., 0]) / COLUMNS, (row + margin + s * uv[..., 1]) / ROWS], axis=-1)
 
 
-def patch_uv(atlas) -> tuple[np.ndarray, np.ndarray]:
+def patch_uv(atlas, margin: float = MARGIN) -> tuple[np.ndarray, np.ndarray]:
     """The inverse of ``atlas_uv``: (patch, (u, v)) at atlas coordinates (outside a tile's inset
     square u or v falls outside [0, 1])."""
     atlas = np.asarray(atlas, dtype=np.float64)
     x, y = atlas[..., 0] * COLUMNS, atlas[..., 1] * ROWS
     col = np.clip(np.floor(x), 0, COLUMNS - 1).astype(int)
     row = np.clip(np.floor(y), 0, ROWS - 1).astype(int)
-    s = 1.0 - 2.0 * MARGIN
-    return row * COLUMNS + col, np.stack([(x - col - MARGIN) / s, (y - row - MARGIN) / s], axis=-1)
+    s = 1.0 - 2.0 * margin
+    return row * COLUMNS + col, np.stack([(x - col - margin) / s, (y - row - margin) / s], axis=-1)
