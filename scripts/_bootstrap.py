@@ -46,26 +46,13 @@ class ArgumentParser(argparse.ArgumentParser):
 
 
 def int_in(lo: int, hi: int):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"{value} is outside {lo}..{hi}")
-        return value
-
-    return parse
+    """argparse type: a whole number in [lo, hi] (the add-on's own, ``core.options``)."""
+    return source_options().whole_number_in(lo, hi)
 
 
 def finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if value != value or value in (float("inf"), float("-inf")):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
+    """argparse type: a finite number (the add-on's own, ``core.options``)."""
+    return source_options().finite_number(text)
 
 
 def positive_float(text: str) -> float:
